@@ -1,0 +1,5 @@
+import sys
+
+from kssf_qp.cli.main import main
+
+sys.exit(main())
