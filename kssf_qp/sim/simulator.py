@@ -1,0 +1,187 @@
+"""Fixed-step kinematic simulation (250 Hz by default).
+
+Each tick, in this order::
+
+    kin     = robot.kinematics(q, qdot)             # Pinocchio once
+    sources = [s.state(t) for s in sources]          # what the controller sees (tracked)
+    targets = {arm: trajectory(t)}                   # desired EE pose and twist
+    out     = controller.step(ControlInput(...))      # qdot [rad/s]
+    q      += out.qdot * period_s                     # explicit Euler, the robot is kinematic
+
+The wall time of the first three lines is one *tick* (``tick_us``): everything a real
+controller does between reading the sensors and sending the command. Ground-truth
+distances (coal, from the sources' true poses) and the EE errors against the *task* (not
+the recovery reference) are computed outside the timed part.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from kssf_qp.controllers.base import ControlInput, Controller
+from kssf_qp.sim.ground_truth import GroundTruth, true_pose
+from kssf_qp.sim.metrics import compute_metrics
+from kssf_qp.sim.targets import TargetTrajectory
+
+
+@dataclass
+class RunResult:
+    """Arrays of one run (the content of ``run.npz``), its metrics and meta data."""
+
+    arrays: dict[str, np.ndarray]
+    metrics: dict
+    meta: dict
+    stop_log: list[tuple[float, str]] = field(default_factory=list)
+
+    def save(self, path) -> None:
+        """Write the run as ``.npz`` (see docs/ARCHITECTURE.md, "run file")."""
+        np.savez_compressed(path, meta=np.array(json.dumps(self.meta)), **self.arrays)
+
+
+def load_run(path) -> dict:
+    """Read a ``run.npz`` back: arrays plus ``meta`` decoded from JSON."""
+    with np.load(path, allow_pickle=False) as data:
+        out = {k: data[k] for k in data.files if k != "meta"}
+        out["meta"] = json.loads(str(data["meta"]))
+    return out
+
+
+class Simulation:
+    """A kinematic closed loop of one robot, one controller and a list of sources."""
+
+    def __init__(
+        self,
+        robot,
+        controller: Controller,
+        targets: dict[str, TargetTrajectory],
+        sources: Sequence,
+        *,
+        q0: np.ndarray,
+        period_s: float = 0.004,
+        duration_s: float = 10.0,
+        ground_truth: GroundTruth | None = None,
+        distance_every: int = 1,
+        meta: dict | None = None,
+    ):
+        self.robot = robot
+        self.controller = controller
+        self.targets = targets
+        self.sources = list(sources)
+        self.q0 = np.array(q0, dtype=float)
+        self.period_s = float(period_s)
+        self.duration_s = float(duration_s)
+        self.ground_truth = ground_truth
+        self.distance_every = max(1, int(distance_every))
+        self.meta = dict(meta or {})
+
+    @property
+    def n_ticks(self) -> int:
+        return round(self.duration_s / self.period_s)
+
+    def run(self, progress: Callable[[int, int], None] | None = None) -> RunResult:
+        robot, dt = self.robot, self.period_s
+        n, T = robot.n, self.n_ticks
+        arms = [a.name for a in robot.arms]
+        A, P, S = len(arms), len(robot.control_points), len(self.sources)
+        rec = {
+            "t": np.zeros(T),
+            "q": np.zeros((T, n)),
+            "qdot": np.zeros((T, n)),
+            "m": np.ones((T, A)),
+            "sf": np.zeros((T, A)),
+            "ee_pos_err": np.zeros((T, A)),
+            "ee_rot_err": np.zeros((T, A)),
+            "ee_pos": np.zeros((T, A, 3)),
+            "ee_pos_des": np.zeros((T, A, 3)),
+            "d_human": np.full(T, np.nan),
+            "d_obstacle": np.full(T, np.nan),
+            "d_self": np.full(T, np.nan),
+            "tick_us": np.zeros(T),
+            "stopped": np.zeros(T, dtype=bool),
+            "nonfinite": np.zeros(T, dtype=bool),
+            "source_T": np.zeros((T, S, 4, 4)),
+            "dp0": np.zeros((T, P, 3)),
+            "cp_pos": np.zeros((T, P, 3)),
+        }
+        stop_log: list[tuple[float, str]] = []
+        self.controller.reset(self.q0.copy())
+        q = self.q0.copy()
+        qdot = np.zeros(n)
+        clock = time.perf_counter
+        for k in range(T):
+            t = k * dt
+            t0 = clock()
+            kin = robot.kinematics(q, qdot)
+            states = [s.state(t) for s in self.sources]
+            desired = {arm: traj(t) for arm, traj in self.targets.items()}
+            out = self.controller.step(ControlInput(
+                t=t, kin=kin, targets=desired, sources=states,
+                tick_elapsed_s=clock() - t0, q=q))
+            tick_us = (clock() - t0) * 1e6
+            cmd = np.asarray(out.qdot, dtype=float)
+            nonfinite = not np.all(np.isfinite(cmd))
+            if nonfinite:  # a controller must never do this; the harness still stops safely
+                cmd = np.zeros(n)
+            if out.stopped or nonfinite:
+                stop_log.append((t, out.reason or "non-finite command"))
+            # record the state the command was computed from, then integrate
+            rec["t"][k] = t
+            rec["q"][k] = q
+            rec["qdot"][k] = cmd
+            rec["tick_us"][k] = tick_us
+            rec["stopped"][k] = bool(out.stopped) or nonfinite
+            rec["nonfinite"][k] = nonfinite
+            for i, arm in enumerate(arms):
+                rec["m"][k, i] = out.m.get(arm, 1.0)
+                rec["sf"][k, i] = out.sf.get(arm, 0.0)
+                T_we = kin.ee_pose(arm)
+                rec["ee_pos"][k, i] = T_we[:3, 3]
+                if arm in self.targets:
+                    T_d = self.targets[arm](t).pose
+                    rec["ee_pos_des"][k, i] = T_d[:3, 3]
+                    rec["ee_pos_err"][k, i] = np.linalg.norm(T_d[:3, 3] - T_we[:3, 3])
+                    rec["ee_rot_err"][k, i] = np.linalg.norm(
+                        pin.log3(T_we[:3, :3].T @ T_d[:3, :3]))
+            if out.dp0 is not None and P:
+                rec["dp0"][k] = out.dp0
+            rec["cp_pos"][k] = kin.cp_positions
+            for j, src in enumerate(self.sources):
+                rec["source_T"][k, j] = true_pose(src, t)
+            if self.ground_truth is not None and k % self.distance_every == 0:
+                d = self.ground_truth.distances(q, t)
+                rec["d_human"][k] = d.human
+                rec["d_obstacle"][k] = d.obstacle
+                rec["d_self"][k] = d.self_
+            q = q + cmd * dt
+            qdot = cmd
+            if progress is not None:
+                progress(k + 1, T)
+        metrics = compute_metrics(
+            rec, q_min=robot.q_min, q_max=robot.q_max, qdot_max=robot.qdot_max,
+            period_s=dt, has_relaxation=getattr(self.controller, "has_relaxation", False),
+        )
+        meta = {
+            **self.meta,
+            "joint_names": list(robot.joint_names),
+            "arms": arms,
+            "control_points": [c.name for c in robot.control_points],
+            "sources": [self._source_meta(s) for s in self.sources],
+            "period_s": dt,
+            "controller": getattr(self.controller, "name", type(self.controller).__name__),
+            "stops": [[t, r] for t, r in stop_log[:1000]],
+        }
+        return RunResult(arrays=rec, metrics=metrics, meta=meta, stop_log=stop_log)
+
+    @staticmethod
+    def _source_meta(source) -> dict:
+        geo = source.geometry()
+        entry = {"name": source.name, "kind": source.kind, "geometry": geo[0]}
+        if geo[0] == "box":
+            entry["size"] = [float(x) for x in geo[1]]
+        return entry
