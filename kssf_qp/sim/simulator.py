@@ -20,6 +20,7 @@ import json
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -28,6 +29,18 @@ from kssf_qp.controllers.base import ControlInput, Controller
 from kssf_qp.sim.ground_truth import GroundTruth, true_pose
 from kssf_qp.sim.metrics import compute_metrics
 from kssf_qp.sim.targets import TargetTrajectory
+
+
+class TickFrame(NamedTuple):
+    """What a viewer needs of one tick: time [s], q (n,), source poses (S,4,4), control
+    points (P,3) and their evasive displacements (P,3) in world, m per arm (A,)."""
+
+    t: float
+    q: np.ndarray
+    source_T: np.ndarray
+    cp_pos: np.ndarray
+    dp0: np.ndarray
+    m: np.ndarray
 
 
 @dataclass
@@ -79,6 +92,9 @@ class Simulation:
         self.ground_truth = ground_truth
         self.distance_every = max(1, int(distance_every))
         self.meta = dict(meta or {})
+        #: Called after every tick as ``on_tick(TickFrame)`` (e.g. a live viewer); it must
+        #: not block: the viewer queues frames and draws them from its own thread.
+        self.on_tick: Callable[[TickFrame], None] | None = None
 
     @property
     def n_ticks(self) -> int:
@@ -158,6 +174,9 @@ class Simulation:
                 rec["d_human"][k] = d.human
                 rec["d_obstacle"][k] = d.obstacle
                 rec["d_self"][k] = d.self_
+            if self.on_tick is not None:
+                self.on_tick(TickFrame(t, q.copy(), rec["source_T"][k], rec["cp_pos"][k],
+                                       rec["dp0"][k], rec["m"][k]))
             q = q + cmd * dt
             qdot = cmd
             if progress is not None:

@@ -1,0 +1,191 @@
+"""``kssf-qp validate``, ``kssf-qp run`` and ``kssf-qp compare``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from kssf_qp.cli.progress import ProgressBar
+from kssf_qp.errors import ConfigError
+from kssf_qp.scenario.task import CONTROLLER_NAMES, load_task
+from kssf_qp.sim.metrics import METRIC_NAMES
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("validate", help="check a task file and print what it builds",
+                       description="Validate a task file: schema, robot, sources, controllers.")
+    p.add_argument("task", type=Path, help="task YAML file")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("run", help="run one controller on a task",
+                       description="Run a task file with one controller; print its metrics.")
+    p.add_argument("task", type=Path, help="task YAML file")
+    p.add_argument("--controller", default=None, choices=CONTROLLER_NAMES,
+                   help="controller (default: the task's default_controller)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="override the task's duration [s]")
+    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="write run.npz, metrics.json and plots into DIR")
+    p.add_argument("--record", type=Path, default=None, metavar="FILE.html",
+                   help="write a self-contained HTML recording of the run")
+    p.add_argument("--viz", action="store_true", help="stream the run live to meshcat")
+    p.add_argument("--json", type=Path, default=None, metavar="FILE",
+                   help="write the metrics as JSON")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("compare", help="run several controllers on a task, side by side",
+                       description="Run a task with several controllers and tabulate metrics.")
+    p.add_argument("task", type=Path, help="task YAML file")
+    p.add_argument("--controllers", default="none,pinv,hqp",
+                   help="comma-separated controller names (default: none,pinv,hqp)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="override the task's duration [s]")
+    p.add_argument("--json", type=Path, default=None, metavar="FILE",
+                   help='write {"task": ..., "controllers": {NAME: {metric: value}}}')
+    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="write each run and the overlay plots into DIR")
+    p.set_defaults(func=cmd_compare)
+
+
+def _duration(value: float | None) -> float | None:
+    if value is not None and not value > 0:
+        raise ConfigError("--duration", f"must be > 0, got {value:g}")
+    return value
+
+
+def cmd_validate(args) -> int:
+    from kssf_qp.scenario.build import build_simulation
+
+    spec = load_task(args.task)
+    sim = build_simulation(spec, spec.default_controller, duration_s=min(spec.duration_s, 0.1))
+    print(f"{args.task}: ok")
+    print(f"  robot       {sim.robot.name} ({sim.robot.n} joints, arms: "
+          f"{', '.join(a.name for a in sim.robot.arms)})")
+    print(f"  duration    {spec.duration_s:g} s at {1 / spec.period_s:g} Hz "
+          f"({round(spec.duration_s / spec.period_s)} ticks)")
+    print(f"  field       gamma {spec.field.gamma:g}, weighting {spec.field.weighting}")
+    print(f"  sources     {len(sim.sources)}: "
+          + (", ".join(f"{s.name} ({s.kind})" for s in sim.sources) or "none"))
+    print(f"  controllers {', '.join(spec.controllers) or '(defaults)'}; "
+          f"default {spec.default_controller}")
+    if sim.ground_truth is not None:
+        excluded = getattr(sim.ground_truth.checker, "excluded_pairs", [])
+        if excluded:
+            print(f"  self-distance excludes {len(excluded)} link pairs (adjacent or "
+                  "touching at the neutral pose):")
+            for a, b in excluded:
+                print(f"    {a} -- {b}")
+    return 0
+
+
+def run_one(spec, controller: str, duration_s: float | None, *, label: str | None = None,
+            viz=None):
+    from kssf_qp.scenario.build import build_simulation
+
+    sim = build_simulation(spec, controller, duration_s=duration_s)
+    if viz is not None:
+        sim.on_tick = viz.update
+    return sim, sim.run(progress=ProgressBar(label or f"{spec.name} [{controller}]"))
+
+
+def _write_run(sim, result, out: Path) -> list[Path]:
+    from kssf_qp.sim.simulator import load_run
+
+    out.mkdir(parents=True, exist_ok=True)
+    result.save(out / "run.npz")
+    (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2))
+    try:
+        from kssf_qp.plots import plot_run
+    except ImportError:  # the plotting layer is optional at this point of the build
+        return []
+    return plot_run(load_run(out / "run.npz"), out)
+
+
+def cmd_run(args) -> int:
+    spec = load_task(args.task)
+    name = args.controller or spec.default_controller
+    viz = None
+    if args.viz:
+        from kssf_qp.scenario.build import make_live_viewer
+
+        viz = make_live_viewer(spec)
+    try:
+        sim, result = run_one(spec, name, _duration(args.duration), viz=viz)
+    finally:
+        if viz is not None:
+            viz.close()
+    print_table(spec.name, {name: result.metrics})
+    if result.stop_log:
+        print(f"protective stops: {len(result.stop_log)}; first: t={result.stop_log[0][0]:.3f}"
+              f" s ({result.stop_log[0][1]})")
+    if args.out:
+        for p in _write_run(sim, result, args.out):
+            print(f"wrote {p}")
+        print(f"wrote {args.out / 'run.npz'}")
+    if args.record:
+        from kssf_qp.scenario.build import write_recording
+
+        write_recording(args.record, sim, result)
+        print(f"wrote {args.record}")
+    if args.json:
+        args.json.write_text(json.dumps({"task": spec.name, "controllers": {
+            name: result.metrics}}, indent=2))
+    return 0
+
+
+def cmd_compare(args) -> int:
+    spec = load_task(args.task)
+    names = [n.strip() for n in args.controllers.split(",") if n.strip()]
+    for n in names:
+        if n not in CONTROLLER_NAMES:
+            raise ConfigError("--controllers", f"unknown controller {n!r}; known: "
+                                               f"{', '.join(CONTROLLER_NAMES)}")
+    duration = _duration(args.duration)
+    metrics, runs = {}, {}
+    for n in names:
+        sim, result = run_one(spec, n, duration)
+        metrics[n] = result.metrics
+        if args.out:
+            _write_run(sim, result, args.out / n)
+            runs[n] = args.out / n / "run.npz"
+    print_table(spec.name, metrics)
+    if args.out and runs:
+        try:
+            from kssf_qp.plots import plot_compare
+            from kssf_qp.sim.simulator import load_run
+        except ImportError:
+            pass
+        else:
+            for p in plot_compare({n: load_run(f) for n, f in runs.items()}, args.out):
+                print(f"wrote {p}")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"task": spec.name, "controllers": metrics}, indent=2))
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def print_table(task: str, metrics: dict[str, dict], stream=None) -> None:
+    """One column per controller, one row per metric ("-" where it does not apply)."""
+    stream = stream or sys.stdout
+    names = list(metrics)
+    w0 = max(len(m) for m in METRIC_NAMES)
+    cols = [max(10, len(n)) for n in names]
+    stream.write(f"task: {task}\n")
+    stream.write(f"{'metric':<{w0}}  " + "  ".join(f"{n:>{w}}" for n, w in zip(
+        names, cols, strict=True)) + "\n")
+    stream.write("-" * (w0 + sum(w + 2 for w in cols)) + "\n")
+    for key in METRIC_NAMES:
+        stream.write(f"{key:<{w0}}  " + "  ".join(
+            f"{_fmt(metrics[n].get(key)):>{w}}" for n, w in zip(names, cols, strict=True))
+            + "\n")
