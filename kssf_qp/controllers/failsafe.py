@@ -1,0 +1,90 @@
+"""Protective stops shared by every controller.
+
+A tick ends in a protective stop (``qdot = 0`` for that tick, counted and logged with
+its reason, the controller carries on with the next tick) when
+
+* a source is marked invalid (``SourceState.valid`` False: the tracker says its data is
+  stale or non-finite) -- reason ``"invalid source <name>"``;
+* a source marked valid carries non-finite numbers (``T_wl``, ``v_o``, ``omega``) and
+  its last valid state is older than ``tracking_timeout_s`` (or there is none); until
+  then the last valid state is held -- reason ``"stale source <name>"``;
+* the kinematics hand non-finite numbers -- ``"non-finite kinematics"``;
+* a QP level does not solve -- ``"solver: <detail>"``;
+* the command is non-finite -- ``"non-finite qdot"``;
+* the tick overran its budget (caller's ``tick_elapsed_s`` plus the controller's own
+  measured time > ``max_tick_s``, default the period) -- ``"tick overrun <us> us"``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import replace
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from kssf_qp.controllers.config import FailSafeConfig
+
+#: at most this many (t, reason) entries are kept in :attr:`FailSafe.log`
+MAX_LOG = 1000
+
+
+class ScreenedSources(NamedTuple):
+    """Sources to use this tick (held states substituted) and a stop reason or None."""
+
+    sources: list[Any]
+    reason: str | None
+
+
+def _state_finite(s: Any) -> bool:
+    return bool(
+        np.all(np.isfinite(s.T_wl)) and np.all(np.isfinite(s.v_o)) and np.all(np.isfinite(s.omega))
+    )
+
+
+class FailSafe:
+    """Counters, the stop log and the source hold-last-valid logic of one controller."""
+
+    def __init__(self, cfg: FailSafeConfig, period_s: float):
+        self.cfg = cfg
+        self.max_tick_s = cfg.max_tick_s if cfg.max_tick_s is not None else period_s
+        self.reset()
+
+    def reset(self) -> None:
+        self.protective_stops = 0
+        self.reasons: Counter[str] = Counter()
+        self.log: list[tuple[float, str]] = []
+        self._last_valid: dict[str, tuple[float, Any]] = {}
+
+    def screen_sources(self, t: float, sources: list[Any]) -> ScreenedSources:
+        """Apply the tracker rules to the tick's sources (see the module docstring)."""
+        out = []
+        for s in sources:
+            if not getattr(s, "valid", True):
+                return ScreenedSources(out, f"invalid source {s.name}")
+            if _state_finite(s):
+                self._last_valid[s.name] = (t, s)
+                out.append(s)
+                continue
+            held = self._last_valid.get(s.name)
+            if held is None or t - held[0] > self.cfg.tracking_timeout_s:
+                return ScreenedSources(out, f"stale source {s.name}")
+            out.append(replace(held[1]) if hasattr(held[1], "__dataclass_fields__") else held[1])
+        return ScreenedSources(out, None)
+
+    def check_command(self, qdot: np.ndarray) -> str | None:
+        if not np.all(np.isfinite(qdot)):
+            return "non-finite qdot"
+        return None
+
+    def check_time(self, elapsed_s: float) -> str | None:
+        if not math.isfinite(elapsed_s) or elapsed_s > self.max_tick_s:
+            return f"tick overrun {elapsed_s * 1e6:.0f} us > {self.max_tick_s * 1e6:.0f} us"
+        return None
+
+    def record_stop(self, t: float, reason: str) -> None:
+        self.protective_stops += 1
+        self.reasons[reason.split(" ")[0]] += 1
+        if len(self.log) < MAX_LOG:
+            self.log.append((float(t), reason))

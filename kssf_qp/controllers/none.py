@@ -1,0 +1,84 @@
+"""``none``: the task-only CLIK baseline (no safety field, no limits).
+
+    qdot = J^+ (xdot_d + K_e e)                                  [rad/s]
+
+``J`` (6A, n) stacks the end-effector Jacobians of the A arms (block diagonal when the
+arms share no joint), ``e`` the 6-D pose errors of ``pose_error.py``, ``J^+`` the
+(optionally damped) right pseudo-inverse of ``pseudo_inverse.py``. Arms without a target
+hold the pose they had at the first tick after ``reset``. The shared fail-safe still
+turns a non-finite command or an overrun tick into a protective stop.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from kssf_qp.controllers.base import ControlInput, ControlOutput
+from kssf_qp.controllers.config import NoneConfig
+from kssf_qp.controllers.failsafe import FailSafe
+from kssf_qp.controllers.pose_error import pose_error
+from kssf_qp.controllers.pseudo_inverse import right_pinv
+
+
+class NoneController:
+    """Plain CLIK on all arms' end-effector poses -- the "no safety" baseline."""
+
+    name = "none"
+    has_relaxation = False
+
+    def __init__(self, robot: Any, config: NoneConfig | None = None):
+        self.robot = robot
+        self.cfg = config or NoneConfig()
+        self.arms = [a.name for a in robot.arms]
+        self.n = int(robot.n)
+        self.gain = np.asarray(self.cfg.ee_gain)
+        self.failsafe = FailSafe(self.cfg.failsafe, self.cfg.period_s)
+        self._hold: dict[str, np.ndarray] = {}
+
+    def reset(self, q0: np.ndarray) -> None:
+        self._hold = {}
+        self.failsafe.reset()
+
+    def _stop(self, t: float, reason: str, t0: float) -> ControlOutput:
+        self.failsafe.record_stop(t, reason)
+        return ControlOutput(
+            qdot=np.zeros(self.n), m={a: 1.0 for a in self.arms}, sf={a: 0.0 for a in self.arms},
+            dp0=None, stopped=True, reason=reason,
+            protective_stops=self.failsafe.protective_stops,
+            solve_time_s=time.perf_counter() - t0,
+        )
+
+    def step(self, inp: ControlInput) -> ControlOutput:
+        t0 = time.perf_counter()
+        kin = inp.kin
+        A = len(self.arms)
+        J = np.empty((6 * A, self.n))
+        v = np.empty(6 * A)
+        refs = {}
+        for i, arm in enumerate(self.arms):
+            T = kin.ee_pose(arm)
+            tgt = inp.targets.get(arm)
+            if tgt is None:
+                if arm not in self._hold:
+                    self._hold[arm] = np.array(T, dtype=float)
+                T_d, twist = self._hold[arm], np.zeros(6)
+            else:
+                T_d, twist = tgt.pose, tgt.twist
+            refs[arm] = T_d
+            J[6 * i : 6 * i + 6] = kin.ee_jacobian(arm)
+            v[6 * i : 6 * i + 6] = twist + self.gain * pose_error(T_d, T).error
+        qdot = right_pinv(J, self.cfg.damping) @ v
+        reason = self.failsafe.check_command(qdot)
+        if reason is None:
+            reason = self.failsafe.check_time(inp.tick_elapsed_s + time.perf_counter() - t0)
+        if reason is not None:
+            return self._stop(inp.t, reason, t0)
+        return ControlOutput(
+            qdot=qdot, m={a: 1.0 for a in self.arms}, sf={a: 0.0 for a in self.arms},
+            dp0=None, stopped=False, reason=None,
+            protective_stops=self.failsafe.protective_stops, ee_ref=refs,
+            solve_time_s=time.perf_counter() - t0,
+        )
