@@ -1,0 +1,183 @@
+"""FieldBank: one call per control tick for all (point, source) pairs.
+
+The bank stacks the parameter rows (centred moments, gamma, bounding radius; see
+:mod:`kssf_qp.field.evaluate`) of several :class:`~kssf_qp.field.SafetyField` objects.
+``evaluate(index (K,), r (K, 3), v (K, 3))`` evaluates pair ``k`` with field
+``index[k]`` at body-frame position ``r[k]`` [m] and relative velocity ``v[k]`` [m/s]
+(rows of zeros, or ``v=None``, give the static field of eq. 7).
+
+Backends: ``"numba"`` (a compiled loop, :mod:`kssf_qp.field._numba_kernel`, cached on
+disk, which also validates inputs in the same pass), ``"numpy"`` (the reference
+implementation) or ``"auto"`` (numba when it imports and ``KSSF_QP_NO_NUMBA`` is not
+``1``). Both give the same numbers (tested to round-off).
+
+The result, :class:`FieldEvaluation`, tells the caller which rows are usable:
+
+* ``valid[k]``: CSF is finite and ``> 0`` (and the gradient finite, when computed). A
+  row with ``valid`` false has gamma below eq. 2's bound at that point: its repulsion
+  would have the wrong sign, and :meth:`FieldEvaluation.displacement` returns zeros there.
+* ``bound_ok[k]``: the cheap sufficient test ``(|r - m1| + R) |v| <= gamma`` of eq. 2
+  over the whole surface (``R`` = bounding radius). ``bound_ok`` implies ``valid`` away
+  from the surface; ``valid`` without ``bound_ok`` means the field is positive here but
+  gamma leaves no guaranteed margin.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from kssf_qp.errors import FieldInputError
+from kssf_qp.field.evaluate import N_PARAMS, bound_ok_numpy, csf_numpy
+
+BACKENDS = ("auto", "numba", "numpy")
+_EMPTY_GRAD = np.empty((0, 3))
+
+
+def numba_available() -> bool:
+    """True if the compiled kernel imports (numba installed, not disabled by env)."""
+    if os.environ.get("KSSF_QP_NO_NUMBA", "") == "1":
+        return False
+    try:
+        from kssf_qp.field import _numba_kernel  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+@dataclass(frozen=True, slots=True)
+class FieldEvaluation:
+    """Batched field values for ``K`` (point, source) pairs, body frames.
+
+    ``value (K,)`` CSF [m^4/s] (true signed value); ``gradient (K, 3)`` dCSF/dr
+    [m^3/s] or ``None`` if not requested; ``valid (K,)`` bool (finite and CSF > 0);
+    ``bound_ok (K,)`` bool (eq. 2 guaranteed over the surface).
+    """
+
+    value: np.ndarray
+    gradient: np.ndarray | None
+    valid: np.ndarray
+    bound_ok: np.ndarray
+
+    def displacement(self) -> np.ndarray:
+        """Eq. 11 before ``R_lw``: ``grad / (CSF |grad|)`` ``(K, 3)``, body frames.
+
+        Rows that are not ``valid`` or have a zero gradient are zero (check ``valid``).
+        """
+        if self.gradient is None:
+            raise FieldInputError("displacement needs the gradient: evaluate(..., gradient=True)")
+        g = self.gradient
+        norm = np.sqrt((g * g).sum(axis=1))
+        ok = self.valid & (norm > 0.0)
+        out = np.zeros_like(g)
+        out[ok] = g[ok] / (self.value[ok] * norm[ok])[:, None]
+        return out
+
+
+class FieldBank:
+    """Stacked fields for batched evaluation (see the module docstring).
+
+    ``fields``: a non-empty sequence of :class:`~kssf_qp.field.SafetyField`; field ``j``
+    is addressed by ``index == j``. ``backend`` in :data:`BACKENDS`.
+    """
+
+    def __init__(self, fields, backend: str = "auto"):
+        fields = list(fields)
+        if not fields:
+            raise FieldInputError("FieldBank needs at least one SafetyField, got none")
+        for i, f in enumerate(fields):
+            p = getattr(f, "params", None)
+            if not isinstance(p, np.ndarray) or p.shape != (N_PARAMS,):
+                raise FieldInputError(
+                    f"FieldBank fields[{i}] must be a SafetyField, got {type(f).__name__}"
+                )
+        if backend not in BACKENDS:
+            raise FieldInputError(f"backend must be one of {list(BACKENDS)}, got {backend!r}")
+        if backend == "auto":
+            backend = "numba" if numba_available() else "numpy"
+        if backend == "numba":
+            if os.environ.get("KSSF_QP_NO_NUMBA", "") == "1":
+                raise FieldInputError("backend 'numba' requested but KSSF_QP_NO_NUMBA=1 is set")
+            try:
+                from kssf_qp.field import _numba_kernel
+            except ImportError as exc:
+                raise FieldInputError(f"backend 'numba' is not available: {exc}") from None
+            self._kernel = _numba_kernel.csf_kernel
+        else:
+            self._kernel = None
+        self.backend: str = backend
+        self.fields = tuple(fields)
+        self._params = np.ascontiguousarray(np.stack([f.params for f in fields]))
+        view = self._params.view()
+        view.setflags(write=False)
+        #: Stacked parameter rows ``(F, N_PARAMS)`` (read-only view).
+        self.params = view
+
+    def __len__(self) -> int:
+        return len(self.fields)
+
+    def evaluate(self, index, r, v=None, gradient: bool = True) -> FieldEvaluation:
+        """CSF (and dCSF/dr) of field ``index[k]`` at ``r[k]`` with velocity ``v[k]``.
+
+        ``index (K,)`` int in ``[0, len(bank))``; ``r (K, 3)`` [m]; ``v (K, 3)`` [m/s] or
+        ``None`` (static). Raises :class:`FieldInputError` for bad shapes, an index out of
+        range or non-finite ``r``/``v`` (naming the first bad row).
+        """
+        idx = np.asarray(index)
+        if idx.ndim != 1 or (idx.dtype.kind not in "iu" and idx.size):
+            raise FieldInputError(
+                f"index must be a (K,) integer array, got shape {idx.shape} dtype {idx.dtype}"
+            )
+        K = idx.shape[0]
+        rr = np.ascontiguousarray(r, dtype=np.float64)
+        if rr.shape != (K, 3):
+            raise FieldInputError(f"r must have shape (K, 3) = ({K}, 3), got {rr.shape}")
+        if v is None:
+            vv = np.zeros((K, 3))
+        else:
+            vv = np.ascontiguousarray(v, dtype=np.float64)
+            if vv.shape != (K, 3):
+                raise FieldInputError(f"v must have shape (K, 3) = ({K}, 3), got {vv.shape}")
+        if self._kernel is not None:
+            return self._evaluate_numba(idx, rr, vv, gradient)
+        return self._evaluate_numpy(idx, rr, vv, gradient)
+
+    def _evaluate_numba(self, idx, rr, vv, gradient: bool) -> FieldEvaluation:
+        K = idx.shape[0]
+        idx64 = np.ascontiguousarray(idx, dtype=np.int64)
+        value = np.empty(K)
+        grad = np.empty((K, 3)) if gradient else _EMPTY_GRAD
+        valid = np.empty(K, dtype=np.bool_)
+        bound_ok = np.empty(K, dtype=np.bool_)
+        status = np.empty(2, dtype=np.int64)
+        self._kernel(self._params, idx64, rr, vv, gradient, value, grad, valid, bound_ok, status)
+        if status[0] != 0:
+            self._raise_bad_row(int(status[0]), int(status[1]), idx, rr, vv)
+        return FieldEvaluation(value, grad if gradient else None, valid, bound_ok)
+
+    def _evaluate_numpy(self, idx, rr, vv, gradient: bool) -> FieldEvaluation:
+        K = idx.shape[0]
+        if K and (idx.min() < 0 or idx.max() >= len(self.fields)):
+            k = int(np.flatnonzero((idx < 0) | (idx >= len(self.fields)))[0])
+            self._raise_bad_row(1, k, idx, rr, vv)
+        finite = np.isfinite(rr).all(axis=1) & np.isfinite(vv).all(axis=1)
+        if not finite.all():
+            self._raise_bad_row(2, int(np.flatnonzero(~finite)[0]), idx, rr, vv)
+        p = self.params[idx]
+        value, grad = csf_numpy(p, rr, vv, gradient)
+        valid = np.isfinite(value) & (value > 0.0)
+        if grad is not None:
+            valid &= np.isfinite(grad).all(axis=1)
+        return FieldEvaluation(value, grad, valid, bound_ok_numpy(p, rr, vv))
+
+    def _raise_bad_row(self, code: int, k: int, idx, rr, vv):
+        if code == 1:
+            raise FieldInputError(
+                f"index[{k}] = {int(idx[k])} is out of range: the bank has {len(self.fields)} "
+                f"fields (allowed 0..{len(self.fields) - 1})"
+            )
+        raise FieldInputError(
+            f"r and v must be finite; row {k} has r = {rr[k].tolist()}, v = {vv[k].tolist()}"
+        )
