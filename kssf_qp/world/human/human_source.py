@@ -1,0 +1,311 @@
+"""The human as eight box danger sources (fig. 15), fed by a tracker as a controller sees it.
+
+:class:`HumanSource` owns the true keypoint motion, the body (box sizes and the
+keypoint -> box-frame rule of :mod:`~kssf_qp.world.human.body`), one ``SafetyField.box``
+per part (built once) and the tracker. :attr:`HumanSource.sources` gives one
+:class:`~kssf_qp.world.source.Source` per box, named ``"<name>.<part>"`` (e.g.
+``"human.forearm_right"``), kind ``"human"``.
+
+What the controller gets (``state(t)``), with a tracker:
+
+* ``T_wl``: the box pose from the newest valid tracked frame (held while the tracker
+  reading is valid, see :mod:`~kssf_qp.world.human.tracker` for the exact semantics);
+* ``v_o`` [m/s], ``omega`` [rad/s]: backward finite differences of the box poses of the two
+  newest valid tracked frames, over their capture-time difference Dt:
+  ``v_o = (p_k - p_j) / Dt``, ``omega = log(R_k R_j^T) / Dt`` (world frame); zero when
+  there is only one valid frame;
+* ``valid``: the tracker reading's validity, and False for a box whose keypoints are
+  degenerate. Before any frame has arrived the pose is the configured initial one (the
+  motion at t = 0) with ``valid`` False; poses are never NaN.
+
+With ``tracker=None`` (ideal tracking) the state is the ground truth: box poses from the
+true keypoints at t, ``v_o`` exact (mean of the two keypoint velocities), ``omega`` by a
+central difference of the true rotations over +-0.1 ms.
+
+The ground truth for coal distances and viz is :meth:`HumanSource.true_boxes` (and each
+part source's ``true_pose``). The default ``kinetic`` is False: the paper uses only the
+static field (eq. 7) for the tracked human "due to the inaccuracy in human velocity
+estimation" (sec. 4.3).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from kssf_qp.errors import ConfigError
+from kssf_qp.world._checks import (
+    WEIGHTINGS,
+    as_bool,
+    as_float,
+    as_str,
+    as_vec3,
+    check_keys,
+    join,
+    pose_from_config,
+    readonly,
+    rewrap,
+)
+from kssf_qp.world.human.body import PART_NAMES, PARTS, BoxPoses, HumanBody
+from kssf_qp.world.human.keypoint_motion import (
+    KeypointMotion,
+    KeypointRecording,
+    KeypointScript,
+)
+from kssf_qp.world.human.skeleton import KEYPOINT_INDEX
+from kssf_qp.world.human.tracker import Tracker, TrackerSettings
+from kssf_qp.world.rotation import log_so3
+from kssf_qp.world.source import BoxGeometry, SourceState
+
+_OMEGA_H = 1e-4  # [s] half-step of the ideal tracker's central difference
+HUMAN_KEYS = ("type", "name", "body", "placement", "motion", "tracker", "kinetic")
+HUMAN_MOTION_KEYS = {
+    "static": (),
+    "script": ("keypoints", "translation", "accel_fraction"),
+    "csv": ("file", "rate_hz"),
+}
+
+
+class TrueBox(NamedTuple):
+    """Ground-truth box of a human part: ``name`` (e.g. "human.torso"), world pose ``T_wl``
+    (4,4), edge lengths ``size`` (3,) [m]."""
+
+    name: str
+    T_wl: np.ndarray
+    size: np.ndarray
+
+
+class HumanSource:
+    """The human: true keypoint ``motion``, ``body``, fields of ``gamma`` [m^2/s] and
+    ``weighting``, ``kinetic`` flag, ``tracker`` settings (None: ideal tracking)."""
+
+    def __init__(
+        self,
+        motion: KeypointMotion,
+        gamma: float,
+        body: HumanBody | None = None,
+        name: str = "human",
+        weighting: str = "triangle",
+        kinetic: bool = False,
+        tracker: TrackerSettings | None = TrackerSettings(),  # noqa: B008 (frozen, immutable)
+    ):
+        from kssf_qp.field import SafetyField
+
+        if not isinstance(motion, KeypointMotion):
+            raise ConfigError("motion", f"must have positions(t) and velocities(t), got {motion!r}")
+        self.motion = motion
+        self.body = body if body is not None else HumanBody()
+        if not isinstance(self.body, HumanBody):
+            raise ConfigError("body", f"must be a HumanBody, got {body!r}")
+        self.name = as_str(name, "name")
+        self.gamma = as_float(gamma, "gamma", positive=True)
+        self.weighting = as_str(weighting, "weighting", WEIGHTINGS)
+        self.kinetic = as_bool(kinetic, "kinetic")
+        self.tracker = Tracker(motion, tracker) if tracker is not None else None
+        fields: dict[tuple[float, ...], Any] = {}
+        self.fields = []
+        for part in PART_NAMES:  # left/right parts of equal size share one field
+            key = tuple(self.body.size(part))
+            if key not in fields:
+                fields[key] = SafetyField.box(self.body.size(part), self.gamma, self.weighting)
+            self.fields.append(fields[key])
+        self.part_names = tuple(f"{self.name}.{p}" for p in PART_NAMES)
+        self.sources = [HumanPartSource(self, i) for i in range(len(PART_NAMES))]
+        self._initial = self.body.box_poses(motion.positions(0.0))
+        self._frame_boxes: dict[int, BoxPoses] = {}
+        self._cache_t: float | None = None
+        self._cache_states: list[SourceState] = []
+
+    # ---- ground truth -------------------------------------------------------------
+    def true_boxes(self, t: float) -> list[TrueBox]:
+        """Ground-truth boxes at ``t`` [s] (from the true keypoints), PART_NAMES order."""
+        bp = self.body.box_poses(self.motion.positions(as_float(t, "t")))
+        return [
+            TrueBox(n, readonly(bp.T[i]), self.body.size(p))
+            for i, (n, p) in enumerate(zip(self.part_names, PART_NAMES, strict=True))
+        ]
+
+    def true_states(self, t: float) -> list[SourceState]:
+        """Ground-truth states at ``t`` [s] (the ideal tracker; module docstring)."""
+        t = as_float(t, "t")
+        kp = self.motion.positions(t)
+        kv = self.motion.velocities(t)
+        bp = self.body.box_poses(kp)
+        bm = self.body.box_poses(self.motion.positions(t - _OMEGA_H))
+        bq = self.body.box_poses(self.motion.positions(t + _OMEGA_H))
+        out = []
+        for i, part in enumerate(PARTS):
+            v_o = 0.5 * (kv[KEYPOINT_INDEX[part.proximal]] + kv[KEYPOINT_INDEX[part.distal]])
+            omega = log_so3(bq.T[i, :3, :3] @ bm.T[i, :3, :3].T) / (2.0 * _OMEGA_H)
+            out.append(self._state(i, bp.T[i], v_o, omega, bool(bp.ok[i])))
+        return out
+
+    # ---- what the controller sees ---------------------------------------------------
+    def states(self, t: float) -> list[SourceState]:
+        """States of the eight boxes at ``t`` [s] as the controller sees them (cached per t)."""
+        t = as_float(t, "t")
+        if self._cache_t == t:
+            return self._cache_states
+        if self.tracker is None:
+            states = self.true_states(t)
+        else:
+            states = self._tracked_states(t)
+        self._cache_t, self._cache_states = t, states
+        return states
+
+    def _boxes_of_frame(self, k: int) -> BoxPoses:
+        if k not in self._frame_boxes:
+            if len(self._frame_boxes) > 64:
+                self._frame_boxes.clear()
+            self._frame_boxes[k] = self.body.box_poses(self.tracker.frame(k).keypoints)
+        return self._frame_boxes[k]
+
+    def _tracked_states(self, t: float) -> list[SourceState]:
+        rd = self.tracker.read(t)
+        zero = np.zeros(3)
+        if rd.latest is None:
+            return [
+                self._state(i, self._initial.T[i], zero, zero, False) for i in range(len(PARTS))
+            ]
+        cur = self._boxes_of_frame(rd.latest.index)
+        prev = self._boxes_of_frame(rd.previous.index) if rd.previous is not None else None
+        out = []
+        for i in range(len(PARTS)):
+            v_o, omega = zero, zero
+            if prev is not None and cur.ok[i] and prev.ok[i]:
+                dt = rd.latest.t_capture - rd.previous.t_capture
+                v_o = (cur.T[i, :3, 3] - prev.T[i, :3, 3]) / dt
+                omega = log_so3(cur.T[i, :3, :3] @ prev.T[i, :3, :3].T) / dt
+            out.append(self._state(i, cur.T[i], v_o, omega, bool(rd.valid and cur.ok[i])))
+        return out
+
+    def _state(self, i: int, T: np.ndarray, v_o: Any, omega: Any, valid: bool) -> SourceState:
+        return SourceState(
+            self.part_names[i], "human", self.fields[i], readonly(np.array(T)),
+            readonly(np.array(v_o, dtype=float)), readonly(np.array(omega, dtype=float)),
+            self.kinetic, valid,
+        )  # fmt: skip
+
+    # ---- YAML -----------------------------------------------------------------------
+    @classmethod
+    def from_config(
+        cls,
+        cfg: Mapping[str, Any],
+        path: str,
+        gamma: float,
+        weighting: str = "triangle",
+        kinetic: bool = False,
+        base_dir: str | Path | None = None,
+    ) -> HumanSource:
+        """From a YAML mapping::
+
+            type: human                # optional here
+            name: human                # source names become "<name>.<part>"
+            body: {stature_m: 1.75, sizes: {forearm_right: [0.08, 0.08, 0.26]}}
+            placement: {position: [1.2, 0, 0], rpy: [0, 0, 3.1416]}   # frame h in world
+            motion:                    # default {type: static}: neutral standing pose
+              type: script             # | static | csv
+              keypoints:               # positions in frame h [m], times [s]
+                hand_right: [{t: 2.0, position: [0.5, -0.2, 1.2]}, {t: 4.0, position: ...}]
+              translation: [{t: 3.0, offset: [-0.3, 0, 0]}]   # world frame [m]
+              accel_fraction: 0.25
+              # csv: {type: csv, file: walk.csv, rate_hz: 30}  (keypoints in frame h)
+            tracker: {rate_hz: 30, latency_s: 0.05, noise_std_m: 0.01, seed: 1,
+                      tracking_timeout_s: 0.1, faults: [...]}   # null: ideal tracking
+            kinetic: false             # default: the ``kinetic`` argument
+
+        Errors name the key path (``path.motion.keypoints.hand_rigth: unknown keypoint ...``).
+        """
+        check_keys(cfg, path, HUMAN_KEYS)
+        if cfg.get("type", "human") != "human":
+            raise ConfigError(join(path, "type"), f"must be 'human' here, got {cfg['type']!r}")
+        body = HumanBody.from_config(cfg.get("body"), join(path, "body"))
+        T_wh = pose_from_config(cfg.get("placement", {}), join(path, "placement"))
+        motion = _human_motion(cfg.get("motion", {"type": "static"}), join(path, "motion"),
+                               body, T_wh, base_dir)  # fmt: skip
+        tracker: TrackerSettings | None = TrackerSettings()
+        if "tracker" in cfg:
+            tcfg, tpath = cfg["tracker"], join(path, "tracker")
+            tracker = None if tcfg is None else TrackerSettings.from_config(tcfg, tpath)
+        try:
+            return cls(motion, gamma, body, cfg.get("name", "human"), weighting,
+                       cfg.get("kinetic", kinetic), tracker)  # fmt: skip
+        except ConfigError as exc:
+            raise rewrap(exc, path) from None
+
+
+def _human_motion(
+    cfg: Any, path: str, body: HumanBody, T_wh: np.ndarray, base_dir: str | Path | None
+) -> KeypointMotion:
+    if not isinstance(cfg, Mapping):
+        raise ConfigError(path, f"must be a mapping with a 'type' key, got {cfg!r}")
+    kind = as_str(cfg.get("type"), join(path, "type"), HUMAN_MOTION_KEYS)
+    check_keys(cfg, path, ("type", *HUMAN_MOTION_KEYS[kind]))
+    R, p = T_wh[:3, :3], T_wh[:3, 3]
+    if kind == "static":
+        return KeypointScript(body.neutral_keypoints(T_wh))
+    if kind == "csv":
+        if "file" not in cfg:
+            raise ConfigError(join(path, "file"), "required key is missing")
+        file = Path(as_str(cfg["file"], join(path, "file")))
+        if not file.is_absolute() and base_dir is not None:
+            file = Path(base_dir) / file
+        rate = as_float(cfg.get("rate_hz", 30.0), join(path, "rate_hz"), positive=True)
+        return KeypointRecording.from_csv(file, rate, T_wh, where=join(path, "file"))
+    waypoints: dict[str, list[tuple[float, np.ndarray]]] = {}
+    kps = cfg.get("keypoints", {})
+    if not isinstance(kps, Mapping):
+        raise ConfigError(join(path, "keypoints"), f"must map keypoint -> waypoints, got {kps!r}")
+    for name, seq in kps.items():
+        waypoints[name] = [
+            (t, R @ pos + p)
+            for t, pos in _timed(seq, join(join(path, "keypoints"), str(name)), "position")
+        ]
+    translation = None
+    if "translation" in cfg:
+        translation = _timed(cfg["translation"], join(path, "translation"), "offset")
+    try:
+        return KeypointScript(
+            body.neutral_keypoints(T_wh), waypoints, translation, cfg.get("accel_fraction", 0.25)
+        )
+    except ConfigError as exc:
+        raise rewrap(exc, path, {"waypoints": "keypoints"}) from None
+
+
+def _timed(seq: Any, where: str, key: str) -> list[tuple[float, np.ndarray]]:
+    """``[{t: s, <key>: [x, y, z]}, ...]`` -> list of ``(t, (3,))``."""
+    if not isinstance(seq, Sequence) or isinstance(seq, str) or not seq:
+        raise ConfigError(where, f"must be a non-empty list of {{t, {key}}} mappings, got {seq!r}")
+    out = []
+    for i, item in enumerate(seq):
+        w = join(where, i)
+        check_keys(item, w, ("t", key), required=("t", key))
+        out.append((as_float(item["t"], join(w, "t")), as_vec3(item[key], join(w, key))))
+    return out
+
+
+class HumanPartSource:
+    """One box of a :class:`HumanSource` as a :class:`~kssf_qp.world.source.Source`."""
+
+    def __init__(self, human: HumanSource, index: int):
+        self.human = human
+        self.index = index
+        self.part = PART_NAMES[index]
+        self.name = human.part_names[index]
+        self.kind = "human"
+        self._geometry = BoxGeometry("box", human.body.size(self.part))
+
+    def state(self, t: float) -> SourceState:
+        """This box's state as the controller sees it (tracked)."""
+        return self.human.states(t)[self.index]
+
+    def true_pose(self, t: float) -> np.ndarray:
+        """Ground-truth world pose ``T_wl`` (4,4) at ``t`` [s]."""
+        return self.human.true_boxes(t)[self.index].T_wl
+
+    def geometry(self) -> BoxGeometry:
+        """``("box", size)`` of this part."""
+        return self._geometry

@@ -1,0 +1,251 @@
+"""Ground-truth motions of the skeleton keypoints: scripted waypoints or a recorded CSV.
+
+A keypoint motion gives, at time t [s], the true keypoints ``positions(t)`` (K,3) [m] and
+their velocities ``velocities(t)`` (K,3) [m/s] in the world frame, rows in
+:data:`~kssf_qp.world.human.skeleton.KEYPOINT_NAMES` order. What a controller sees is
+what :class:`~kssf_qp.world.human.tracker.Tracker` makes of it.
+
+* :class:`KeypointScript`: each scripted keypoint moves through ``(t, position)``
+  waypoints, every segment rest-to-rest with the same trapezoidal profile as the rigid
+  motions (:func:`~kssf_qp.world.trapezoid.waypoint_phase`); a whole-body translation
+  (waypoints of an offset added to every keypoint) moves the person as a whole. Keypoints
+  move independently: bone lengths are not enforced between waypoints.
+* :class:`KeypointRecording`: keypoints sampled at a tracker rate (30 Hz by default),
+  e.g. read from a CSV, linearly interpolated in time to any control rate.
+
+CSV format (:meth:`KeypointRecording.to_csv` / :meth:`~KeypointRecording.from_csv`): a
+header row ``t,head_x,head_y,head_z,neck_x,...,hand_right_z`` (keypoint columns in any
+order, all 11 keypoints required; ``t`` [s] optional -- without it row i is at
+``i / rate_hz``), one row per sample, values in m. The recording is the ground truth, so
+every value must be finite; simulate tracker dropouts with tracker faults instead.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from kssf_qp.errors import ConfigError
+from kssf_qp.world._checks import as_array, as_float, as_pose, as_vec3, join, readonly
+from kssf_qp.world.human.skeleton import KEYPOINT_NAMES, N_KEYPOINTS, keypoint_index
+from kssf_qp.world.trapezoid import check_times, waypoint_phase
+
+
+@runtime_checkable
+class KeypointMotion(Protocol):
+    """True keypoint positions (K,3) [m] and velocities (K,3) [m/s] at time t [s]."""
+
+    def positions(self, t: float) -> np.ndarray: ...
+
+    def velocities(self, t: float) -> np.ndarray: ...
+
+
+class PointWaypoints:
+    """A point through ``points`` (M,3) [m] at ``times`` (M,) [s], trapezoid per segment.
+
+    ``p(t) = p_i + s (p_{i+1} - p_i)`` with ``s`` from
+    :func:`~kssf_qp.world.trapezoid.waypoint_phase`; holds the first point before
+    ``times[0]`` and the last after ``times[-1]``.
+    """
+
+    def __init__(self, times: Any, points: Any, accel_fraction: float = 0.25, where: str = ""):
+        self.times = readonly(check_times(times, join(where, "times")))
+        self.points = readonly(as_array(points, (len(self.times), 3), join(where, "points")))
+        self.accel_fraction = as_float(accel_fraction, "accel_fraction", positive=True)
+        if self.accel_fraction > 0.5:
+            raise ConfigError("accel_fraction", f"must be in (0, 0.5], got {self.accel_fraction}")
+
+    def position(self, t: float) -> np.ndarray:
+        """Position (3,) [m] at ``t`` [s]."""
+        ph = waypoint_phase(self.times, t, self.accel_fraction)
+        if len(self.times) == 1:
+            return self.points[0].copy()
+        p0, p1 = self.points[ph.index], self.points[ph.index + 1]
+        return p0 + ph.s * (p1 - p0)
+
+    def velocity(self, t: float) -> np.ndarray:
+        """Velocity (3,) [m/s] at ``t`` [s] (exact derivative of :meth:`position`)."""
+        ph = waypoint_phase(self.times, t, self.accel_fraction)
+        if len(self.times) == 1:
+            return np.zeros(3)
+        return ph.s_dot * (self.points[ph.index + 1] - self.points[ph.index])
+
+
+def _pairs(seq: Any, where: str) -> tuple[list[float], list[Any]]:
+    if not isinstance(seq, Sequence) or isinstance(seq, str) or len(seq) == 0:
+        raise ConfigError(where, f"must be a non-empty list of (t [s], [x, y, z] m), got {seq!r}")
+    times, pts = [], []
+    for i, item in enumerate(seq):
+        if not isinstance(item, Sequence) or len(item) != 2:
+            raise ConfigError(join(where, i), f"must be a pair (t, [x, y, z]), got {item!r}")
+        times.append(as_float(item[0], join(where, i)))
+        pts.append(as_vec3(item[1], join(where, i)))
+    return times, pts
+
+
+class KeypointScript:
+    """Scripted keypoints (module docstring).
+
+    ``initial`` (K,3) [m]: world keypoints at rest, e.g. ``HumanBody.neutral_keypoints(T)``.
+    ``waypoints``: keypoint name -> list of ``(t [s], position (3,) [m, world])``; a
+    keypoint rests at its initial position until it starts towards its first waypoint at
+    t = 0 (if the first time is > 0; start later by repeating the initial position at the
+    start time). ``translation``: list of ``(t, offset (3,) [m])`` added to every keypoint,
+    starting from a zero offset at t = 0 in the same way. ``accel_fraction`` (0, 0.5]: the
+    share of each segment spent accelerating (and again decelerating).
+    """
+
+    def __init__(
+        self,
+        initial: Any,
+        waypoints: Mapping[str, Sequence[Any]] | None = None,
+        translation: Sequence[Any] | None = None,
+        accel_fraction: float = 0.25,
+    ):
+        self.initial = readonly(as_array(initial, (N_KEYPOINTS, 3), "initial"))
+        self._paths: dict[int, PointWaypoints] = {}
+        for name, seq in (waypoints or {}).items():
+            k = keypoint_index(name, join("waypoints", str(name)))
+            times, pts = _pairs(seq, join("waypoints", name))
+            if times[0] > 0.0:
+                times, pts = [0.0, *times], [self.initial[k], *pts]
+            self._paths[k] = PointWaypoints(times, pts, accel_fraction, join("waypoints", name))
+        self._translation: PointWaypoints | None = None
+        if translation is not None:
+            times, pts = _pairs(translation, "translation")
+            if times[0] > 0.0:
+                times, pts = [0.0, *times], [np.zeros(3), *pts]
+            self._translation = PointWaypoints(times, pts, accel_fraction, "translation")
+
+    def positions(self, t: float) -> np.ndarray:
+        """True keypoints (K,3) [m] at ``t`` [s]."""
+        kp = self.initial.copy()
+        for k, path in self._paths.items():
+            kp[k] = path.position(t)
+        if self._translation is not None:
+            kp += self._translation.position(t)
+        return kp
+
+    def velocities(self, t: float) -> np.ndarray:
+        """True keypoint velocities (K,3) [m/s] at ``t`` [s]."""
+        v = np.zeros((N_KEYPOINTS, 3))
+        for k, path in self._paths.items():
+            v[k] = path.velocity(t)
+        if self._translation is not None:
+            v += self._translation.velocity(t)
+        return v
+
+
+class KeypointRecording:
+    """Keypoints sampled at ``times`` (M,) [s], ``keypoints`` (M,K,3) [m], world frame.
+
+    ``positions(t)`` interpolates linearly between samples and holds the first/last
+    sample outside ``[times[0], times[-1]]``; ``velocities(t)`` is the slope of the
+    segment containing t (right-continuous at samples, 0 outside).
+    """
+
+    def __init__(self, times: Any, keypoints: Any):
+        self.times = readonly(check_times(times, "times"))
+        if len(self.times) < 2:
+            raise ConfigError("times", "a recording needs at least 2 samples")
+        shape = (len(self.times), N_KEYPOINTS, 3)
+        self.keypoints = readonly(as_array(keypoints, shape, "keypoints"))
+
+    def _segment(self, t: float) -> tuple[int, float]:
+        i = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2))
+        h = self.times[i + 1] - self.times[i]
+        return i, float(np.clip((t - self.times[i]) / h, 0.0, 1.0))
+
+    def positions(self, t: float) -> np.ndarray:
+        """Interpolated keypoints (K,3) [m] at ``t`` [s]."""
+        i, a = self._segment(t)
+        return (1.0 - a) * self.keypoints[i] + a * self.keypoints[i + 1]
+
+    def velocities(self, t: float) -> np.ndarray:
+        """Slope (K,3) [m/s] of the interpolation at ``t`` [s]."""
+        if t < self.times[0] or t >= self.times[-1]:
+            return np.zeros((N_KEYPOINTS, 3))
+        i, _ = self._segment(t)
+        return (self.keypoints[i + 1] - self.keypoints[i]) / (self.times[i + 1] - self.times[i])
+
+    @classmethod
+    def record(
+        cls, motion: KeypointMotion, duration_s: float, rate_hz: float = 30.0
+    ) -> KeypointRecording:
+        """Sample ``motion`` at ``rate_hz`` [Hz] on ``[0, duration_s]`` (samples at i / rate)."""
+        rate = as_float(rate_hz, "rate_hz", positive=True)
+        dur = as_float(duration_s, "duration_s", positive=True)
+        times = np.arange(int(np.floor(dur * rate + 1e-9)) + 1) / rate
+        return cls(times, np.stack([motion.positions(float(t)) for t in times]))
+
+    def to_csv(self, path: str | Path) -> None:
+        """Write the CSV format of the module docstring (with the ``t`` column)."""
+        header = ["t"] + [f"{n}_{c}" for n in KEYPOINT_NAMES for c in "xyz"]
+        with open(path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(header)
+            for t, kp in zip(self.times, self.keypoints, strict=True):
+                w.writerow([repr(float(t))] + [repr(float(x)) for x in kp.reshape(-1)])
+
+    @classmethod
+    def from_csv(
+        cls, path: str | Path, rate_hz: float = 30.0, T_wh: Any = None, where: str = "file"
+    ) -> KeypointRecording:
+        """Read the CSV format of the module docstring; ``rate_hz`` [Hz] gives the times
+        when there is no ``t`` column; ``T_wh`` (4,4) maps the file's frame to the world
+        (default identity). Errors are ConfigError naming ``where`` and the row/column."""
+        rate = as_float(rate_hz, "rate_hz", positive=True)
+        T = np.eye(4) if T_wh is None else as_pose(T_wh, "T_wh")
+        p = Path(path)
+        if not p.is_file():
+            raise ConfigError(where, f"no such keypoint CSV file: {p}")
+        with open(p, newline="") as fh:
+            rows = list(csv.reader(fh))
+        if len(rows) < 3:
+            raise ConfigError(where, f"{p}: needs a header row and at least 2 sample rows")
+        header = [h.strip() for h in rows[0]]
+        expected = {f"{n}_{c}" for n in KEYPOINT_NAMES for c in "xyz"}
+        unknown = [h for h in header if h not in expected and h != "t"]
+        if unknown:
+            raise ConfigError(
+                where,
+                f"{p}: unknown column(s) {', '.join(unknown)}; columns are 't' and "
+                f"<keypoint>_x|y|z with keypoints {', '.join(KEYPOINT_NAMES)}",
+            )
+        missing = sorted(expected - set(header))
+        if missing:
+            raise ConfigError(where, f"{p}: missing column(s) {', '.join(missing)}")
+        col = {h: j for j, h in enumerate(header)}
+        data = np.empty((len(rows) - 1, len(header)))
+        for r, row in enumerate(rows[1:]):
+            if len(row) != len(header):
+                raise ConfigError(
+                    where, f"{p}: row {r + 2} has {len(row)} values, expected {len(header)}"
+                )
+            for j, cell in enumerate(row):
+                try:
+                    data[r, j] = float(cell)
+                except ValueError:
+                    raise ConfigError(
+                        where, f"{p}: row {r + 2}, column {header[j]}: not a number: {cell!r}"
+                    ) from None
+                if not np.isfinite(data[r, j]):
+                    raise ConfigError(
+                        where,
+                        f"{p}: row {r + 2}, column {header[j]}: non-finite value {cell!r}; the "
+                        "recording is ground truth (simulate dropouts with tracker faults)",
+                    )
+        times = data[:, col["t"]] if "t" in col else np.arange(len(data)) / rate
+        kp = np.empty((len(data), N_KEYPOINTS, 3))
+        for k, n in enumerate(KEYPOINT_NAMES):
+            for c, axis in enumerate("xyz"):
+                kp[:, k, c] = data[:, col[f"{n}_{axis}"]]
+        kp = kp @ T[:3, :3].T + T[:3, 3]
+        try:
+            return cls(times, kp)
+        except ConfigError as exc:
+            raise ConfigError(where, f"{p}: {exc}") from None

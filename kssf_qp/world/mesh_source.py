@@ -1,0 +1,117 @@
+"""A danger source of any shape: the safety field of a triangle-mesh file, with a motion.
+
+The field is ``SafetyField.from_file(file, gamma, scale, weighting)`` (eqs. 6-8 over the
+mesh's triangles), built once; the mesh is expressed in the body frame l whose pose and
+twist come from a :class:`~kssf_qp.world.motion.Motion`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from kssf_qp.errors import ConfigError
+from kssf_qp.world._checks import (
+    SOURCE_KINDS,
+    WEIGHTINGS,
+    as_bool,
+    as_float,
+    as_str,
+    check_keys,
+    join,
+    rewrap,
+)
+from kssf_qp.world.motion import Motion, Static, motion_from_config
+from kssf_qp.world.source import MeshGeometry, SourceState
+
+#: Keys of a mesh source's YAML mapping.
+MESH_KEYS = ("type", "name", "kind", "file", "scale", "motion", "kinetic")
+
+
+class MeshSource:
+    """Mesh source ``name`` of ``kind`` with a prebuilt ``field`` (a ``SafetyField``)."""
+
+    def __init__(self, name: str, kind: str, field: Any, motion: Motion, kinetic: bool = True):
+        self.name = as_str(name, "name")
+        self.kind = as_str(kind, "kind", SOURCE_KINDS)
+        for attr in ("vertices", "faces", "value"):
+            if not hasattr(field, attr):
+                raise ConfigError("field", f"must be a kssf_qp.field.SafetyField, got {field!r}")
+        if not isinstance(motion, Motion):
+            raise ConfigError("motion", f"must be a Motion with sample(t), got {motion!r}")
+        self.field = field
+        self.motion = motion
+        self.kinetic = as_bool(kinetic, "kinetic")
+        self._geometry = MeshGeometry("mesh", field.vertices, field.faces)
+
+    @classmethod
+    def from_file(
+        cls,
+        name: str,
+        file: str | Path,
+        gamma: float,
+        motion: Motion,
+        kind: str = "obstacle",
+        scale: float = 1.0,
+        weighting: str = "triangle",
+        kinetic: bool = True,
+    ) -> MeshSource:
+        """Build the field from a mesh file (any format trimesh reads) scaled by ``scale``
+        (file units -> m). Raises ``MeshFileError``/``MeshError`` from the field layer."""
+        from kssf_qp.field import SafetyField
+
+        gamma = as_float(gamma, "gamma", positive=True)
+        scale = as_float(scale, "scale", positive=True)
+        weighting = as_str(weighting, "weighting", WEIGHTINGS)
+        field = SafetyField.from_file(str(file), gamma, scale=scale, weighting=weighting)
+        return cls(name, kind, field, motion, kinetic)
+
+    def state(self, t: float) -> SourceState:
+        """Pose, twist and field at ``t`` [s] (always valid: the motion is known exactly)."""
+        s = self.motion.sample(as_float(t, "t"))
+        return SourceState(self.name, self.kind, self.field, s.T_wl, s.v_o, s.omega, self.kinetic)
+
+    def true_pose(self, t: float) -> np.ndarray:
+        """The true world pose ``T_wl`` (4,4) at ``t`` [s]."""
+        return self.motion.sample(as_float(t, "t")).T_wl
+
+    def geometry(self) -> MeshGeometry:
+        """``("mesh", vertices (V,3) m, faces (F,3))``: the mesh kept by the field."""
+        return self._geometry
+
+    @classmethod
+    def from_config(
+        cls,
+        cfg: Mapping[str, Any],
+        path: str,
+        gamma: float,
+        weighting: str = "triangle",
+        kinetic: bool = True,
+        base_dir: str | Path | None = None,
+    ) -> MeshSource:
+        """From ``{type: mesh, name, kind: obstacle, file: PATH, scale: 1.0, motion: MOTION,
+        kinetic: bool}``; a relative ``file`` is resolved against ``base_dir`` (the task
+        file's folder). Errors name ``path.<key>``; a missing file names ``path.file``."""
+        check_keys(cfg, path, MESH_KEYS, required=("name", "file"))
+        if cfg.get("type", "mesh") != "mesh":
+            raise ConfigError(join(path, "type"), f"must be 'mesh' here, got {cfg['type']!r}")
+        file = Path(as_str(cfg["file"], join(path, "file")))
+        if not file.is_absolute() and base_dir is not None:
+            file = Path(base_dir) / file
+        if not file.is_file():
+            raise ConfigError(join(path, "file"), f"no such mesh file: {file}")
+        motion = (
+            motion_from_config(cfg["motion"], join(path, "motion"))
+            if "motion" in cfg
+            else Static(np.eye(4))
+        )
+        try:
+            return cls.from_file(
+                cfg["name"], file, gamma, motion, cfg.get("kind", "obstacle"),
+                cfg.get("scale", 1.0), weighting, cfg.get("kinetic", kinetic),
+            )  # fmt: skip
+        except ConfigError as exc:
+            raise rewrap(exc, path) from None
