@@ -1,0 +1,103 @@
+"""The keyframe player of an offline recording (JavaScript, inlined into the HTML).
+
+It runs after meshcat's viewer (``MeshCat.Viewer``) is created and expects two globals:
+
+* ``KSSF_SCENE``: base64 strings, each one msgpack meshcat command (set_object, ...),
+  replayed through ``viewer.handle_command_bytearray`` -- exactly what a live view gets.
+* ``KSSF_DATA``: ``{fps, times (F,), paths (N,), arms (A,), tints [{path, arm, base, mix}],
+  mats: base64 float32 (F,N,16) column-major world matrices, mrgb: base64 float32
+  (F,A,3) m colours, m: base64 float32 (F,A)}``.
+
+It exposes ``window.kssfPlayer``: ``ready``, ``nFrames``, ``duration``, ``seek(t)`` (shows
+the frame whose time is nearest to t [s] and returns that frame's time), ``frame(k)``,
+``play()``, ``pause()``, ``error``. A frame is one sample of the run (no interpolation).
+"""
+
+PLAYER_JS = r"""
+(function () {
+  "use strict";
+  function b64bytes(s) {
+    const bin = atob(s);
+    const out = new Uint8Array(bin.length);
+    for (let i = 0; i < bin.length; i++) out[i] = bin.charCodeAt(i);
+    return out;
+  }
+  function f32(s) { const b = b64bytes(s); return new Float32Array(b.buffer, 0, b.length / 4); }
+  const player = { ready: false, error: null, nFrames: 0, duration: 0, current: -1,
+                   playing: false };
+  window.kssfPlayer = player;
+  try {
+    for (const cmd of KSSF_SCENE) viewer.handle_command_bytearray(b64bytes(cmd));
+    const D = KSSF_DATA;
+    const F = D.times.length, N = D.paths.length, A = D.arms.length;
+    const mats = f32(D.mats), mrgb = f32(D.mrgb), mval = f32(D.m);
+    const split = p => p.split("/").filter(x => x.length);
+    const nodes = D.paths.map(p => viewer.scene_tree.find(split(p)));
+    const tints = D.tints.map(t => ({
+      t: t, node: viewer.scene_tree.find(split(t.path).concat(["<object>"])) }));
+    player.nFrames = F;
+    player.duration = D.times[F - 1] - D.times[0];
+    const bar = document.getElementById("kssf-bar");
+    const btn = document.getElementById("kssf-play");
+    const slider = document.getElementById("kssf-slider");
+    const label = document.getElementById("kssf-time");
+    const mlabel = document.getElementById("kssf-m");
+    slider.max = String(F - 1);
+    player.frame = function (k) {
+      k = Math.max(0, Math.min(F - 1, Math.round(k)));
+      for (let i = 0; i < N; i++) {
+        const off = (k * N + i) * 16;
+        nodes[i].set_transform(Array.prototype.slice.call(mats, off, off + 16));
+      }
+      for (const x of tints) {
+        const obj = x.node.object;
+        if (!obj || !obj.material || !obj.material.color) continue;
+        const a = x.t.arm, c = (k * A + a) * 3, w = x.t.mix;
+        obj.material.color.setRGB((1 - w) * x.t.base[0] + w * mrgb[c],
+                                  (1 - w) * x.t.base[1] + w * mrgb[c + 1],
+                                  (1 - w) * x.t.base[2] + w * mrgb[c + 2]);
+      }
+      player.current = k;
+      slider.value = String(k);
+      label.textContent = "t = " + D.times[k].toFixed(3) + " s";
+      const parts = [];
+      for (let a = 0; a < A; a++) parts.push(D.arms[a] + ": m = " + mval[k * A + a].toFixed(2));
+      mlabel.textContent = parts.join("   ");
+      viewer.set_dirty();
+      return D.times[k];
+    };
+    player.seek = function (t) {
+      let lo = 0, hi = F - 1;
+      while (hi - lo > 1) {
+        const mid = (lo + hi) >> 1;
+        if (D.times[mid] <= t) lo = mid; else hi = mid;
+      }
+      const k = (Math.abs(D.times[hi] - t) < Math.abs(t - D.times[lo])) ? hi : lo;
+      return player.frame(k);
+    };
+    let t0 = 0, k0 = 0;
+    function tick(now) {
+      if (!player.playing) return;
+      const k = k0 + Math.floor((now - t0) / 1000 * D.fps);
+      if (k >= F) { player.frame(F - 1); player.pause(); return; }
+      if (k !== player.current) player.frame(k);
+      requestAnimationFrame(tick);
+    }
+    player.play = function () {
+      if (player.current >= F - 1) player.frame(0);
+      player.playing = true; btn.textContent = "pause";
+      t0 = performance.now(); k0 = player.current;
+      requestAnimationFrame(tick);
+    };
+    player.pause = function () { player.playing = false; btn.textContent = "play"; };
+    btn.onclick = () => (player.playing ? player.pause() : player.play());
+    slider.oninput = () => { player.pause(); player.frame(Number(slider.value)); };
+    bar.style.display = "flex";
+    player.frame(0);
+    player.ready = true;
+  } catch (e) {
+    player.error = String(e && e.stack ? e.stack : e);
+    console.error("kssf player:", e);
+  }
+})();
+"""

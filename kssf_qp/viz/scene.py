@@ -1,0 +1,298 @@
+"""The viewer's scene: which nodes exist, what they look like, where they are at a frame.
+
+Shared by the live view (``kssf_qp.viz.live``) and the offline recording
+(``kssf_qp.viz.recording``) so both show the same content:
+
+* ``kssf/robot/<geometry>``: every visual geometry of the robot, placed at Pinocchio's
+  ``oMg`` (world placement of the geometry frame);
+* ``kssf/sources/<name>``: every obstacle / human source at its ``T_wl`` (``self`` sources
+  are robot links, already drawn, and are skipped);
+* ``kssf/cp/<name>``: a sphere at each control point, coloured by its arm's m;
+* ``kssf/arrows/<name>``: the evasive displacement dp0 (eq. 11) at each control point;
+* ``kssf/m/<arm>``: a sphere at each arm's end effector coloured by m (red 0, green 1).
+
+Node paths are meshcat paths (``/meshcat/...``); each node's object sits at
+``<path>/<object>`` and its transform (4,4, world, SI) on the node itself.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import meshcat.geometry as mg
+import numpy as np
+import pinocchio as pin
+from meshcat.commands import SetObject, SetProperty, SetTransform
+from meshcat.path import Path as McPath
+
+from kssf_qp.errors import ConfigError
+from kssf_qp.viz.arrows import arrow_transforms, unit_arrow_mesh
+from kssf_qp.viz.colors import SOURCE_OPACITY, SOURCE_RGB, m_to_rgb, rgb_to_hex
+from kssf_qp.viz.robot_meshes import VisualMesh, visual_meshes
+from kssf_qp.viz.run_data import ArmMeta, ControlPointMeta, SourceMeta
+
+ROOT = "kssf"
+CP_RADIUS_M = 0.02
+M_INDICATOR_RADIUS_M = 0.04
+
+
+def _safe(name: str) -> str:
+    return str(name).replace("/", "_").replace(" ", "_") or "_"
+
+
+def mc_path(path: str) -> McPath:
+    """meshcat Path object for ``'kssf/robot/x'`` -> ``/meshcat/kssf/robot/x``."""
+    return McPath(("meshcat", *path.split("/")))
+
+
+@dataclass(frozen=True)
+class NodeColor:
+    """A node whose material colour follows m: ``arm`` index, ``base`` RGB and ``mix``.
+
+    Displayed colour = (1 - mix) base + mix m_to_rgb(m[arm]).
+    """
+
+    path: str
+    arm: int
+    base: tuple[float, float, float]
+    mix: float
+
+
+class SceneLayout:
+    """Nodes of one robot + sources + control points scene, and their state per frame.
+
+    ``pin_model``/``visual_model``: the (reduced) Pinocchio model whose q the run holds and
+    its visual GeometryModel. ``arrow_ref``: |dp0| drawn at full length
+    ``arrow_max_len_m`` [m] (None: the caller sets it later, e.g. from the run).
+    ``tint_robot``: blend the links of each arm with its m colour (recordings).
+    """
+
+    def __init__(
+        self,
+        pin_model,
+        visual_model,
+        sources: Sequence[SourceMeta] = (),
+        control_points: Sequence[ControlPointMeta] = (),
+        arms: Sequence[ArmMeta] = (),
+        *,
+        arrow_max_len_m: float = 0.3,
+        arrow_ref: float | None = None,
+        max_triangles: int | None = None,
+        tint_robot: bool = True,
+    ):
+        if not (np.isfinite(arrow_max_len_m) and arrow_max_len_m > 0):
+            raise ConfigError("arrow_max_len_m", f"must be > 0 [m], got {arrow_max_len_m}")
+        self.model = pin_model
+        self.data = pin_model.createData()
+        self.visual_model = visual_model
+        self.visual_data = pin.GeometryData(visual_model)
+        self.meshes: list[VisualMesh] = visual_meshes(visual_model, max_triangles)
+        self.sources = list(sources)
+        self.control_points = list(control_points)
+        self.arms = list(arms)
+        self.arrow_max_len_m = float(arrow_max_len_m)
+        self.arrow_ref = arrow_ref
+        self.tint_robot = tint_robot
+        self._ee_frames = []
+        for a in self.arms:
+            fid = pin_model.getFrameId(a.ee_frame) if a.ee_frame else pin_model.nframes
+            self._ee_frames.append(fid if fid < pin_model.nframes else None)
+
+        self.robot_paths = [f"{ROOT}/robot/{_safe(m.name)}" for m in self.meshes]
+        self.source_index = [i for i, s in enumerate(self.sources) if s.kind != "self"]
+        self.source_paths = [
+            f"{ROOT}/sources/{_safe(self.sources[i].name)}" for i in self.source_index
+        ]
+        self.cp_paths = [f"{ROOT}/cp/{_safe(c.name)}" for c in self.control_points]
+        self.arrow_paths = [f"{ROOT}/arrows/{_safe(c.name)}" for c in self.control_points]
+        self.m_paths = [
+            f"{ROOT}/m/{_safe(a.name)}"
+            for a, f in zip(self.arms, self._ee_frames, strict=True)
+            if f is not None
+        ]
+        self._m_arms = [i for i, f in enumerate(self._ee_frames) if f is not None]
+        #: every node whose transform changes per frame, in the order of ``transforms``
+        self.node_paths = (
+            self.robot_paths + self.source_paths + self.cp_paths + self.arrow_paths + self.m_paths
+        )
+        if len(set(self.node_paths)) != len(self.node_paths):
+            dup = sorted({p for p in self.node_paths if self.node_paths.count(p) > 1})
+            raise ConfigError("scene", f"node names must be unique, duplicated: {dup}")
+        self.colors = self._node_colors()
+
+    # ---- static content -------------------------------------------------------------
+    def _arm_of_joint(self) -> dict[int, int]:
+        """Pinocchio joint id -> arm index, from the arms' q indices (joint_idx)."""
+        out: dict[int, int] = {}
+        for ai, arm in enumerate(self.arms):
+            roots = set()
+            for qi in arm.joint_idx:
+                for jid in range(1, self.model.njoints):
+                    j = self.model.joints[jid]
+                    if j.idx_q <= qi < j.idx_q + j.nq:
+                        roots.add(jid)
+            for jid in range(1, self.model.njoints):
+                k = jid
+                while k > 0:
+                    if k in roots:
+                        out[jid] = ai
+                        break
+                    k = self.model.parents[k]
+        return out
+
+    def _node_colors(self) -> list[NodeColor]:
+        cols = []
+        arm_of = self._arm_of_joint() if self.tint_robot else {}
+        for mesh, path in zip(self.meshes, self.robot_paths, strict=True):
+            if mesh.parent_joint in arm_of:
+                cols.append(NodeColor(path, arm_of[mesh.parent_joint], tuple(mesh.rgba[:3]), 0.45))
+        for c, p, a in zip(self.control_points, self.cp_paths, self.arrow_paths, strict=True):
+            if c.arm_index >= 0:
+                cols.append(NodeColor(p, c.arm_index, (1.0, 1.0, 1.0), 1.0))
+                cols.append(NodeColor(a, c.arm_index, (1.0, 1.0, 1.0), 1.0))
+        for ai, p in zip(self._m_arms, self.m_paths, strict=True):
+            cols.append(NodeColor(p, ai, (1.0, 1.0, 1.0), 1.0))
+        return cols
+
+    def color_of(self, nc: NodeColor, m: np.ndarray) -> np.ndarray:
+        """(3,) displayed RGB of a tinted node for the arms' m (A,)."""
+        mm = m[nc.arm] if nc.arm < len(m) else np.nan
+        return (1.0 - nc.mix) * np.asarray(nc.base) + nc.mix * m_to_rgb(mm)
+
+    def robot_object(self, i: int) -> mg.Mesh:
+        mesh = self.meshes[i]
+        mat = mg.MeshPhongMaterial(
+            color=rgb_to_hex(mesh.rgba[:3]), opacity=float(mesh.rgba[3]), shininess=30
+        )
+        return mg.Mesh(mg.TriangularMeshGeometry(mesh.vertices, mesh.faces), mat)
+
+    def marker_object(self, path: str, rgb: np.ndarray) -> mg.Mesh:
+        """Object of a cp sphere, arrow or m indicator node in colour rgb (3,)."""
+        if path.startswith(f"{ROOT}/arrows/"):
+            v, f = unit_arrow_mesh()
+            geom = mg.TriangularMeshGeometry(v, f)
+        elif path.startswith(f"{ROOT}/m/"):
+            geom = mg.Sphere(M_INDICATOR_RADIUS_M)
+        else:
+            geom = mg.Sphere(CP_RADIUS_M)
+        opacity = 0.7 if path.startswith(f"{ROOT}/m/") else 1.0
+        return mg.Mesh(geom, mg.MeshPhongMaterial(color=rgb_to_hex(rgb), opacity=opacity))
+
+    def static_commands(self, m0: np.ndarray | None = None) -> list:
+        """meshcat commands creating every object (robot, sources, markers)."""
+        cmds: list = [
+            SetObject(self.robot_object(i), path=mc_path(p)) for i, p in enumerate(self.robot_paths)
+        ]
+        for si, path in zip(self.source_index, self.source_paths, strict=True):
+            src = self.sources[si]
+            rgb = SOURCE_RGB.get(src.kind, SOURCE_RGB["obstacle"])
+            mat = mg.MeshPhongMaterial(color=rgb_to_hex(rgb), opacity=SOURCE_OPACITY)
+            g = src.geometry
+            if g is None:
+                geom = mg.Sphere(0.03)
+            elif g.kind == "box":
+                geom = mg.Box(list(map(float, g.size)))
+            else:
+                geom = mg.TriangularMeshGeometry(g.vertices, g.faces)
+            cmds.append(SetObject(mg.Mesh(geom, mat), path=mc_path(path)))
+        m0 = np.ones(len(self.arms)) if m0 is None else np.asarray(m0, dtype=float)
+        tinted = {nc.path: nc for nc in self.colors}
+        for path in self.cp_paths + self.arrow_paths + self.m_paths:
+            nc = tinted.get(path)
+            rgb = self.color_of(nc, m0) if nc else np.array([0.9, 0.9, 0.9])
+            cmds.append(SetObject(self.marker_object(path, rgb), path=mc_path(path)))
+        return cmds
+
+    def camera_commands(self, q0: np.ndarray) -> list:
+        """Place the camera looking at the robot and the grid at its lowest point."""
+        T = self.transforms(np.asarray(q0, dtype=float))[: len(self.robot_paths)]
+        pts = [
+            (T[i, :3, :3] @ m.vertices.T.astype(float)).T + T[i, :3, 3]
+            for i, m in enumerate(self.meshes)
+        ]
+        allp = np.vstack(pts) if pts else np.zeros((1, 3))
+        lo, hi = allp.min(axis=0), allp.max(axis=0)
+        size = float(max(np.linalg.norm(hi - lo), 0.5))
+        centre = 0.5 * (lo + hi)
+        eye = centre + size * np.array([0.75, -0.6, 0.35])
+        grid = np.eye(4)
+        grid[2, 3] = lo[2]
+        # meshcat's camera lives in a y-up frame rotated by +90 deg about x: (x, y, z)_world
+        # -> (x, z, -y)_camera-rig
+        rel = eye - centre
+        target = np.eye(4)
+        target[:3, 3] = centre
+        return [
+            SetTransform(grid, McPath(("Grid",))),
+            SetTransform(target, McPath(("Cameras", "default"))),
+            SetProperty(
+                "position",
+                [float(rel[0]), float(rel[2]), float(-rel[1])],
+                McPath(("Cameras", "default", "rotated", "<object>")),
+            ),
+        ]
+
+    # ---- per-frame state ------------------------------------------------------------
+    def transforms(
+        self,
+        q: np.ndarray,
+        source_T: np.ndarray | None = None,
+        cp_pos: np.ndarray | None = None,
+        dp0: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """(N,4,4) world transforms of ``node_paths`` for one frame.
+
+        q (nq,); source_T (S,4,4); cp_pos, dp0 (P,3). Missing optional inputs leave the
+        corresponding nodes at the identity (arrows hidden).
+        """
+        q = np.asarray(q, dtype=float).reshape(-1)
+        if q.shape != (self.model.nq,) or not np.all(np.isfinite(q)):
+            raise ConfigError("q", f"must be {self.model.nq} finite numbers, got {q.shape}")
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateGeometryPlacements(self.model, self.data, self.visual_model, self.visual_data)
+        out = [self.visual_data.oMg[m.geometry_id].homogeneous for m in self.meshes]
+        S = len(self.sources)
+        if source_T is not None:
+            source_T = np.asarray(source_T, dtype=float)
+            if source_T.shape != (S, 4, 4):
+                raise ConfigError("source_T", f"must have shape ({S},4,4), got {source_T.shape}")
+            for si in self.source_index:
+                T = source_T[si]
+                out.append(T if np.all(np.isfinite(T)) else _hidden())
+        else:
+            out += [np.eye(4)] * len(self.source_index)
+        P = len(self.control_points)
+        cp = _points(cp_pos, P, "cp_pos")
+        for p in cp:
+            T = np.eye(4)
+            if np.all(np.isfinite(p)):
+                T[:3, 3] = p
+            else:
+                T = _hidden()
+            out.append(T)
+        d = _points(dp0, P, "dp0") if dp0 is not None else np.full((P, 3), np.nan)
+        ref = self.arrow_ref if self.arrow_ref is not None else np.nan
+        out += list(arrow_transforms(cp, d, ref, self.arrow_max_len_m))
+        for ai in self._m_arms:
+            fid = self._ee_frames[ai]
+            pin.updateFramePlacement(self.model, self.data, fid)
+            T = np.eye(4)
+            T[:3, 3] = self.data.oMf[fid].translation
+            out.append(T)
+        return np.asarray(out, dtype=float).reshape(-1, 4, 4)
+
+
+def _hidden() -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] *= 1e-5
+    return T
+
+
+def _points(x: np.ndarray | None, P: int, name: str) -> np.ndarray:
+    if x is None:
+        return np.full((P, 3), np.nan)
+    x = np.asarray(x, dtype=float)
+    if x.shape != (P, 3):
+        raise ConfigError(name, f"must have shape ({P},3), got {x.shape}")
+    return x
