@@ -18,12 +18,14 @@ its reason, the controller carries on with the next tick) when
 from __future__ import annotations
 
 import math
+import time
 from collections import Counter
 from dataclasses import replace
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from kssf_qp.controllers.base import ControlOutput
 from kssf_qp.controllers.config import FailSafeConfig
 
 #: at most this many (t, reason) entries are kept in :attr:`FailSafe.log`
@@ -88,3 +90,20 @@ class FailSafe:
         self.reasons[reason.split(" ")[0]] += 1
         if len(self.log) < MAX_LOG:
             self.log.append((float(t), reason))
+
+    def stop(self, t: float, reason: str, n: int, arms: list[str], t0: float,
+             m: dict[str, float] | None = None, sf: dict[str, float] | None = None,
+             dp0: np.ndarray | None = None) -> ControlOutput:
+        """Record a protective stop and return its output (``qdot = 0``).
+
+        ``t0``: ``time.perf_counter()`` at the start of the controller's step.
+        """
+        self.record_stop(t, reason)
+        return ControlOutput(
+            qdot=np.zeros(n),
+            m=m if m is not None else {a: 0.0 for a in arms},
+            sf=sf if sf is not None else {a: 0.0 for a in arms},
+            dp0=dp0, stopped=True, reason=reason,
+            protective_stops=self.protective_stops,
+            solve_time_s=time.perf_counter() - t0,
+        )

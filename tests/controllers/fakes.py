@@ -186,3 +186,59 @@ class SourceState:
     omega: np.ndarray
     kinetic: bool
     valid: bool = True
+
+
+class PointField:
+    """Independent stand-in for a SafetyField: the cumulative field of a point cloud.
+
+    ``CSF(r, v) = mean_s |d_s|^2 (gamma - d_s . v)`` with ``d_s = r_s - r`` (eqs. 1, 8 with
+    the points as the source), gradient ``mean_s [-2 d_s (gamma - d_s . v) + |d_s|^2 v]``.
+    """
+
+    def __init__(self, points: np.ndarray, gamma: float):
+        self.points = np.asarray(points, float)
+        self.gamma = float(gamma)
+
+    def value_grad(self, r: np.ndarray, v: np.ndarray):
+        d = self.points[None, :, :] - r[:, None, :]  # (K, N, 3)
+        d2 = np.einsum("kni,kni->kn", d, d)
+        dv = np.einsum("kni,ki->kn", d, v)
+        val = np.mean(d2 * (self.gamma - dv), axis=1)
+        grad = np.mean(-2 * d * (self.gamma - dv)[..., None] + d2[..., None] * v[:, None, :],
+                       axis=1)
+        return val, grad
+
+
+def box_points(size, n: int = 4) -> np.ndarray:
+    """Grid points on the surface of a box centred at the origin."""
+    s = np.asarray(size, float) / 2
+    g = np.linspace(-1, 1, n)
+    pts = np.array([[x, y, z] for x in g for y in g for z in g])
+    pts = pts[np.max(np.abs(pts), axis=1) > 0.999]
+    return pts * s
+
+
+class EvalResult:
+    def __init__(self, value, gradient):
+        self.value, self.gradient = value, gradient
+
+
+class FakeBank:
+    """Stand-in for kssf_qp.field.FieldBank over PointFields."""
+
+    def __init__(self, fields):
+        self.fields = list(fields)
+
+    def evaluate(self, index, r, v):
+        val = np.zeros(len(index))
+        grad = np.zeros((len(index), 3))
+        for f in set(np.asarray(index).tolist()):
+            sel = np.flatnonzero(np.asarray(index) == f)
+            val[sel], grad[sel] = self.fields[f].value_grad(r[sel], v[sel])
+        return EvalResult(val, grad)
+
+
+def box_source(name: str, T_wl, size=(0.2, 0.2, 0.2), gamma: float = 3.0, kind="obstacle",
+               v_o=(0, 0, 0), omega=(0, 0, 0), kinetic: bool = True, valid: bool = True):
+    return SourceState(name, kind, PointField(box_points(size), gamma), np.asarray(T_wl, float),
+                       np.asarray(v_o, float), np.asarray(omega, float), kinetic, valid)

@@ -1,0 +1,42 @@
+"""The level-solver interface shared by the QP backends."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+
+class QPResult(NamedTuple):
+    """``x`` (n,) the solution (None on failure); ``ok``; ``status`` backend text;
+    ``iterations`` (-1 if unknown)."""
+
+    x: np.ndarray | None
+    ok: bool
+    status: str
+    iterations: int
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """``eps_abs`` absolute tolerance, ``max_iter`` iteration cap, ``warm_start``."""
+
+    eps_abs: float = 1e-9
+    max_iter: int = 1000
+    warm_start: bool = True
+
+
+class LevelSolver(Protocol):
+    """Solves ``min 1/2 x'Hx + g'x s.t. A x = b, lb <= x <= ub`` with fixed sizes.
+
+    ``H`` (n, n) symmetric PSD, ``g`` (n,), ``A`` (n_eq, n) and ``b`` (n_eq,) (``None``
+    when ``n_eq == 0``), ``lb``/``ub`` (n,). Never raises on a failed solve: returns
+    ``QPResult(None, False, status, it)``.
+    """
+
+    n: int
+    n_eq: int
+
+    def solve(self, H: np.ndarray, g: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+              lb: np.ndarray, ub: np.ndarray) -> QPResult: ...

@@ -1,0 +1,53 @@
+"""qpsolvers level solver (comparison backends): the same level QP solved through
+``qpsolvers.solve_problem`` with one of its installed solvers (osqp, proxqp, ...). Not
+persistent (qpsolvers builds the solver's problem each call), so slower by design; names
+are ``"qpsolvers-<solver>"``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kssf_qp.controllers.backends.base import QPResult, SolverSettings
+
+PREFIX = "qpsolvers-"
+
+
+def installed_solvers() -> list[str]:
+    try:
+        import qpsolvers
+    except ImportError:  # pragma: no cover - qpsolvers is a dependency
+        return []
+    return sorted(qpsolvers.available_solvers)
+
+
+class QpsolversLevelSolver:
+    """Level solver through ``qpsolvers`` with solver ``solver`` (e.g. ``"osqp"``)."""
+
+    def __init__(self, n: int, n_eq: int, settings: SolverSettings, solver: str):
+        import qpsolvers
+
+        self._qpsolvers = qpsolvers
+        self.n, self.n_eq = int(n), int(n_eq)
+        self.solver = solver
+        self.settings = settings
+        if solver == "osqp":
+            self._kw = {"eps_abs": settings.eps_abs, "eps_rel": 0.0,
+                        "max_iter": max(settings.max_iter, 20000), "polish": True}
+        elif solver == "proxqp":
+            self._kw = {"eps_abs": settings.eps_abs, "eps_rel": 0.0}
+        else:
+            self._kw = {}
+
+    def solve(self, H, g, A, b, lb, ub) -> QPResult:
+        qps = self._qpsolvers
+        if self.n_eq == 0:
+            A = b = None
+        try:
+            prob = qps.Problem(H, g, None, None, A, b, lb, ub)
+            sol = qps.solve_problem(prob, solver=self.solver, **self._kw)
+        except Exception as exc:  # any third-party failure becomes a typed result
+            return QPResult(None, False, f"{self.solver} raised {exc}", -1)
+        if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
+            return QPResult(None, False, f"{self.solver}: not found", -1)
+        return QPResult(np.asarray(sol.x, dtype=float), True, "solved", -1)

@@ -1,0 +1,46 @@
+"""Names of the available QP backends and the level-solver factory.
+
+``"proxsuite"`` (default, persistent dense ProxQP) if proxsuite imports, and
+``"qpsolvers-<solver>"`` for every solver qpsolvers reports installed (e.g.
+``qpsolvers-osqp``, ``qpsolvers-proxqp``). An unknown name raises
+:class:`~kssf_qp.errors.SolverError` listing the valid ones.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from kssf_qp.controllers.backends.base import LevelSolver, SolverSettings
+from kssf_qp.errors import SolverError
+
+
+@lru_cache(maxsize=1)
+def _proxsuite_ok() -> bool:
+    try:
+        import proxsuite  # noqa: F401
+    except ImportError:  # pragma: no cover
+        return False
+    return True
+
+
+def available_backends() -> list[str]:
+    """Backend names usable on this machine, default first."""
+    from kssf_qp.controllers.backends.qpsolvers_backend import PREFIX, installed_solvers
+
+    names = ["proxsuite"] if _proxsuite_ok() else []
+    return names + [PREFIX + s for s in installed_solvers()]
+
+
+def make_level_solver(name: str, n: int, n_eq: int, settings: SolverSettings) -> LevelSolver:
+    """A level solver of backend ``name`` for ``n`` variables and ``n_eq`` equalities."""
+    names = available_backends()
+    if name not in names:
+        raise SolverError(f"unknown or unavailable QP backend {name!r}; available: "
+                          f"{', '.join(names) or '(none)'}")
+    if name == "proxsuite":
+        from kssf_qp.controllers.backends.proxsuite_backend import ProxsuiteLevelSolver
+
+        return ProxsuiteLevelSolver(n, n_eq, settings)
+    from kssf_qp.controllers.backends.qpsolvers_backend import PREFIX, QpsolversLevelSolver
+
+    return QpsolversLevelSolver(n, n_eq, settings, name[len(PREFIX):])

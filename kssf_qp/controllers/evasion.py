@@ -1,0 +1,177 @@
+"""Evasive displacements and the joint-space evasive velocity: THE shared hot path.
+
+For every (control point S, danger source l) pair acting on it -- external sources act
+on every control point, the robot's link sources on the control points of the arms
+listed in ``robot.self_collision`` -- one tick computes
+
+    r = R_wl^T (r_w - p_wl)                                                    (eq. 3)
+    v = R_wl^T (v_w - v_o - omega x (r_w - p_wl))     (v = 0: static field)    (eq. 4)
+    dp0_{S,l} = R_wl grad CSF(r, v) / (CSF(r, v) |grad CSF(r, v)|)             (eq. 11)
+
+with one batched ``FieldBank.evaluate`` call for all pairs, then
+
+    dp0_S  = sum_l dp0_{S,l}                 (P, 3) world frame  [1/(field unit)]
+    SF_arm = sum_{S in arm} |dp0_S|          (sec. 3.2; optionally human sources only)
+    qdot0  = sum_S k_v J_{S,v}^T dp0_S       (n,) [rad/s]                      (eq. 12/13)
+
+``r_w``, ``v_w`` are the control point's world position and velocity
+(``kin.cp_positions``, ``kin.cp_velocities``), ``(T_wl, v_o, omega)`` the source pose
+and twist (``SourceState`` for external sources, ``kin.link_poses/link_v_o/link_omega``
+for link sources). Static (eq. 7) or kinetostatic (eq. 6) per source: ``SourceState.kinetic``
+for external sources, ``EvasionConfig.self_kinetic`` for link sources.
+
+CSF <= 0 (gamma below the bound of eq. 2) would flip eq. 11; the value is floored at
+``csf_floor`` so the displacement keeps the gradient direction with the largest allowed
+magnitude ``1 / csf_floor``; such pairs are counted in ``EvasionResult.n_floored``.
+
+The pair index arrays (which control point, which source, which field row) and the
+scatter matrices are built once per layout (robot + the tuple of external fields and
+their kinetic flags) and cached, not rebuilt per tick.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from kssf_qp.controllers.config import EvasionConfig
+
+
+class EvasionResult(NamedTuple):
+    """One tick of evasion.
+
+    ``dp0`` (P, 3) per control point, world; ``sf`` arm -> SF; ``qdot0`` (n,) [rad/s];
+    ``dp0_pairs`` (K, 3) per pair (world); ``csf`` (K,) field values per pair;
+    ``finite``: all numbers finite; ``n_floored``: pairs whose CSF was floored.
+    """
+
+    dp0: np.ndarray
+    sf: dict[str, float]
+    qdot0: np.ndarray
+    dp0_pairs: np.ndarray
+    csf: np.ndarray
+    finite: bool
+    n_floored: int
+
+
+@dataclass
+class _Layout:
+    key: tuple
+    bank: Any
+    cp: np.ndarray  # (K,) control point per pair
+    src: np.ndarray  # (K,) row in the stacked [link sources, external sources] arrays
+    kinetic: np.ndarray  # (K,) float 1/0
+    human: np.ndarray  # (K,) bool
+    scatter: np.ndarray  # (P, K) 0/1: pair -> control point sum
+    arm_of_cp: np.ndarray  # (A, P) 0/1
+
+
+def _make_bank(fields: list[Any]) -> Any:
+    from kssf_qp.field import FieldBank
+
+    return FieldBank(fields)
+
+
+class Evasion:
+    """Computes :class:`EvasionResult` for a robot; the layout is cached per source list.
+
+    ``bank_factory`` builds the stacked field evaluator from a list of fields (default
+    ``kssf_qp.field.FieldBank``); it must return an object with
+    ``evaluate(index (K,), r (K, 3), v (K, 3)) -> .value (K,), .gradient (K, 3)``.
+    """
+
+    def __init__(self, robot: Any, cfg: EvasionConfig, bank_factory=_make_bank):
+        self.robot = robot
+        self.cfg = cfg
+        self.bank_factory = bank_factory
+        self.arms = [a.name for a in robot.arms]
+        self.P = len(robot.control_points)
+        self.L = len(robot.link_sources)
+        self.n = int(robot.n)
+        self._layout: _Layout | None = None
+        self._zero_sf = {a: 0.0 for a in self.arms}
+
+    def _build_layout(self, key: tuple, sources: list[Any]) -> _Layout:
+        robot = self.robot
+        cps, srcs, kin_flags, human = [], [], [], []
+        arm_index = {a: i for i, a in enumerate(self.arms)}
+        for arm in robot.arms:
+            for lsi in robot.self_collision.get(arm.name, []):
+                for c in arm.control_point_idx:
+                    cps.append(c)
+                    srcs.append(lsi)
+                    kin_flags.append(1.0 if self.cfg.self_kinetic else 0.0)
+                    human.append(False)
+        for e, s in enumerate(sources):
+            for c in range(self.P):
+                cps.append(c)
+                srcs.append(self.L + e)
+                kin_flags.append(1.0 if s.kinetic else 0.0)
+                human.append(s.kind == "human")
+        fields = [ls.field for ls in robot.link_sources] + [s.field for s in sources]
+        K = len(cps)
+        cp = np.asarray(cps, dtype=np.intp)
+        scatter = np.zeros((self.P, K))
+        scatter[cp, np.arange(K)] = 1.0
+        arm_of_cp = np.zeros((len(self.arms), self.P))
+        for c, point in enumerate(robot.control_points):
+            arm_of_cp[arm_index[point.arm], c] = 1.0
+        bank = self.bank_factory(fields) if fields else None
+        return _Layout(key, bank, cp, np.asarray(srcs, dtype=np.intp),
+                       np.asarray(kin_flags), np.asarray(human, dtype=bool), scatter, arm_of_cp)
+
+    def layout(self, sources: list[Any]) -> _Layout:
+        key = tuple((id(s.field), bool(s.kinetic), s.kind) for s in sources)
+        if self._layout is None or self._layout.key != key:
+            self._layout = self._build_layout(key, sources)
+        return self._layout
+
+    def compute(self, kin: Any, sources: list[Any]) -> EvasionResult:
+        """Evasion for the kinematics ``kin`` and the (screened) external ``sources``."""
+        lay = self.layout(sources)
+        K = lay.cp.shape[0]
+        if K == 0:
+            z = np.zeros((self.P, 3))
+            return EvasionResult(z, dict(self._zero_sf), np.zeros(self.n), np.zeros((0, 3)),
+                                 np.zeros(0), True, 0)
+        # stacked source poses and twists: [link sources..., external sources...]
+        E = len(sources)
+        if E:
+            T_ext = np.array([s.T_wl for s in sources], dtype=float)
+            vo_ext = np.array([s.v_o for s in sources], dtype=float)
+            om_ext = np.array([s.omega for s in sources], dtype=float)
+            if self.L:
+                T_all = np.concatenate((kin.link_poses, T_ext))
+                vo_all = np.concatenate((kin.link_v_o, vo_ext))
+                om_all = np.concatenate((kin.link_omega, om_ext))
+            else:
+                T_all, vo_all, om_all = T_ext, vo_ext, om_ext
+        else:
+            T_all, vo_all, om_all = kin.link_poses, kin.link_v_o, kin.link_omega
+        R = T_all[lay.src, :3, :3]  # (K, 3, 3) R_wl
+        d_w = kin.cp_positions[lay.cp] - T_all[lay.src, :3, 3]  # r_w - p_wl
+        r = np.einsum("kji,kj->ki", R, d_w)  # eq. 3
+        v_w = kin.cp_velocities[lay.cp] - vo_all[lay.src] - np.cross(om_all[lay.src], d_w)
+        v = np.einsum("kji,kj->ki", R, v_w) * lay.kinetic[:, None]  # eq. 4 (0: static)
+        ev = lay.bank.evaluate(lay.src, r, v)
+        csf = np.asarray(ev.value, dtype=float)
+        g = np.asarray(ev.gradient, dtype=float)
+        floored = csf < self.cfg.csf_floor
+        n_floored = int(np.count_nonzero(floored))
+        csf_used = np.maximum(csf, self.cfg.csf_floor) if n_floored else csf
+        gn = np.sqrt(np.einsum("ki,ki->k", g, g))
+        scale = 1.0 / (csf_used * np.maximum(gn, 1e-300))
+        dp0_pairs = np.einsum("kij,kj->ki", R, g) * scale[:, None]  # eq. 11
+        dp0 = lay.scatter @ dp0_pairs  # (P, 3)
+        if self.cfg.sf_sources == "human":
+            dp0_sf = lay.scatter @ (dp0_pairs * lay.human[:, None])
+        else:
+            dp0_sf = dp0
+        norms = np.sqrt(np.einsum("pi,pi->p", dp0_sf, dp0_sf))
+        sf_arm = lay.arm_of_cp @ norms
+        qdot0 = self.cfg.k_v * np.einsum("pij,pi->j", kin.cp_jacobians, dp0)
+        finite = bool(np.isfinite(qdot0).all() and np.isfinite(sf_arm).all())
+        sf = {a: float(sf_arm[i]) for i, a in enumerate(self.arms)}
+        return EvasionResult(dp0, sf, qdot0, dp0_pairs, csf, finite, n_floored)

@@ -1,0 +1,239 @@
+"""``hqp``: task-priority QP controller; the safety field as repulsive tasks, m as a
+relaxation weight, hard joint limits at every level.
+
+Decision variable: ``qdot`` (n,) [rad/s]. Levels k = 1..K (highest first) each hold
+tasks ``w_t |A_t qdot - b_t|^2`` (``tasks/``). Level k solves
+
+    min_qdot  sum_{t in k} w_t |A_t qdot - b_t|^2 + lam |qdot|^2
+    s.t.      A_j qdot = A_j qdot*_{k-1}       for every task row j of levels < k
+              lb <= qdot <= ub                 (velocity and position limits, ``limits/``)
+
+with ``qdot*_{k-1}`` the previous level's solution: each level keeps every higher
+level's task values at their optimum, so a lower level can never degrade a higher one
+beyond solver tolerance. ``lam`` (``regularization``, default 1e-9) keeps the Hessians
+positive definite. The box ``[lb, ub]`` intersects ``|qdot| <= s qdot_max`` with
+``g (q_min + margin - q)/dt <= qdot <= g (q_max - margin - q)/dt``; it is never empty
+(``limits/box.py``), and the returned ``qdot`` is clipped into it (removing solver
+tolerance), so with Euler integration at the period the joints never leave their limits.
+
+The relaxation weight m (one per arm, figs. 9-10) enters through the end-effector rows'
+targets. Let ``qdot_e`` be the *evasion-only* solution: the same cascade and limits
+with every ee_pose task removed. The EE task of an arm with relaxation m becomes
+
+    J_arm qdot -> m (xdot_ref + K_e e) + (1 - m) J_arm qdot_e
+
+* m = 1: the plain EE task on a level above every repulsion task (enforced by the
+  config): the EE task strictly dominates;
+* m = 0: the EE target is the EE motion of the evasion-only solution, which that
+  solution attains, so the cascade returns ``qdot_e`` (when the lower levels have a
+  unique optimum, e.g. with joint-space repulsion, posture or damping): the EE task
+  is dropped and the robot only evades;
+* in between: the target moves continuously with m.
+
+With joint-space repulsion on level 2, limits inactive and full-rank J,
+``qdot_e = qdot0`` and level 2 gives ``qdot0 + J^+ (m v + (1-m) J qdot0 - J qdot0)
+= m J^+ v + (I - m J^+ J) qdot0`` -- eq. 13 exactly, for every m (tested). The
+evasion-only pass is solved only on ticks where some arm has m < 1.
+
+Levels below one containing an identity-Jacobian task (posture, damping,
+repulsion_joint) are fully determined by it and are skipped. QP objects are created
+once per level with fixed row counts and reused (``backends/``): ``update`` + warm start.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from kssf_qp.controllers.backends import SolverSettings, make_level_solver
+from kssf_qp.controllers.base import ControlInput, ControlOutput, input_q
+from kssf_qp.controllers.config import HqpConfig, TaskSpec
+from kssf_qp.controllers.evasion import Evasion
+from kssf_qp.controllers.failsafe import FailSafe
+from kssf_qp.controllers.limits import PositionLimit, VelocityLimit, intersect
+from kssf_qp.controllers.references import EEReferences
+from kssf_qp.controllers.relaxation import Relaxation
+from kssf_qp.controllers.tasks import (
+    CartesianRepulsionTask,
+    DampingTask,
+    EEPoseTask,
+    JointRepulsionTask,
+    PostureTask,
+    Task,
+    TickContext,
+)
+from kssf_qp.errors import ConfigError
+
+_IDENTITY_TASKS = (PostureTask, DampingTask, JointRepulsionTask)
+
+
+class CascadeResult(NamedTuple):
+    """``qdot`` (n,) the lowest solved level's solution (None on failure);
+    ``level_x``: per solved level its solution; ``reason``: failure text or None."""
+
+    qdot: np.ndarray | None
+    level_x: list[np.ndarray]
+    reason: str | None
+
+
+class Cascade:
+    """A fixed list of task levels with their persistent level solvers."""
+
+    def __init__(self, levels: list[list[Task]], n: int, backend: str,
+                 settings: SolverSettings, regularization: float):
+        # drop levels below one whose identity task fixes qdot completely
+        kept: list[list[Task]] = []
+        for lv in levels:
+            if not lv:
+                continue
+            kept.append(lv)
+            if any(isinstance(t, _IDENTITY_TASKS) for t in lv):
+                break
+        self.levels = kept
+        self.n = n
+        self.lam = regularization
+        self.rows = [sum(t.n_rows for t in lv) for lv in kept]
+        n_eq = np.concatenate(([0], np.cumsum(self.rows)))[:-1].astype(int)
+        self.solvers = [make_level_solver(backend, n, int(e), settings) for e in n_eq]
+        self._A_eq = [np.zeros((int(e), n)) for e in n_eq]
+        self._I = np.eye(n)
+
+    def solve(self, ctx: TickContext, lb: np.ndarray, ub: np.ndarray) -> CascadeResult:
+        x_prev = None
+        A_hist: list[np.ndarray] = []
+        xs = []
+        for k, lv in enumerate(self.levels):
+            H = self.lam * self._I
+            g = np.zeros(self.n)
+            A_rows = []
+            for t in lv:
+                A, b, w = t.rows(ctx)
+                Aw = A.T * w
+                H = H + Aw @ A
+                g = g - Aw @ b
+                A_rows.append(A)
+            if k == 0:
+                A_eq = b_eq = None
+            else:
+                A_eq = self._A_eq[k]
+                np.concatenate(A_hist, axis=0, out=A_eq)
+                b_eq = A_eq @ x_prev
+            res = self.solvers[k].solve(H, g, A_eq, b_eq, lb, ub)
+            if not res.ok:
+                return CascadeResult(None, xs, f"solver: level {k + 1} {res.status}")
+            x_prev = res.x
+            xs.append(x_prev)
+            A_hist.extend(A_rows)
+        return CascadeResult(x_prev, xs, None)
+
+
+class HqpController:
+    """Task-priority cascade of proxsuite (or qpsolvers) QPs; see the module docstring."""
+
+    name = "hqp"
+    has_relaxation = True
+
+    def __init__(self, robot: Any, config: HqpConfig | None = None, bank_factory=None):
+        self.robot = robot
+        self.cfg = cfg = config or HqpConfig()
+        self.arms = [a.name for a in robot.arms]
+        self.n = n = int(robot.n)
+        self.failsafe = FailSafe(cfg.failsafe, cfg.period_s)
+        kw = {} if bank_factory is None else {"bank_factory": bank_factory}
+        self.evasion = Evasion(robot, cfg.evasion, **kw)
+        rc = cfg.relaxation
+        self.relaxation = Relaxation(rc.delta, rc.eps, rc.enabled)
+        self.refs = EEReferences(self.arms, cfg.recovery, cfg.period_s)
+        self.vel_limit = VelocityLimit(robot.qdot_max, cfg.velocity_scale)
+        self.pos_limit = PositionLimit(robot.q_min, robot.q_max, cfg.position_margin,
+                                       cfg.position_gain, cfg.period_s)
+        settings = SolverSettings(eps_abs=cfg.eps_abs, max_iter=cfg.max_iter)
+        levels = [[t for j, spec in enumerate(lv) for t in self._build_tasks(spec, i, j)]
+                  for i, lv in enumerate(cfg.levels)]
+        self.ee_tasks = [t for lv in levels for t in lv if isinstance(t, EEPoseTask)]
+        self.cascade = Cascade(levels, n, cfg.backend, settings, cfg.regularization)
+        no_ee = [[t for t in lv if not isinstance(t, EEPoseTask)] for lv in levels]
+        self.evasion_cascade = (Cascade(no_ee, n, cfg.backend, settings, cfg.regularization)
+                                if self.ee_tasks and any(no_ee) else None)
+        self._qdot_prev = np.zeros(n)
+        self.last_cascade: CascadeResult | None = None
+
+    def _build_tasks(self, spec: TaskSpec, i: int, j: int) -> list[Task]:
+        path = f"levels[{i}][{j}]"
+        n = self.n
+        if spec.type == "ee_pose":
+            arms = spec.arms or tuple(self.arms)
+            for a in arms:
+                if a not in self.arms:
+                    raise ConfigError(f"{path}.arms", f"unknown arm {a!r}; arms: "
+                                      f"{', '.join(self.arms)}")
+            return [EEPoseTask(a, np.asarray(self.cfg.ee_gain), spec.weight) for a in arms]
+        if spec.type == "posture":
+            if spec.target == "neutral":
+                target = np.asarray(self.robot.q_neutral, dtype=float)
+            else:
+                target = np.asarray(spec.target, dtype=float)
+                if target.shape != (n,):
+                    raise ConfigError(f"{path}.target",
+                                      f"must have {n} joint values, got {target.shape[0]}")
+            return [PostureTask(target, spec.gain, spec.weight)]
+        if spec.type == "damping":
+            return [DampingTask(n, spec.weight)]
+        if spec.type == "repulsion_joint":
+            return [JointRepulsionTask(n, spec.weight)]
+        return [CartesianRepulsionTask(len(self.robot.control_points), n, spec.gain,
+                                       spec.weight)]
+
+    def reset(self, q0: np.ndarray) -> None:
+        self.failsafe.reset()
+        self.refs.reset()
+        self._qdot_prev = np.zeros(self.n)
+
+    def _stop(self, inp: ControlInput, reason: str, t0: float, **kw) -> ControlOutput:
+        self._qdot_prev = np.zeros(self.n)
+        return self.failsafe.stop(inp.t, reason, self.n, self.arms, t0, **kw)
+
+    def bounds(self, q: np.ndarray):
+        """The tick's box on qdot (``limits/``)."""
+        return intersect(self.vel_limit.compute(q), self.pos_limit.compute(q))
+
+    def step(self, inp: ControlInput) -> ControlOutput:
+        t0 = time.perf_counter()
+        kin = inp.kin
+        screened = self.failsafe.screen_sources(inp.t, inp.sources)
+        if screened.reason is not None:
+            return self._stop(inp, screened.reason, t0)
+        q = input_q(inp)
+        if not (np.isfinite(q).all() and np.isfinite(kin.cp_positions).all()):
+            return self._stop(inp, "non-finite kinematics", t0)
+        ev = self.evasion.compute(kin, screened.sources)
+        if not ev.finite:
+            return self._stop(inp, "non-finite evasion", t0)
+        m = {a: self.relaxation(ev.sf[a]) for a in self.arms}
+        refs = self.refs.compute(kin, inp.targets, m, self._qdot_prev)
+        box = self.bounds(q)
+        ctx = TickContext(kin=kin, q=q, ee_ref=refs.pose, ee_ref_twist=refs.twist, m=m,
+                          dp0=ev.dp0, qdot0=ev.qdot0)
+        if self.evasion_cascade is not None and min(m.values()) < 1.0:
+            e = self.evasion_cascade.solve(ctx, box.lower, box.upper)
+            if e.qdot is None:
+                return self._stop(inp, f"evasion-only {e.reason}", t0, m=m, sf=ev.sf, dp0=ev.dp0)
+            ctx.ee_blend = {a: kin.ee_jacobian(a) @ e.qdot for a in self.arms}
+        res = self.cascade.solve(ctx, box.lower, box.upper)
+        self.last_cascade = res
+        if res.qdot is None:
+            return self._stop(inp, res.reason or "solver", t0, m=m, sf=ev.sf, dp0=ev.dp0)
+        qdot = np.clip(res.qdot, box.lower, box.upper)
+        reason = self.failsafe.check_command(qdot)
+        if reason is None:
+            reason = self.failsafe.check_time(inp.tick_elapsed_s + time.perf_counter() - t0)
+        if reason is not None:
+            return self._stop(inp, reason, t0, m=m, sf=ev.sf, dp0=ev.dp0)
+        self._qdot_prev = qdot
+        return ControlOutput(
+            qdot=qdot, m=m, sf=ev.sf, dp0=ev.dp0, stopped=False, reason=None,
+            protective_stops=self.failsafe.protective_stops, ee_ref=refs.pose,
+            solve_time_s=time.perf_counter() - t0,
+        )

@@ -1,0 +1,102 @@
+"""``pinv``: the paper's controller (sec. 3.2), kept as the reference baseline.
+
+    qdot = m qdot_T + (I - m J^+ J) qdot0                           (eq. 13 with m)
+    qdot_T = J^+ (xdot_ref + K_e e)          e: ``pose_error.py``, per arm
+    qdot0  = sum_S k_v J_{S,v}^T dp0_S       (``evasion.py``, eqs. 11-12)
+    m      = m(SF_arm)                       (``relaxation.py``, figs. 9-10)
+
+``J`` (6A, n) stacks the arms' end-effector Jacobians (block diagonal for disjoint arms,
+sec. 4.2). With one m per arm the scalar m becomes the diagonal ``M`` (6A, 6A) holding
+``m_arm`` on the arm's six rows:
+
+    qdot = J^+ M v + (I - J^+ M J) qdot0,        v = xdot_ref + K_e e
+
+which, for disjoint arms, is exactly eq. 13 applied arm by arm. ``J^+`` is the plain
+right pseudo-inverse (damping 0, the paper's) or damped least squares
+(``pseudo_inverse.py``). The reference ``(x_ref, xdot_ref)`` is the target or, with
+recovery on, the on-line trajectory generator's output (fig. 12). There are no joint
+limits in this controller (that is what ``hqp`` adds). Protective stops: ``failsafe.py``.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from kssf_qp.controllers.base import ControlInput, ControlOutput
+from kssf_qp.controllers.config import PinvConfig
+from kssf_qp.controllers.evasion import Evasion
+from kssf_qp.controllers.failsafe import FailSafe
+from kssf_qp.controllers.pose_error import pose_error
+from kssf_qp.controllers.pseudo_inverse import right_pinv
+from kssf_qp.controllers.references import EEReferences
+from kssf_qp.controllers.relaxation import Relaxation
+
+
+class PinvController:
+    """Eq. 13 with the relaxation scalar m, per-arm, with task recovery."""
+
+    name = "pinv"
+    has_relaxation = True
+
+    def __init__(self, robot: Any, config: PinvConfig | None = None, bank_factory=None):
+        self.robot = robot
+        self.cfg = config or PinvConfig()
+        self.arms = [a.name for a in robot.arms]
+        self.n = int(robot.n)
+        self.gain = np.asarray(self.cfg.ee_gain)
+        self.failsafe = FailSafe(self.cfg.failsafe, self.cfg.period_s)
+        kw = {} if bank_factory is None else {"bank_factory": bank_factory}
+        self.evasion = Evasion(robot, self.cfg.evasion, **kw)
+        rc = self.cfg.relaxation
+        self.relaxation = Relaxation(rc.delta, rc.eps, rc.enabled)
+        self.refs = EEReferences(self.arms, self.cfg.recovery, self.cfg.period_s)
+        self._qdot_prev = np.zeros(self.n)
+        self._I = np.eye(self.n)
+
+    def reset(self, q0: np.ndarray) -> None:
+        self.failsafe.reset()
+        self.refs.reset()
+        self._qdot_prev = np.zeros(self.n)
+
+    def _stop(self, inp: ControlInput, reason: str, t0: float, **kw) -> ControlOutput:
+        self._qdot_prev = np.zeros(self.n)
+        return self.failsafe.stop(inp.t, reason, self.n, self.arms, t0, **kw)
+
+    def step(self, inp: ControlInput) -> ControlOutput:
+        t0 = time.perf_counter()
+        kin = inp.kin
+        screened = self.failsafe.screen_sources(inp.t, inp.sources)
+        if screened.reason is not None:
+            return self._stop(inp, screened.reason, t0)
+        if not np.isfinite(kin.cp_positions).all():
+            return self._stop(inp, "non-finite kinematics", t0)
+        ev = self.evasion.compute(kin, screened.sources)
+        if not ev.finite:
+            return self._stop(inp, "non-finite evasion", t0)
+        m = {a: self.relaxation(ev.sf[a]) for a in self.arms}
+        refs = self.refs.compute(kin, inp.targets, m, self._qdot_prev)
+        A = len(self.arms)
+        J = np.empty((6 * A, self.n))
+        v = np.empty(6 * A)
+        mrow = np.empty(6 * A)
+        for i, arm in enumerate(self.arms):
+            s = slice(6 * i, 6 * i + 6)
+            J[s] = kin.ee_jacobian(arm)
+            v[s] = refs.twist[arm] + self.gain * pose_error(refs.pose[arm], kin.ee_pose(arm)).error
+            mrow[s] = m[arm]
+        Jp = right_pinv(J, self.cfg.damping)
+        qdot = Jp @ (mrow * v) + ev.qdot0 - Jp @ (mrow * (J @ ev.qdot0))  # eq. 13 with M
+        reason = self.failsafe.check_command(qdot)
+        if reason is None:
+            reason = self.failsafe.check_time(inp.tick_elapsed_s + time.perf_counter() - t0)
+        if reason is not None:
+            return self._stop(inp, reason, t0, m=m, sf=ev.sf, dp0=ev.dp0)
+        self._qdot_prev = qdot
+        return ControlOutput(
+            qdot=qdot, m=m, sf=ev.sf, dp0=ev.dp0, stopped=False, reason=None,
+            protective_stops=self.failsafe.protective_stops, ee_ref=refs.pose,
+            solve_time_s=time.perf_counter() - t0,
+        )

@@ -1,0 +1,110 @@
+"""Task recovery: the end-effector reference from an on-line trajectory generator (fig. 12).
+
+The paper feeds the CLIK loop with the output of the Reflexxes Motion Library; ruckig is
+its open successor. Per arm, a 6-DOF ruckig instance plans
+
+    position      p (3,)  [m]      toward the desired position p_d, target velocity v_d
+    orientation   phi (3,) [rad]   the rotation vector of the reference relative to the
+                                   target, R_ref = exp(phi) R_d (world frame), toward 0
+
+with per-axis limits on velocity, acceleration and jerk (``RecoveryConfig``). The
+rotation DOFs use ``dphi/dt = omega_ref - omega_d``, exact at ``phi = 0`` and a
+first-order approximation elsewhere (the planned ``phi`` stays bounded-velocity either
+way; only the mapping to ``omega`` is approximate).
+
+Current state of motion (fig. 11): while the arm is relaxed (m < 1) it is the *actual*
+end-effector pose and twist from forward kinematics; otherwise the generator's own
+previous output (so the reference is continuous: no jump when m returns to 1). The new
+state of motion is the reference ``(T_ref, twist_ref)`` the EE task tracks. Once the
+reference has reached a still target (ruckig ``Finished``), the target is used directly.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from ruckig import InputParameter, OutputParameter, Result, Ruckig, RuckigError
+
+from kssf_qp.controllers.config import RecoveryConfig
+
+
+class Reference(NamedTuple):
+    """``pose`` (4, 4) reference ``T_we``; ``twist`` (6,) ``[v; omega]`` [m/s, rad/s];
+    ``ok`` False if the generator failed this tick (the reference is then held)."""
+
+    pose: np.ndarray
+    twist: np.ndarray
+    ok: bool
+
+
+class ArmRecovery:
+    """The on-line trajectory generator of one arm (period ``period_s`` [s])."""
+
+    def __init__(self, cfg: RecoveryConfig, period_s: float):
+        self.cfg = cfg
+        self.period_s = period_s
+        self._otg = Ruckig(6, period_s)
+        self._in = InputParameter(6)
+        self._out = OutputParameter(6)
+        lin, ang = 3 * [0.0], 3 * [0.0]
+        self._vmax = np.array(3 * [cfg.max_linear_velocity] + 3 * [cfg.max_angular_velocity])
+        self._in.max_velocity = list(self._vmax)
+        self._in.max_acceleration = ([cfg.max_linear_acceleration] * 3
+                                     + [cfg.max_angular_acceleration] * 3)
+        self._in.max_jerk = [cfg.max_linear_jerk] * 3 + [cfg.max_angular_jerk] * 3
+        self._in.target_acceleration = lin + ang
+        self.reset()
+
+    def reset(self) -> None:
+        self._p: np.ndarray | None = None  # reference position (3,)
+        self._R: np.ndarray | None = None  # reference rotation (3, 3)
+        self._v = np.zeros(6)  # reference twist [v; omega]
+        self._a = np.zeros(6)  # reference acceleration (ruckig coordinates)
+        self._finished_on: np.ndarray | None = None  # still target already reached
+
+    def step(self, T_actual: np.ndarray, twist_actual: np.ndarray, T_d: np.ndarray,
+             twist_d: np.ndarray, relaxed: bool) -> Reference:
+        """Advance one period; see the module docstring for the current/target states."""
+        still = not np.any(twist_d)
+        if (not relaxed and self._finished_on is not None and still
+                and np.array_equal(self._finished_on, T_d)):
+            return Reference(T_d, twist_d, True)
+        if relaxed or self._p is None:
+            p, R = T_actual[:3, 3].copy(), T_actual[:3, :3].copy()
+            v = np.asarray(twist_actual, dtype=float).copy()
+            a = np.zeros(6)
+        else:
+            p, R, v, a = self._p, self._R, self._v, self._a
+        R_d = T_d[:3, :3]
+        phi = pin.log3(R @ R_d.T)
+        inp = self._in
+        inp.current_position = [*p, *phi]
+        inp.current_velocity = [*v[:3], *(v[3:] - twist_d[3:])]
+        inp.current_acceleration = list(a)
+        inp.target_position = [*T_d[:3, 3], 0.0, 0.0, 0.0]
+        tv = np.clip(twist_d[:3], -self._vmax[:3], self._vmax[:3])
+        inp.target_velocity = [*tv, 0.0, 0.0, 0.0]
+        try:
+            res = self._otg.update(inp, self._out)
+        except RuckigError:
+            res = Result.Error
+        if res not in (Result.Working, Result.Finished):
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = R, p
+            self._p, self._R, self._v, self._a = p, R, np.zeros(6), np.zeros(6)
+            return Reference(T, np.zeros(6), False)
+        out = self._out
+        pos = np.asarray(out.new_position)
+        vel = np.asarray(out.new_velocity)
+        self._a = np.asarray(out.new_acceleration)
+        self._p = pos[:3]
+        self._R = pin.exp3(pos[3:]) @ R_d
+        self._v = np.concatenate((vel[:3], vel[3:] + twist_d[3:]))
+        self._finished_on = T_d.copy() if (res == Result.Finished and still) else None
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = self._R, self._p
+        if self._finished_on is not None:
+            return Reference(T_d, twist_d, True)
+        return Reference(T, self._v.copy(), True)

@@ -1,0 +1,59 @@
+"""Task base class and the per-tick context tasks read from.
+
+A task is a linear least-squares objective on the joint velocity ``qdot`` (n,):
+
+    w * |A qdot - b|^2,    A = compute_jacobian(ctx) (r, n),  b = target velocity (r,)
+
+mink style: ``compute_error`` is the task error ``e(q)`` and ``compute_jacobian`` its
+Jacobian with ``de/dt = -A qdot`` for the pose task (error = desired - actual) and
+``A`` the map from ``qdot`` to the task velocity for the velocity-level tasks; the
+target ``b`` combines a feed-forward velocity and ``gain * error``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+
+
+class TaskRows(NamedTuple):
+    """``A`` (r, n), ``b`` (r,), ``w`` (r,) row weights >= 0; objective ``sum w (A qdot - b)^2``."""
+
+    A: np.ndarray
+    b: np.ndarray
+    w: np.ndarray
+
+
+@dataclass
+class TickContext:
+    """What tasks see at one tick.
+
+    ``kin``: Kinematics; ``q`` (n,) [rad]; ``ee_ref``: arm -> (4, 4) reference pose;
+    ``ee_ref_twist``: arm -> (6,) reference twist [m/s, rad/s]; ``m``: arm -> relaxation
+    scalar; ``dp0`` (P, 3): summed evasive displacements per control point (world);
+    ``qdot0`` (n,): joint-space evasive velocity ``sum_S k_v J_{S,v}^T dp0`` [rad/s];
+    ``ee_blend``: arm -> (6,) EE velocity the relaxed EE task blends toward (the
+    evasion-only solution's EE twist, see ``hqp.py``).
+    """
+
+    kin: Any
+    q: np.ndarray
+    ee_ref: dict[str, np.ndarray] = field(default_factory=dict)
+    ee_ref_twist: dict[str, np.ndarray] = field(default_factory=dict)
+    m: dict[str, float] = field(default_factory=dict)
+    dp0: np.ndarray | None = None
+    qdot0: np.ndarray | None = None
+    ee_blend: dict[str, np.ndarray] | None = None
+
+
+class Task:
+    """A least-squares task with a fixed number of rows ``n_rows`` and a ``weight`` > 0."""
+
+    name: str = "task"
+    n_rows: int = 0
+    weight: float = 1.0
+
+    def rows(self, ctx: TickContext) -> TaskRows:  # pragma: no cover - interface
+        raise NotImplementedError

@@ -1,0 +1,28 @@
+"""Damping / regularisation task (n rows): ``qdot -> 0`` [rad/s]."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kssf_qp.controllers.tasks.base import Task, TaskRows, TickContext
+
+
+class DampingTask(Task):
+    """Minimum joint velocity, ``w |qdot|^2``."""
+
+    def __init__(self, n: int, weight: float = 1.0):
+        self.n_rows = int(n)
+        self.weight = float(weight)
+        self.name = "damping"
+        self._A = np.eye(self.n_rows)
+        self._b = np.zeros(self.n_rows)
+        self._w = np.full(self.n_rows, self.weight)
+
+    def compute_error(self, ctx: TickContext) -> np.ndarray:
+        return self._b
+
+    def compute_jacobian(self, ctx: TickContext) -> np.ndarray:
+        return self._A
+
+    def rows(self, ctx: TickContext) -> TaskRows:
+        return TaskRows(self._A, self._b, self._w)

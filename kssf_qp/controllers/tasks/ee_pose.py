@@ -1,0 +1,52 @@
+"""End-effector pose task of one arm (6 rows).
+
+Error (``pose_error.py``): ``e = [p_ref - p; vec(Q_ref Q^{-1})]``; Jacobian: the arm's
+end-effector Jacobian ``J`` (6, n), LOCAL_WORLD_ALIGNED ``[v; omega]``. The CLIK task
+velocity is the paper's ``xdot_d + K_e (x_d - x)`` (sec. 3.2):
+
+    v_T = xdot_ref + K_e e                                            (6,) [m/s, rad/s]
+
+In the QP the task row target is blended with the relaxation scalar m of the arm
+(``hqp.py``):  ``b = m v_T + (1 - m) xdot_blend``, ``xdot_blend`` = the EE twist of the
+evasion-only solution; without a blend (``ctx.ee_blend is None``) ``b = v_T``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kssf_qp.controllers.pose_error import pose_error
+from kssf_qp.controllers.tasks.base import Task, TaskRows, TickContext
+
+
+class EEPoseTask(Task):
+    """``J qdot -> m (xdot_ref + K_e e) + (1 - m) xdot_blend`` for arm ``arm``."""
+
+    n_rows = 6
+
+    def __init__(self, arm: str, gain: np.ndarray, weight: float = 1.0):
+        self.arm = arm
+        self.name = f"ee_pose[{arm}]"
+        self.gain = np.asarray(gain, dtype=float).reshape(6)
+        self.weight = float(weight)
+        self._w = np.full(6, self.weight)
+
+    def compute_error(self, ctx: TickContext) -> np.ndarray:
+        """``e`` (6,): position [m] and quaternion-vector orientation error."""
+        return pose_error(ctx.ee_ref[self.arm], ctx.kin.ee_pose(self.arm)).error
+
+    def compute_jacobian(self, ctx: TickContext) -> np.ndarray:
+        """``J`` (6, n): the arm's end-effector Jacobian (``[v; omega]``, world axes)."""
+        return ctx.kin.ee_jacobian(self.arm)
+
+    def task_velocity(self, ctx: TickContext) -> np.ndarray:
+        """``v_T = xdot_ref + K_e e`` (6,) [m/s, rad/s]."""
+        return ctx.ee_ref_twist[self.arm] + self.gain * self.compute_error(ctx)
+
+    def rows(self, ctx: TickContext) -> TaskRows:
+        b = self.task_velocity(ctx)
+        if ctx.ee_blend is not None:
+            m = ctx.m.get(self.arm, 1.0)
+            if m < 1.0:
+                b = m * b + (1.0 - m) * ctx.ee_blend[self.arm]
+        return TaskRows(self.compute_jacobian(ctx), b, self._w)

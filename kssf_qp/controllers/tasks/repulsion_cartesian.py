@@ -1,0 +1,35 @@
+"""Cartesian repulsion (3P rows): ``J_{S,v} qdot -> k dp0_S`` for every control point S.
+
+``J_{S,v}`` (3, n) is the control point's translational Jacobian (``kin.cp_jacobians``),
+``dp0_S`` its summed evasive displacement (eq. 11, world frame, ``evasion.py``) and the
+gain ``k`` [m/s per unit of |dp0| = 1/CSF] turns it into a velocity target [m/s].
+Control points with ``dp0 = 0`` ask to stay still; the task weight keeps that soft.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kssf_qp.controllers.tasks.base import Task, TaskRows, TickContext
+
+
+class CartesianRepulsionTask(Task):
+    """``w sum_S |J_{S,v} qdot - k dp0_S|^2`` over the P control points."""
+
+    def __init__(self, n_points: int, n: int, gain: float, weight: float = 1.0):
+        self.P = int(n_points)
+        self.n_rows = 3 * self.P
+        self.n = int(n)
+        self.gain = float(gain)
+        self.weight = float(weight)
+        self.name = "repulsion_cartesian"
+        self._w = np.full(self.n_rows, self.weight)
+
+    def compute_error(self, ctx: TickContext) -> np.ndarray:
+        return self.gain * ctx.dp0.reshape(-1)
+
+    def compute_jacobian(self, ctx: TickContext) -> np.ndarray:
+        return np.asarray(ctx.kin.cp_jacobians).reshape(self.n_rows, self.n)
+
+    def rows(self, ctx: TickContext) -> TaskRows:
+        return TaskRows(self.compute_jacobian(ctx), self.compute_error(ctx), self._w)

@@ -1,0 +1,33 @@
+"""Joint-space repulsion (n rows), the paper's form: ``qdot -> qdot0`` [rad/s].
+
+``qdot0 = sum_S k_v J_{S,v}^T dp0_S`` (eq. 12-13, ``evasion.py``). With this task on the
+level below the end-effector task, no limits active and m = 1, the level solves
+``min |qdot - qdot0|^2 s.t. J qdot = v`` whose solution ``J^+ v + (I - J^+ J) qdot0``
+is eq. 13.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kssf_qp.controllers.tasks.base import Task, TaskRows, TickContext
+
+
+class JointRepulsionTask(Task):
+    """``w |qdot - qdot0|^2``."""
+
+    def __init__(self, n: int, weight: float = 1.0):
+        self.n_rows = int(n)
+        self.weight = float(weight)
+        self.name = "repulsion_joint"
+        self._A = np.eye(self.n_rows)
+        self._w = np.full(self.n_rows, self.weight)
+
+    def compute_error(self, ctx: TickContext) -> np.ndarray:
+        return ctx.qdot0
+
+    def compute_jacobian(self, ctx: TickContext) -> np.ndarray:
+        return self._A
+
+    def rows(self, ctx: TickContext) -> TaskRows:
+        return TaskRows(self._A, ctx.qdot0, self._w)
