@@ -43,3 +43,7 @@ class RobotDataError(KssfError):
 
 class SolverError(KssfError):
     """A QP backend that is unknown or unavailable."""
+
+
+class StateError(KssfError):
+    """A robot state (q, qdot) of the wrong shape or with non-finite entries."""

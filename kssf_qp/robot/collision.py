@@ -1,0 +1,257 @@
+"""Ground-truth distances with coal: robot collision geometry vs scene objects and arm vs arm.
+
+This is the yardstick of a run, not part of the controller: the URDF collision model of the
+(reduced) robot, placed at ``q`` by Pinocchio, against
+
+* external objects, each a box ``("box", size (3,) [m])`` centred on its frame, a mesh
+  ``("mesh", vertices (V,3) [m], faces (F,3))`` in its frame, or any coal geometry, posed by
+  a world transform ``T_wo`` (4,4) per call;
+* the other arm(s): every pair (geometry of arm A, geometry of arm B), except pairs of links
+  that are closer than ``touch_margin_m`` at the neutral posture (they touch by design, e.g.
+  through the torso mount) and pairs listed in the robot YAML
+  (``self_collision.exclude_pairs``). Same-arm pairs are never measured ("the two arms").
+
+Only geometry that moves with a controlled joint counts as "the robot" by default
+(``include_base=False``): the pedestal, torso and head cannot move away from anything, so
+including them would measure the scene, not the controller. Distances are coal's (signed:
+negative when primitives interpenetrate). A broad phase with bounding spheres skips pairs whose
+lower bound ``|c_a - c_b| - r_a - r_b`` already exceeds the best distance found, so the answer
+is exactly the minimum over all pairs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from kssf_qp.errors import KssfError, MeshError, StateError
+
+
+class ExcludedPair(NamedTuple):
+    """Two robot links whose distance the self measure ignores (``for a, b in ...`` works)."""
+
+    a: str
+    b: str
+
+
+class DistanceReport(NamedTuple):
+    """Ground truth at one q [m]: ``external`` (S,) per object (+inf if no robot geometry),
+    ``self_m`` the arm-arm minimum (NaN when the robot has no measured self pairs) and
+    ``self_pair`` the two links achieving it (None without self pairs)."""
+
+    external: np.ndarray
+    self_m: float
+    self_pair: tuple[str, str] | None
+
+
+def make_geometry(spec) -> coal.CollisionGeometry:
+    """A coal geometry from ``("box", size)``, ``("mesh", V, F)`` or a coal geometry."""
+    if isinstance(spec, coal.CollisionGeometry):
+        return spec
+    if not isinstance(spec, tuple | list) or not spec:
+        raise KssfError(
+            f"external geometry must be ('box', size), ('mesh', vertices, faces) or a coal "
+            f"geometry, got {spec!r:.80}"
+        )
+    kind = spec[0]
+    if kind == "box" and len(spec) == 2:
+        size = np.asarray(spec[1], dtype=float)
+        if size.shape != (3,) or not np.all(np.isfinite(size)) or np.any(size <= 0):
+            raise MeshError(f"box size must be 3 finite numbers > 0 [m], got {spec[1]!r}")
+        return coal.Box(float(size[0]), float(size[1]), float(size[2]))
+    if kind == "mesh" and len(spec) == 3:
+        V = np.asarray(spec[1], dtype=float)
+        F = np.asarray(spec[2])
+        if V.ndim != 2 or V.shape[1] != 3 or len(V) < 3 or not np.all(np.isfinite(V)):
+            raise MeshError(f"mesh vertices must be (V,3) finite with V >= 3, got {V.shape}")
+        if F.ndim != 2 or F.shape[1] != 3 or len(F) == 0:
+            raise MeshError(f"mesh faces must be (F,3) with F >= 1, got {F.shape}")
+        if not np.issubdtype(F.dtype, np.integer) or F.min() < 0 or F.max() >= len(V):
+            raise MeshError(f"mesh faces must be integer indices in [0, {len(V) - 1}]")
+        m = coal.BVHModelOBBRSS()
+        m.beginModel(len(F), len(V))
+        m.addVertices(V)
+        m.addTriangles(F.astype(np.int64))
+        m.endModel()
+        return m
+    raise KssfError(f"unknown external geometry {kind!r}; allowed: 'box', 'mesh'")
+
+
+def _bounding_sphere(geom: coal.CollisionGeometry) -> tuple[np.ndarray, float]:
+    geom.computeLocalAABB()
+    return np.array(geom.aabb_center, dtype=float), float(geom.aabb_radius)
+
+
+def _pose(T) -> pin.SE3:
+    T = np.asarray(T, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise StateError(f"object pose must be a finite (4,4) transform, got shape {T.shape}")
+    return pin.SE3(T[:3, :3].copy(), T[:3, 3].copy())
+
+
+class CollisionChecker:
+    """coal distances of one robot against a fixed list of external geometries and itself.
+
+    ``geometries``: the scene objects (their poses are given per call, in the same order).
+    Attributes: ``robot_geometry`` (names measured), ``self_pairs`` (geometry index pairs
+    measured), ``excluded_pairs`` (list of :class:`ExcludedPair`, link names),
+    ``exclusion_reasons`` ({pair: "touch at q_neutral (d = ... m)" | "robot yaml"}),
+    ``has_self_pairs``.
+    """
+
+    def __init__(self, robot, geometries: Sequence = (), *, include_base: bool = False):
+        self.robot = robot
+        self.model: pin.Model = robot.pin_model
+        self.data = self.model.createData()
+        gm: pin.GeometryModel = robot.collision_model
+        self.geometry_model = gm
+        self.geometry_data = pin.GeometryData(gm)
+        joint_arm: dict[int, str] = {}
+        for a in robot.arms:
+            for qi in a.joint_idx:
+                joint_arm[self._joint_of_q(int(qi))] = a.name
+        ids = [i for i, go in enumerate(gm.geometryObjects) if include_base or go.parentJoint != 0]
+        self._ids = ids
+        self.robot_geometry = [gm.geometryObjects[i].name for i in ids]
+        self._geoms = [gm.geometryObjects[i].geometry for i in ids]
+        spheres = [_bounding_sphere(g) for g in self._geoms]
+        self._c_local = np.array([s[0] for s in spheres]).reshape(-1, 3)
+        self._r = np.array([s[1] for s in spheres])
+        self._link = [self.model.frames[gm.geometryObjects[i].parentFrame].name for i in ids]
+        self._arm = [joint_arm.get(gm.geometryObjects[i].parentJoint) for i in ids]
+
+        self.external = [make_geometry(g) for g in geometries]
+        ext_spheres = [_bounding_sphere(g) for g in self.external]
+        self._ext_c = np.array([s[0] for s in ext_spheres]).reshape(-1, 3)
+        self._ext_r = np.array([s[1] for s in ext_spheres])
+        self._req = coal.DistanceRequest()
+        self._res = coal.DistanceResult()
+
+        self._build_self_pairs()
+
+    # ------------------------------------------------------------------------------------
+    def _joint_of_q(self, qi: int) -> int:
+        for j in range(1, self.model.njoints):
+            if self.model.joints[j].idx_q == qi:
+                return j
+        raise KssfError(f"no joint at q index {qi}")
+
+    def _build_self_pairs(self) -> None:
+        cfg = self.robot.config
+        configured = {frozenset(p) for p in cfg.exclude_pairs}
+        cand = []
+        for a in range(len(self._ids)):
+            for b in range(a + 1, len(self._ids)):
+                arm_a, arm_b = self._arm[a], self._arm[b]
+                if arm_a is None or arm_b is None or arm_a == arm_b:
+                    continue
+                cand.append((a, b))
+        self._place(self.robot.q_neutral)
+        reasons: dict[ExcludedPair, str] = {}
+        keep = []
+        for a, b in cand:
+            key = ExcludedPair(*sorted((self._link[a], self._link[b])))
+            if frozenset((self._link[a], self._link[b])) in configured:
+                reasons.setdefault(key, "robot yaml")
+                continue
+            d = self._pair_distance(a, b)
+            if d <= cfg.touch_margin_m:
+                reasons[key] = f"touch at q_neutral (d = {d:.4f} m)"
+                continue
+            keep.append((a, b))
+        # A link pair is excluded as a whole: drop remaining geometry pairs of excluded links.
+        keep = [
+            (a, b)
+            for a, b in keep
+            if ExcludedPair(*sorted((self._link[a], self._link[b]))) not in reasons
+        ]
+        self.self_pairs: list[tuple[int, int]] = keep
+        self._pa = np.array([p[0] for p in keep], dtype=np.int64)
+        self._pb = np.array([p[1] for p in keep], dtype=np.int64)
+        self.excluded_pairs: list[ExcludedPair] = sorted(reasons)
+        self.exclusion_reasons = dict(reasons)
+
+    @property
+    def has_self_pairs(self) -> bool:
+        return bool(self.self_pairs)
+
+    def _place(self, q) -> None:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.robot.n,) or not np.all(np.isfinite(q)):
+            raise StateError(f"q must be finite with shape ({self.robot.n},), got {q.shape}")
+        pin.updateGeometryPlacements(
+            self.model, self.data, self.geometry_model, self.geometry_data, q
+        )
+        oMg = self.geometry_data.oMg
+        self._M = [oMg[i] for i in self._ids]
+        if self._ids:
+            R = np.array([M.rotation for M in self._M])
+            t = np.array([M.translation for M in self._M])
+            self._c_world = (R @ self._c_local[:, :, None])[:, :, 0] + t
+        else:
+            self._c_world = np.zeros((0, 3))
+
+    def _pair_distance(self, a: int, b: int) -> float:
+        self._res.clear()
+        return float(
+            coal.distance(
+                self._geoms[a], self._M[a], self._geoms[b], self._M[b], self._req, self._res
+            )
+        )
+
+    # ------------------------------------------------------------------------------------
+    def external_distances(self, q, poses: Sequence) -> np.ndarray:
+        """(S,) minimum distance [m] between the robot and each external object at ``q``.
+
+        ``poses[s]`` is the world pose (4,4) of object s (the order of ``geometries``).
+        """
+        if len(poses) != len(self.external):
+            raise KssfError(f"got {len(poses)} poses for {len(self.external)} external geometries")
+        self._place(q)
+        out = np.full(len(self.external), np.inf)
+        req, res = self._req, self._res
+        for s, (geom, T) in enumerate(zip(self.external, poses, strict=True)):
+            M = _pose(T)
+            c = M.rotation @ self._ext_c[s] + M.translation
+            lb = np.linalg.norm(self._c_world - c, axis=1) - self._r - self._ext_r[s]
+            best = np.inf
+            for g in np.argsort(lb):
+                if lb[g] >= best:
+                    break
+                res.clear()
+                d = coal.distance(self._geoms[g], self._M[g], geom, M, req, res)
+                best = min(best, float(d))
+            out[s] = best
+        return out
+
+    def self_distance(self, q) -> float:
+        """Minimum arm-arm distance [m] over the measured pairs at ``q``; NaN if none."""
+        self._place(q)
+        return self._self_min()[0]
+
+    def _self_min(self) -> tuple[float, tuple[str, str] | None]:
+        if not self.self_pairs:
+            return float("nan"), None
+        cw, r = self._c_world, self._r
+        lb = np.linalg.norm(cw[self._pa] - cw[self._pb], axis=1) - r[self._pa] - r[self._pb]
+        best, pair = np.inf, None
+        for k in np.argsort(lb):
+            if lb[k] >= best:
+                break
+            a, b = int(self._pa[k]), int(self._pb[k])
+            d = self._pair_distance(a, b)
+            if d < best:
+                best, pair = d, (self._link[a], self._link[b])
+        return float(best), pair
+
+    def distances(self, q, poses: Sequence = ()) -> DistanceReport:
+        """External distances and the self distance at ``q`` in one record."""
+        ext = self.external_distances(q, poses) if self.external else np.zeros(0)
+        if not self.external:
+            self._place(q)
+        d, pair = self._self_min()
+        return DistanceReport(ext, d, pair)
