@@ -66,6 +66,7 @@ class LiveViewer:
         arrow_max_len_m: float = 0.3,
         max_triangles: int | None = None,
         open_browser: bool = False,
+        q0=None,
     ):
         if not (np.isfinite(fps) and fps > 0):
             raise ConfigError("fps", f"must be > 0 [1/s], got {fps}")
@@ -84,6 +85,7 @@ class LiveViewer:
             max_triangles=max_triangles,
             tint_robot=False,
         )
+        self._q0 = None if q0 is None else np.asarray(q0, dtype=float).reshape(-1)
         self.period_s = 1.0 / float(fps)
         self._cond = threading.Condition()
         self._slot: LiveFrame | None = None
@@ -106,7 +108,19 @@ class LiveViewer:
 
     # ---- called from the control loop -------------------------------------------------
     def update(self, q, source_T=None, cp_pos=None, dp0=None, m=None) -> None:
-        """Push the newest state; returns immediately. Shapes as in :class:`LiveFrame`."""
+        """Push the newest state; returns immediately. Shapes as in :class:`LiveFrame`.
+
+        ``q`` may also be a record with attributes ``q, source_T, cp_pos, dp0, m`` (the
+        simulator's ``TickFrame``), so ``sim.on_tick = viewer.update`` works.
+        """
+        if hasattr(q, "q") and source_T is None:
+            q, source_T, cp_pos, dp0, m = (
+                q.q,
+                getattr(q, "source_T", None),
+                getattr(q, "cp_pos", None),
+                getattr(q, "dp0", None),
+                getattr(q, "m", None),
+            )
         frame_args = [
             None if x is None else np.array(x, dtype=float) for x in (source_T, cp_pos, dp0, m)
         ]
@@ -156,7 +170,8 @@ class LiveViewer:
     def _run(self) -> None:
         client = MeshcatClient(self.zmq_url)
         try:
-            for cmd in self.layout.static_commands():
+            q0 = self._q0 if self._q0 is not None else _neutral(self.layout.model)
+            for cmd in self.layout.static_commands() + self.layout.camera_commands(q0):
                 client.send(cmd)
             self._ready.set()
             last = 0.0
@@ -201,12 +216,22 @@ class LiveViewer:
             client.send(SetTransform(Ti, mc_path(path)))
         if f.m is not None:
             for nc in lay.colors:
-                m_arm = f.m[nc.arm] if nc.arm < len(f.m) else np.nan
+                if nc.arm >= len(f.m):
+                    continue
+                m_arm = f.m[nc.arm]
                 level = -1 if not np.isfinite(m_arm) else round(np.clip(m_arm, 0, 1) * 20)
                 if self._colour_level.get(nc.path) != level:
                     self._colour_level[nc.path] = level
-                    rgb = lay.color_of(nc, f.m)
+                    m_shown = np.array(f.m, dtype=float)
+                    m_shown[nc.arm] = np.nan if level < 0 else level / 20.0
+                    rgb = lay.color_of(nc, m_shown)
                     client.send(SetObject(lay.marker_object(nc.path, rgb), path=mc_path(nc.path)))
+
+
+def _neutral(model) -> np.ndarray:
+    import pinocchio as pin
+
+    return pin.neutral(model)
 
 
 def _parse(items, record_type, parser):

@@ -1,0 +1,303 @@
+"""Plots of runs (matplotlib, PNG): what ``kssf-qp run`` / ``compare`` / ``reproduce`` write.
+
+* :func:`plot_run`: ``distances.png`` (human / obstacle / other-arm distance vs time),
+  ``m_ee.png`` (m per arm and end-effector position vs time, as the paper's fig. 19),
+  ``joint_velocities.png`` (|qdot_i| / qdot_max_i vs time with the limit at 1, or qdot
+  [rad/s] when no limits are known), ``safety_index.png`` (SF and ee errors vs time).
+* :func:`plot_compare`: the controllers of one task overlaid: ``compare_distances.png``,
+  ``compare_m.png``, ``compare_ee_error.png``, ``compare_joint_speed.png``.
+* :func:`plot_exp2`: increase of the minimum robot-obstacle distance vs approach speed,
+  static (eq. 7) vs kinetostatic (eq. 6) field, beside the paper's numbers (sec. 4,
+  experiment #2: +19.3 % kinetostatic vs +6.6 % static at the fast speed).
+
+Figures are built with ``matplotlib.figure.Figure`` (no pyplot global state, no display
+needed). Units: s, m, rad/s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from kssf_qp.errors import ConfigError
+from kssf_qp.viz.run_data import RunData, as_run
+
+#: The paper's experiment #2 result at the fast speed [%] (sec. 4).
+PAPER_EXP2_PCT = {"static": 6.6, "kinetostatic": 19.3}
+
+DIST_KEYS = (
+    ("d_human", "human"),
+    ("d_obstacle", "obstacle"),
+    ("d_self", "other arm"),
+)
+DPI = 110
+
+
+def _out_dir(out_dir: str | Path) -> Path:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    return path
+
+
+def _no_data(ax, what: str) -> None:
+    ax.text(0.5, 0.5, f"no {what} in this run", ha="center", va="center", transform=ax.transAxes)
+
+
+def _speed_ratio(run: RunData, qdot_max: np.ndarray | None) -> np.ndarray | None:
+    lim = qdot_max if qdot_max is not None else run.qdot_max
+    if lim is None:
+        return None
+    lim = np.asarray(lim, dtype=float).reshape(-1)
+    if lim.shape != (run.qdot.shape[1],) or np.any(~np.isfinite(lim)) or np.any(lim <= 0):
+        raise ConfigError(
+            "qdot_max", f"must be {run.qdot.shape[1]} finite numbers > 0 [rad/s], got {lim}"
+        )
+    return np.abs(run.qdot) / lim
+
+
+def _joint_names(run: RunData) -> list[str]:
+    names = run.meta.get("joint_names")
+    n = run.qdot.shape[1]
+    if isinstance(names, list) and len(names) == n:
+        return [str(x) for x in names]
+    return [f"q{i}" for i in range(n)]
+
+
+def plot_run(
+    run: RunData | dict | str | Path,
+    out_dir: str | Path,
+    *,
+    qdot_max: np.ndarray | None = None,
+    prefix: str = "",
+) -> list[Path]:
+    """Write the PNGs of one run into ``out_dir``; returns their paths.
+
+    ``run``: a RunData, a ``run.npz`` path or the dict of ``kssf_qp.sim.simulator.load_run``.
+    ``qdot_max`` (n,) [rad/s] overrides the run meta's ``qdot_max``.
+    """
+    run = as_run(run)
+    out = _out_dir(out_dir)
+    t = run.t
+    title = f"{run.meta.get('task', '')} [{run.label}]".strip()
+    paths = []
+
+    fig = Figure(figsize=(8, 4))
+    ax = fig.add_subplot(1, 1, 1)
+    shown = 0
+    for key, label in DIST_KEYS:
+        d = getattr(run, key)
+        if np.any(np.isfinite(d)):
+            ax.plot(t, d, label=f"{label} (min {np.nanmin(d):.3f} m)")
+            shown += 1
+    if shown:
+        ax.legend(loc="best")
+        ax.axhline(0.0, color="k", lw=0.8)
+    else:
+        _no_data(ax, "distances")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("distance [m]")
+    ax.set_title(f"robot distances -- {title}")
+    ax.grid(True, alpha=0.3)
+    paths.append(_save(fig, out / f"{prefix}distances.png"))
+
+    arms = [a.name for a in run.arms]
+    fig = Figure(figsize=(8, 3 + 2.5 * len(arms)))
+    ax = fig.add_subplot(1 + len(arms), 1, 1)
+    for ai, name in enumerate(arms):
+        ax.plot(t, run.m[:, ai], label=name)
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_ylabel("m")
+    ax.set_title(f"relaxation m and end-effector position (cf. fig. 19) -- {title}")
+    ax.legend(loc="best")
+    ax.grid(True, alpha=0.3)
+    for ai, name in enumerate(arms):
+        axe = fig.add_subplot(1 + len(arms), 1, 2 + ai, sharex=ax)
+        for c, lab in enumerate("xyz"):
+            axe.plot(t, run.ee_pos[:, ai, c], label=lab)
+        axe.set_ylabel(f"{name} EE [m]")
+        axe.legend(loc="best", ncol=3)
+        axe.grid(True, alpha=0.3)
+    fig.axes[-1].set_xlabel("t [s]")
+    paths.append(_save(fig, out / f"{prefix}m_ee.png"))
+
+    fig = Figure(figsize=(8, 4.5))
+    ax = fig.add_subplot(1, 1, 1)
+    ratio = _speed_ratio(run, qdot_max)
+    names = _joint_names(run)
+    y = ratio if ratio is not None else run.qdot
+    for j in range(y.shape[1]):
+        ax.plot(t, y[:, j], lw=0.9, label=names[j])
+    if ratio is not None:
+        ax.axhline(1.0, color="r", ls="--", lw=1.2, label="limit")
+        ax.set_ylabel("|qdot| / qdot_max")
+    else:
+        ax.set_ylabel("qdot [rad/s]  (no limits in the run)")
+    ax.set_xlabel("t [s]")
+    ax.set_title(f"joint velocities -- {title}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", ncol=max(1, y.shape[1] // 8), fontsize=6)
+    paths.append(_save(fig, out / f"{prefix}joint_velocities.png"))
+
+    fig = Figure(figsize=(8, 5))
+    ax = fig.add_subplot(2, 1, 1)
+    for ai, name in enumerate(arms):
+        ax.plot(t, run.sf[:, ai], label=name)
+    ax.set_ylabel("SF = sum |dp0|")
+    ax.set_title(f"safety index and task errors -- {title}")
+    ax.legend(loc="best")
+    ax.grid(True, alpha=0.3)
+    ax2 = fig.add_subplot(2, 1, 2, sharex=ax)
+    for ai, name in enumerate(arms):
+        ax2.plot(t, 1e3 * run.ee_pos_err[:, ai], label=f"{name} position [mm]")
+        ax2.plot(t, np.degrees(run.ee_rot_err[:, ai]), ls="--", label=f"{name} orientation [deg]")
+    ax2.set_xlabel("t [s]")
+    ax2.set_ylabel("EE error")
+    ax2.legend(loc="best", fontsize=7)
+    ax2.grid(True, alpha=0.3)
+    paths.append(_save(fig, out / f"{prefix}safety_index.png"))
+    return paths
+
+
+def plot_compare(
+    runs: Mapping[str, RunData | dict | str | Path],
+    out_dir: str | Path,
+    *,
+    qdot_max: np.ndarray | None = None,
+) -> list[Path]:
+    """Overlay several controllers' runs of one task (name -> run); returns the PNG paths."""
+    if not runs:
+        raise ConfigError("runs", "must hold at least one named run")
+    rr = {str(k): as_run(v) for k, v in runs.items()}
+    out = _out_dir(out_dir)
+    first = next(iter(rr.values()))
+    task = first.meta.get("task", "")
+    paths = []
+
+    kinds = [
+        (k, lab)
+        for k, lab in DIST_KEYS
+        if any(np.any(np.isfinite(getattr(r, k))) for r in rr.values())
+    ]
+    fig = Figure(figsize=(8, 2.2 + 2.3 * max(1, len(kinds))))
+    if not kinds:
+        _no_data(fig.add_subplot(1, 1, 1), "distances")
+    for i, (key, label) in enumerate(kinds):
+        ax = fig.add_subplot(len(kinds), 1, i + 1)
+        for name, r in rr.items():
+            d = getattr(r, key)
+            if np.any(np.isfinite(d)):
+                ax.plot(r.t, d, label=f"{name} (min {np.nanmin(d):.3f} m)")
+        ax.axhline(0.0, color="k", lw=0.8)
+        ax.set_ylabel(f"{label} [m]")
+        ax.legend(loc="best", fontsize=8)
+        ax.grid(True, alpha=0.3)
+        if i == 0:
+            ax.set_title(f"distances, controllers compared -- {task}")
+    fig.axes[-1].set_xlabel("t [s]")
+    paths.append(_save(fig, out / "compare_distances.png"))
+
+    arms = [a.name for a in first.arms]
+    for fname, attr, ylabel, scale in (
+        ("compare_m.png", "m", "m", 1.0),
+        ("compare_ee_error.png", "ee_pos_err", "EE position error [mm]", 1e3),
+    ):
+        fig = Figure(figsize=(8, 1.5 + 2.5 * len(arms)))
+        for ai, arm in enumerate(arms):
+            ax = fig.add_subplot(len(arms), 1, ai + 1)
+            for name, r in rr.items():
+                arr = getattr(r, attr)
+                if ai < arr.shape[1]:
+                    ax.plot(r.t, scale * arr[:, ai], label=name)
+            ax.set_ylabel(f"{arm}: {ylabel}")
+            ax.legend(loc="best", fontsize=8)
+            ax.grid(True, alpha=0.3)
+            if ai == 0:
+                ax.set_title(f"{ylabel}, controllers compared -- {task}")
+        fig.axes[-1].set_xlabel("t [s]")
+        paths.append(_save(fig, out / fname))
+
+    fig = Figure(figsize=(8, 4))
+    ax = fig.add_subplot(1, 1, 1)
+    any_lim = False
+    for name, r in rr.items():
+        ratio = _speed_ratio(r, qdot_max)
+        if ratio is not None:
+            any_lim = True
+            ax.plot(r.t, ratio.max(axis=1), label=name)
+        else:
+            ax.plot(r.t, np.abs(r.qdot).max(axis=1), label=f"{name} [rad/s]")
+    if any_lim:
+        ax.axhline(1.0, color="r", ls="--", lw=1.2, label="limit")
+    ax.set_ylabel("max_i |qdot_i| / qdot_max_i" if any_lim else "max_i |qdot_i| [rad/s]")
+    ax.set_xlabel("t [s]")
+    ax.set_title(f"joint speed vs limits, controllers compared -- {task}")
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(True, alpha=0.3)
+    paths.append(_save(fig, out / "compare_joint_speed.png"))
+    return paths
+
+
+def plot_exp2(
+    speeds_mps: Sequence[float],
+    static_increase_pct: Sequence[float],
+    kinetostatic_increase_pct: Sequence[float],
+    out_path: str | Path,
+) -> Path:
+    """Increase of the minimum robot-obstacle distance [%] vs approach speed [m/s].
+
+    One entry per speed in each list; the paper's fast-speed result is drawn at the
+    fastest speed for comparison. Returns the PNG path.
+    """
+    v = np.asarray(speeds_mps, dtype=float).reshape(-1)
+    s = np.asarray(static_increase_pct, dtype=float).reshape(-1)
+    k = np.asarray(kinetostatic_increase_pct, dtype=float).reshape(-1)
+    if v.size == 0 or s.shape != v.shape or k.shape != v.shape:
+        raise ConfigError(
+            "exp2",
+            f"speeds, static and kinetostatic must be equal-length non-empty lists, got "
+            f"{v.size}, {s.size}, {k.size}",
+        )
+    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(s)) and np.all(np.isfinite(k))):
+        raise ConfigError("exp2", "speeds and increases must be finite numbers")
+    out = Path(out_path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig = Figure(figsize=(7, 4.2))
+    ax = fig.add_subplot(1, 1, 1)
+    ax.plot(v, s, "o-", label="static field (eq. 7), this simulation")
+    ax.plot(v, k, "s-", label="kinetostatic field (eq. 6), this simulation")
+    vf = float(v.max())
+    ax.plot(
+        [vf],
+        [PAPER_EXP2_PCT["static"]],
+        "o",
+        mfc="none",
+        ms=11,
+        mew=2,
+        color="C0",
+        label=f"paper, static (+{PAPER_EXP2_PCT['static']} %)",
+    )
+    ax.plot(
+        [vf],
+        [PAPER_EXP2_PCT["kinetostatic"]],
+        "s",
+        mfc="none",
+        ms=11,
+        mew=2,
+        color="C1",
+        label=f"paper, kinetostatic (+{PAPER_EXP2_PCT['kinetostatic']} %)",
+    )
+    ax.set_xlabel("peak approach speed [m/s]")
+    ax.set_ylabel("increase of min robot-obstacle distance [%]")
+    ax.set_title("experiment #2: faster human arm, static vs kinetostatic field")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    return _save(fig, out)
