@@ -1,8 +1,10 @@
 """numba-compiled batch kernel: the formulas of :mod:`kssf_qp.field.evaluate`, one loop.
 
-Importing this module imports numba and compiles (or loads from numba's on-disk cache,
-``cache=True``) the kernel for its one explicit signature, so the first per-tick call
-pays no compilation. It is optional: :class:`~kssf_qp.field.bank.FieldBank` falls back
+Importing this module imports numba; the kernel is compiled on its first call for the
+argument types seen (read-only inputs, as handed out by other layers, are a distinct
+type) and cached on disk (``cache=True``), so later processes load it in milliseconds.
+:func:`warm_up` (called by ``FieldBank``) keeps that first call out of the control loop.
+It is optional: :class:`~kssf_qp.field.bank.FieldBank` falls back
 to the numpy implementation when numba is missing or ``KSSF_QP_NO_NUMBA=1`` is set.
 
 The kernel also validates its inputs in the same pass (finite ``r``/``v``, index in
@@ -20,13 +22,7 @@ import numpy as np
 OK, BAD_INDEX, NON_FINITE = 0, 1, 2
 
 
-@numba.njit(
-    "void(float64[:, ::1], int64[::1], float64[:, ::1], float64[:, ::1], boolean, "
-    "float64[::1], float64[:, ::1], boolean[::1], boolean[::1], int64[::1])",
-    cache=True,
-    nogil=True,
-    fastmath=False,
-)
+@numba.njit(cache=True, nogil=True)
 def csf_kernel(
     params, index, r, v, want_grad, value, grad, valid, bound_ok, status
 ):  # pragma: no cover
@@ -95,19 +91,21 @@ def csf_kernel(
 
 
 def warm_up() -> None:
-    """Run the kernel once on one row (the signature is already compiled at import)."""
+    """Compile (or load from cache) the kernel for writable and read-only inputs."""
     params = np.zeros((1, 15))
     params[0, 13] = 1.0
-    one = np.zeros((1, 3))
-    csf_kernel(
-        params,
-        np.zeros(1, np.int64),
-        one,
-        one.copy(),
-        True,
-        np.empty(1),
-        np.empty((1, 3)),
-        np.empty(1, np.bool_),
-        np.empty(1, np.bool_),
-        np.empty(2, np.int64),
-    )
+    for writeable in (True, False):
+        one = np.zeros((1, 3))
+        one.setflags(write=writeable)
+        csf_kernel(
+            params,
+            np.zeros(1, np.int64),
+            one,
+            one,
+            True,
+            np.empty(1),
+            np.empty((1, 3)),
+            np.empty(1, np.bool_),
+            np.empty(1, np.bool_),
+            np.empty(2, np.int64),
+        )

@@ -8,8 +8,8 @@ The bank stacks the parameter rows (centred moments, gamma, bounding radius; see
 
 Backends: ``"numba"`` (a compiled loop, :mod:`kssf_qp.field._numba_kernel`, cached on
 disk, which also validates inputs in the same pass), ``"numpy"`` (the reference
-implementation) or ``"auto"`` (numba when it imports and ``KSSF_QP_NO_NUMBA`` is not
-``1``). Both give the same numbers (tested to round-off).
+implementation) or ``"auto"`` (see :mod:`kssf_qp.field.backend`). Both give the same
+numbers (tested to round-off).
 
 The result, :class:`FieldEvaluation`, tells the caller which rows are usable:
 
@@ -24,27 +24,15 @@ The result, :class:`FieldEvaluation`, tells the caller which rows are usable:
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from kssf_qp.errors import FieldInputError
+from kssf_qp.field.backend import resolve_backend
 from kssf_qp.field.evaluate import N_PARAMS, bound_ok_numpy, csf_numpy
 
-BACKENDS = ("auto", "numba", "numpy")
 _EMPTY_GRAD = np.empty((0, 3))
-
-
-def numba_available() -> bool:
-    """True if the compiled kernel imports (numba installed, not disabled by env)."""
-    if os.environ.get("KSSF_QP_NO_NUMBA", "") == "1":
-        return False
-    try:
-        from kssf_qp.field import _numba_kernel  # noqa: F401
-    except ImportError:
-        return False
-    return True
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,7 +68,7 @@ class FieldBank:
     """Stacked fields for batched evaluation (see the module docstring).
 
     ``fields``: a non-empty sequence of :class:`~kssf_qp.field.SafetyField`; field ``j``
-    is addressed by ``index == j``. ``backend`` in :data:`BACKENDS`.
+    is addressed by ``index == j``. ``backend``: ``"auto"``, ``"numba"`` or ``"numpy"``.
     """
 
     def __init__(self, fields, backend: str = "auto"):
@@ -93,17 +81,11 @@ class FieldBank:
                 raise FieldInputError(
                     f"FieldBank fields[{i}] must be a SafetyField, got {type(f).__name__}"
                 )
-        if backend not in BACKENDS:
-            raise FieldInputError(f"backend must be one of {list(BACKENDS)}, got {backend!r}")
-        if backend == "auto":
-            backend = "numba" if numba_available() else "numpy"
+        backend = resolve_backend(backend)
         if backend == "numba":
-            if os.environ.get("KSSF_QP_NO_NUMBA", "") == "1":
-                raise FieldInputError("backend 'numba' requested but KSSF_QP_NO_NUMBA=1 is set")
-            try:
-                from kssf_qp.field import _numba_kernel
-            except ImportError as exc:
-                raise FieldInputError(f"backend 'numba' is not available: {exc}") from None
+            from kssf_qp.field import _numba_kernel
+
+            _numba_kernel.warm_up()
             self._kernel = _numba_kernel.csf_kernel
         else:
             self._kernel = None

@@ -14,6 +14,7 @@ source (``d r / dt`` of the body-frame coordinates).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -45,6 +46,10 @@ def _vec(name: str, x, allow_batch: bool) -> np.ndarray:
     return a
 
 
+def _dot(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
 def check_pose(T_wl) -> np.ndarray:
     """Return ``T_wl`` as a (4, 4) float array, or raise :class:`FieldInputError`.
 
@@ -57,17 +62,32 @@ def check_pose(T_wl) -> np.ndarray:
         raise FieldInputError(f"T_wl must be a 4x4 array of numbers: {exc}") from None
     if T.shape != (4, 4):
         raise FieldInputError(f"T_wl must have shape (4, 4), got {T.shape}")
-    if not np.isfinite(T).all():
+    rows = T.tolist()  # plain floats: cheaper than numpy ops on a 4x4
+    if not all(math.isfinite(x) for row in rows for x in row):
         raise FieldInputError("T_wl must be finite")
-    R = T[:3, :3]
-    if (
-        np.abs(R.T @ R - np.eye(3)).max() > ROTATION_TOL
-        or np.linalg.det(R) < 0
-        or np.abs(T[3] - (0.0, 0.0, 0.0, 1.0)).max() > ROTATION_TOL
-    ):
+    c0, c1, c2 = ([rows[0][j], rows[1][j], rows[2][j]] for j in range(3))
+    err = max(
+        abs(_dot(c0, c0) - 1.0),
+        abs(_dot(c1, c1) - 1.0),
+        abs(_dot(c2, c2) - 1.0),
+        abs(_dot(c0, c1)),
+        abs(_dot(c0, c2)),
+        abs(_dot(c1, c2)),
+        abs(rows[3][0]),
+        abs(rows[3][1]),
+        abs(rows[3][2]),
+        abs(rows[3][3] - 1.0),
+    )
+    cross = (
+        c0[1] * c1[2] - c0[2] * c1[1],
+        c0[2] * c1[0] - c0[0] * c1[2],
+        c0[0] * c1[1] - c0[1] * c1[0],
+    )
+    det = _dot(cross, c2)
+    if err > ROTATION_TOL or det < 0:
         raise FieldInputError(
             "T_wl must be a rigid transform: rotation block orthonormal with det +1 and "
-            f"last row [0, 0, 0, 1] (tolerance {ROTATION_TOL}), got {T.tolist()}"
+            f"last row [0, 0, 0, 1] (tolerance {ROTATION_TOL}), got {rows}"
         )
     return T
 
@@ -92,5 +112,8 @@ def to_local(T_wl, v_o_w, omega_w, r_w, v_w) -> LocalPoint:
     R = T[:3, :3]
     rel = rw - T[:3, 3]
     r = rel @ R  # rows: R^T rel
-    v = (vw - vo - np.cross(om, rel)) @ R
+    wx, wy, wz = om.tolist()
+    skew_t = np.array([[0.0, wz, -wy], [-wz, 0.0, wx], [wy, -wx, 0.0]])  # S(omega)^T
+    # v = R^T (v_w - v_o - omega x rel): as rows, (v_w - v_o) R - rel S^T R
+    v = (vw - vo) @ R - rel @ (skew_t @ R)
     return LocalPoint(r, v)

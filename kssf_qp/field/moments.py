@@ -36,17 +36,20 @@ Numerics: the moments are stored *centred* about ``m1`` (``cov = E[e e^T]``,
 ``m1`` before any product is formed. This avoids the cancellation that raw moments
 suffer when the mesh sits far from its frame origin, and it is the form the on-line
 evaluation uses (:mod:`kssf_qp.field.evaluate`). Raw ``M2`` and ``m3`` are derived from
-the centred ones. Cost is O(N) and fully vectorised (no Python loop over triangles).
+the centred ones. Cost is O(N) and fully vectorised (no Python loop over triangles);
+a numba-compiled two-pass version of the same formulas (:mod:`kssf_qp.field._numba_moments`)
+is used when available because it avoids the numpy temporaries.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
 
 from kssf_qp.errors import FieldInputError, MeshError
+from kssf_qp.field.backend import resolve_backend
 from kssf_qp.field.mesh_check import MeshArrays, check_mesh
 
 #: Allowed triangle weightings (see the module docstring).
@@ -130,19 +133,79 @@ def check_weighting(weighting) -> str:
     return weighting
 
 
-def surface_moments(vertices, faces, weighting: str = "triangle") -> SurfaceMoments:
+def surface_moments(
+    vertices, faces, weighting: str = "triangle", backend: str = "auto"
+) -> SurfaceMoments:
     """Weighted, centred surface moments of a mesh (eq. 8 in moment form), O(N).
 
-    ``vertices (V, 3)`` [m], ``faces (F, 3)`` int. Raises :class:`MeshError` for bad
-    arrays or a mesh whose triangles are all degenerate, :class:`FieldInputError` for an
-    unknown ``weighting``.
+    ``vertices (V, 3)`` [m], ``faces (F, 3)`` int. ``backend``: ``"numpy"`` (the
+    vectorised reference below), ``"numba"`` (:mod:`kssf_qp.field._numba_moments`, the
+    same formulas in two compiled loops) or ``"auto"`` (see
+    :mod:`kssf_qp.field.backend`). Raises :class:`MeshError` for bad arrays or a mesh
+    whose triangles are all degenerate, :class:`FieldInputError` for an unknown
+    ``weighting`` or ``backend``.
     """
     check_weighting(weighting)
+    backend = resolve_backend(backend)
     mesh = check_mesh(vertices, faces)
-    return _surface_moments(mesh, weighting)
+    if backend == "numba":
+        mom = _surface_moments_numba(mesh, weighting)
+    else:
+        mom = _surface_moments_numpy(mesh, weighting)
+    # The kept mesh must not alias the caller's arrays (the field is immutable).
+    if np.may_share_memory(mom.vertices, vertices) or np.may_share_memory(mom.faces, faces):
+        mom = replace(mom, vertices=mom.vertices.copy(), faces=mom.faces.copy())
+    return mom
 
 
-def _surface_moments(mesh: MeshArrays, weighting: str) -> SurfaceMoments:
+def _all_degenerate(n_faces: int) -> MeshError:
+    return MeshError(
+        f"all {n_faces} triangles are degenerate (zero area); a safety field needs at "
+        "least one triangle with non-zero area"
+    )
+
+
+def _kept_mesh(v: np.ndarray, f: np.ndarray, used: np.ndarray):
+    """Drop vertices no kept face references; remap the faces."""
+    if used.all():
+        return v, f
+    remap = np.cumsum(used) - 1
+    return v[used], remap[f]
+
+
+def _surface_moments_numba(mesh: MeshArrays, weighting: str) -> SurfaceMoments:
+    from kssf_qp.field._numba_moments import N_OUT, moments_kernel
+
+    v, f = mesh
+    f64 = np.ascontiguousarray(f, dtype=np.int64)
+    keep = np.empty(f.shape[0], dtype=np.bool_)
+    used = np.zeros(v.shape[0], dtype=np.bool_)
+    out = np.zeros(N_OUT)
+    moments_kernel(v, f64, weighting == "area", DEGENERATE_RTOL, keep, used, out)
+    n_keep = int(out[0])
+    if n_keep == 0:
+        raise _all_degenerate(f.shape[0])
+    n_dropped = f.shape[0] - n_keep
+    if n_dropped:
+        f = f[keep]
+    xx, yy, zz, xy, xz, yz = out[5:11]
+    cov = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+    vk, fk = _kept_mesh(v, f, used)
+    return SurfaceMoments(
+        weighting=weighting,
+        m1=out[2:5].copy(),
+        cov=cov,
+        k3=out[11:14].copy(),
+        area=0.5 * float(out[1]),
+        n_triangles=n_keep,
+        n_dropped=n_dropped,
+        bounding_radius=float(out[14]),
+        vertices=vk,
+        faces=fk,
+    )
+
+
+def _surface_moments_numpy(mesh: MeshArrays, weighting: str) -> SurfaceMoments:
     v, f = mesh
     vt = np.ascontiguousarray(v.T)  # (3, V): per-component gathers stay contiguous
     f0, f1, f2 = (np.ascontiguousarray(f[:, j]) for j in range(3))
@@ -158,10 +221,7 @@ def _surface_moments(mesh: MeshArrays, weighting: str) -> SurfaceMoments:
     n_keep = int(np.count_nonzero(keep))
     n_dropped = f.shape[0] - n_keep
     if n_keep == 0:
-        raise MeshError(
-            f"all {f.shape[0]} triangles are degenerate (zero area); a safety field needs at "
-            "least one triangle with non-zero area"
-        )
+        raise _all_degenerate(f.shape[0])
     if n_dropped:
         f = f[keep]
         a, b, c, area2 = a[:, keep], b[:, keep], c[:, keep], area2[keep]
@@ -187,10 +247,7 @@ def _surface_moments(mesh: MeshArrays, weighting: str) -> SurfaceMoments:
     # Kept mesh: drop vertices no kept face references.
     used = np.zeros(v.shape[0], dtype=bool)
     used[f.ravel()] = True
-    if not used.all():
-        remap = np.cumsum(used) - 1
-        v = v[used]
-        f = remap[f]
+    v, f = _kept_mesh(v, f, used)
     radius = float(np.sqrt(((v - m1) ** 2).sum(1).max()))
     return SurfaceMoments(
         weighting=weighting,

@@ -349,6 +349,16 @@ class SafetyField:
         would point towards the source) or the gradient is zero (direction undefined,
         e.g. the static field at ``r = m1``).
         """
+        p = _three(r)
+        if p is not None:
+            q = (0.0, 0.0, 0.0) if v is None else _three(v)
+            if q is not None:
+                val = self.value(p, q)
+                gx, gy, gz = self.gradient(p, q).tolist()
+                norm = math.sqrt(gx * gx + gy * gy + gz * gz)
+                if val > 0.0 and norm > 0.0:
+                    k = 1.0 / (val * norm)
+                    return np.array((gx * k, gy * k, gz * k))
         val, grad, single = self._eval(r, v, True)
         norm = np.sqrt((grad * grad).sum(axis=1))
         bad = ~(val > 0.0) | ~(norm > 0.0)

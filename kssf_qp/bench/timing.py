@@ -1,0 +1,36 @@
+"""Median wall-clock timing helpers for the benchmarks."""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable
+
+
+def median_time(fn: Callable[[], object], number: int, repeat: int) -> float:
+    """Median over ``repeat`` runs of the mean time of ``number`` calls of ``fn`` [s]."""
+    samples = []
+    for _ in range(max(1, repeat)):
+        t0 = time.perf_counter()
+        for _ in range(max(1, number)):
+            fn()
+        samples.append((time.perf_counter() - t0) / max(1, number))
+    return statistics.median(samples)
+
+
+def calls_for(seconds_per_call: float, budget_s: float = 0.02) -> int:
+    """How many calls make one repeat last about ``budget_s``."""
+    return max(1, int(budget_s / max(seconds_per_call, 1e-9)))
+
+
+def estimate(fn: Callable[[], object]) -> float:
+    """Rough per-call time from a few calls (after one warm-up call) [s]."""
+    fn()
+    t0 = time.perf_counter()
+    n = 0
+    while True:
+        fn()
+        n += 1
+        dt = time.perf_counter() - t0
+        if dt > 0.005 or n >= 1000:
+            return dt / n
