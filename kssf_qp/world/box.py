@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from kssf_qp.errors import ConfigError
+from kssf_qp.field import SafetyField
 from kssf_qp.world._checks import (
     SOURCE_KINDS,
     WEIGHTINGS,
@@ -51,8 +52,6 @@ class BoxSource:
         weighting: str = "triangle",
         kinetic: bool = True,
     ):
-        from kssf_qp.field import SafetyField
-
         self.name = as_str(name, "name")
         self.kind = as_str(kind, "kind", SOURCE_KINDS)
         self.size = readonly(as_vec3(size, "size", positive=True))

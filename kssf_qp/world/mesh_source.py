@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from kssf_qp.errors import ConfigError
+from kssf_qp.field import SafetyField
 from kssf_qp.world._checks import (
     SOURCE_KINDS,
     WEIGHTINGS,
@@ -34,12 +35,13 @@ MESH_KEYS = ("type", "name", "kind", "file", "scale", "motion", "kinetic")
 class MeshSource:
     """Mesh source ``name`` of ``kind`` with a prebuilt ``field`` (a ``SafetyField``)."""
 
-    def __init__(self, name: str, kind: str, field: Any, motion: Motion, kinetic: bool = True):
+    def __init__(
+        self, name: str, kind: str, field: SafetyField, motion: Motion, kinetic: bool = True
+    ):
         self.name = as_str(name, "name")
         self.kind = as_str(kind, "kind", SOURCE_KINDS)
-        for attr in ("vertices", "faces", "value"):
-            if not hasattr(field, attr):
-                raise ConfigError("field", f"must be a kssf_qp.field.SafetyField, got {field!r}")
+        if not isinstance(field, SafetyField):
+            raise ConfigError("field", f"must be a kssf_qp.field.SafetyField, got {field!r}")
         if not isinstance(motion, Motion):
             raise ConfigError("motion", f"must be a Motion with sample(t), got {motion!r}")
         self.field = field
@@ -61,8 +63,6 @@ class MeshSource:
     ) -> MeshSource:
         """Build the field from a mesh file (any format trimesh reads) scaled by ``scale``
         (file units -> m). Raises ``MeshFileError``/``MeshError`` from the field layer."""
-        from kssf_qp.field import SafetyField
-
         gamma = as_float(gamma, "gamma", positive=True)
         scale = as_float(scale, "scale", positive=True)
         weighting = as_str(weighting, "weighting", WEIGHTINGS)

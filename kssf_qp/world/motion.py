@@ -120,7 +120,9 @@ class LinearTrapezoid:
         self.t_start = as_float(t_start, "t_start")
         p0 = self.T_start[:3, 3]
         if p_goal is not None and (direction is not None or distance is not None):
-            raise ConfigError("p_goal", "give either p_goal or direction + distance, not both")
+            raise ConfigError(
+                "p_goal", "give either a goal (p_goal) or direction + distance, not both"
+            )
         if p_goal is not None:
             delta = as_vec3(p_goal, "p_goal") - p0
             dist = float(np.linalg.norm(delta))
@@ -133,7 +135,7 @@ class LinearTrapezoid:
             u = d / n
             dist = as_float(distance, "distance", nonneg=True)
         else:
-            raise ConfigError("p_goal", "give p_goal, or both direction and distance")
+            raise ConfigError("p_goal", "give a goal (p_goal), or both direction and distance")
         self.direction = readonly(u)
         self.profile = TrapezoidProfile.from_limits(dist, v_max, a_max)
         self.p_goal = readonly(p0 + u * dist)

@@ -11,12 +11,11 @@ v = 0), the true kinetostatic one (eq. 6) otherwise.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, NamedTuple, Protocol, runtime_checkable
+from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
-if TYPE_CHECKING:  # the field layer is imported lazily by the sources that build fields
-    from kssf_qp.field import SafetyField
+from kssf_qp.field import SafetyField
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from kssf_qp.errors import ConfigError
+from kssf_qp.field import SafetyField
 from kssf_qp.world._checks import (
     WEIGHTINGS,
     as_bool,
@@ -92,8 +93,6 @@ class HumanSource:
         kinetic: bool = False,
         tracker: TrackerSettings | None = TrackerSettings(),  # noqa: B008 (frozen, immutable)
     ):
-        from kssf_qp.field import SafetyField
-
         if not isinstance(motion, KeypointMotion):
             raise ConfigError("motion", f"must have positions(t) and velocities(t), got {motion!r}")
         self.motion = motion

@@ -107,6 +107,9 @@ class KeypointScript:
         accel_fraction: float = 0.25,
     ):
         self.initial = readonly(as_array(initial, (N_KEYPOINTS, 3), "initial"))
+        self.accel_fraction = as_float(accel_fraction, "accel_fraction", positive=True)
+        if self.accel_fraction > 0.5:
+            raise ConfigError("accel_fraction", f"must be in (0, 0.5], got {self.accel_fraction}")
         self._paths: dict[int, PointWaypoints] = {}
         for name, seq in (waypoints or {}).items():
             k = keypoint_index(name, join("waypoints", str(name)))
