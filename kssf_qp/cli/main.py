@@ -19,7 +19,9 @@ from kssf_qp.errors import KssfError
 #: Command modules, in the order their commands appear in ``--help``.
 COMMAND_MODULES = [
     "kssf_qp.cli.field_cmd",
+    "kssf_qp.cli.run_cmd",
     "kssf_qp.cli.bench_cmd",
+    "kssf_qp.cli.reproduce_cmd",
 ]
 
 

@@ -185,22 +185,33 @@ class Simulation:
             rec, q_min=robot.q_min, q_max=robot.q_max, qdot_max=robot.qdot_max,
             period_s=dt, has_relaxation=getattr(self.controller, "has_relaxation", False),
         )
-        meta = {
+        meta = {**self.describe(),
+                "controller": getattr(self.controller, "name", type(self.controller).__name__),
+                "stops": [[t, r] for t, r in stop_log[:1000]]}
+        return RunResult(arrays=rec, metrics=metrics, meta=meta, stop_log=stop_log)
+
+    def describe(self) -> dict:
+        """The run's static meta data (robot, arms, control points, sources, period)."""
+        robot = self.robot
+        return {
             **self.meta,
             "joint_names": list(robot.joint_names),
-            "arms": arms,
-            "control_points": [c.name for c in robot.control_points],
+            "arms": [{"name": a.name, "ee_frame": a.ee_frame,
+                      "joint_idx": [int(j) for j in a.joint_idx]} for a in robot.arms],
+            "control_points": [{"name": c.name, "arm": c.arm} for c in robot.control_points],
+            "qdot_max": [float(x) for x in robot.qdot_max],
+            "q_min": [float(x) for x in robot.q_min],
+            "q_max": [float(x) for x in robot.q_max],
             "sources": [self._source_meta(s) for s in self.sources],
-            "period_s": dt,
-            "controller": getattr(self.controller, "name", type(self.controller).__name__),
-            "stops": [[t, r] for t, r in stop_log[:1000]],
+            "period_s": self.period_s,
         }
-        return RunResult(arrays=rec, metrics=metrics, meta=meta, stop_log=stop_log)
 
     @staticmethod
     def _source_meta(source) -> dict:
         geo = source.geometry()
-        entry = {"name": source.name, "kind": source.kind, "geometry": geo[0]}
         if geo[0] == "box":
-            entry["size"] = [float(x) for x in geo[1]]
-        return entry
+            g = {"type": "box", "size": [float(x) for x in geo[1]]}
+        else:
+            g = {"type": "mesh", "vertices": np.asarray(geo[1]).round(6).tolist(),
+                 "faces": np.asarray(geo[2]).tolist()}
+        return {"name": source.name, "kind": source.kind, "geometry": g}

@@ -1,0 +1,141 @@
+"""Build a ready-to-run :class:`~kssf_qp.sim.simulator.Simulation` from a task file.
+
+The task schema (:mod:`kssf_qp.scenario.task`) is validated first; then each layer parses
+its own part: the robot YAML (:mod:`kssf_qp.robot`), the sources (:mod:`kssf_qp.world`),
+the controller parameters (:mod:`kssf_qp.controllers.config`). Every error names the
+task file and the key path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from kssf_qp.errors import ConfigError, KssfError
+from kssf_qp.scenario.task import TaskSpec, build_trajectory, load_task
+
+
+def _prefixed(spec: TaskSpec, exc: ConfigError) -> ConfigError:
+    where = str(spec.path)
+    if exc.path.startswith(where):
+        return exc
+    return ConfigError(f"{where}: {exc.path}" if exc.path else where, exc.message)
+
+
+def build_robot(spec: TaskSpec):
+    from kssf_qp.robot import RobotModel
+
+    overrides = {"link_sources": {"gamma": spec.field.gamma,
+                                  "weighting": spec.field.weighting}}
+    if not spec.self_collision:
+        overrides["self_collision"] = {"acting": {}}
+    return RobotModel.from_yaml(spec.robot_yaml, overrides)
+
+
+def initial_q(spec: TaskSpec, robot) -> np.ndarray:
+    q = np.array(robot.q_neutral, dtype=float)
+    names = list(robot.joint_names)
+    for name, value in spec.initial_q.items():
+        if name not in names:
+            raise ConfigError(f"initial_q.{name}",
+                              f"unknown joint; the robot's joints: {', '.join(names)}")
+        i = names.index(name)
+        if not robot.q_min[i] <= value <= robot.q_max[i]:
+            raise ConfigError(f"initial_q.{name}", f"must be within the joint limits "
+                              f"[{robot.q_min[i]:.4g}, {robot.q_max[i]:.4g}] rad, got {value:g}")
+        q[i] = value
+    return q
+
+
+def make_controller(spec: TaskSpec, name: str, robot):
+    from kssf_qp.controllers.config import HqpConfig, NoneConfig, PinvConfig
+    from kssf_qp.controllers.hqp import HqpController
+    from kssf_qp.controllers.none import NoneController
+    from kssf_qp.controllers.pinv import PinvController
+
+    kinds = {"none": (NoneConfig, NoneController), "pinv": (PinvConfig, PinvController),
+             "hqp": (HqpConfig, HqpController)}
+    if name not in kinds:
+        raise ConfigError("controller", f"unknown controller {name!r}; known: "
+                                        f"{', '.join(kinds)}")
+    cfg_cls, ctrl_cls = kinds[name]
+    raw = dict(spec.controllers.get(name, {}))
+    if "period_s" in raw:
+        raise ConfigError(f"controllers.{name}.period_s",
+                          "is set by the task's period_s; remove it here")
+    cfg = cfg_cls.from_config(raw, f"controllers.{name}")
+    return ctrl_cls(robot, replace(cfg, period_s=spec.period_s))
+
+
+def build_sources(spec: TaskSpec):
+    from kssf_qp.world import sources_from_config
+
+    return sources_from_config(
+        spec.sources, "sources", spec.field.gamma, spec.field.weighting, spec.field.kinetic,
+        human_kinetic=spec.raw.get("field", {}).get("kinetic", False)
+        if isinstance(spec.raw.get("field"), dict) else False,
+        base_dir=spec.path.parent,
+    )
+
+
+def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None, *,
+                     duration_s: float | None = None, ground_truth: bool = True):
+    """The simulation of ``spec`` with ``controller`` (default: the task's default)."""
+    from kssf_qp.robot.collision import CollisionChecker
+    from kssf_qp.sim.ground_truth import GroundTruth
+    from kssf_qp.sim.simulator import Simulation
+
+    if not isinstance(spec, TaskSpec):
+        spec = load_task(spec)
+    name = controller or spec.default_controller
+    try:
+        robot = build_robot(spec)
+        q0 = initial_q(spec, robot)
+        kin0 = robot.kinematics(q0, np.zeros(robot.n))
+        arms = [a.name for a in robot.arms]
+        targets = {}
+        for arm, tcfg in spec.targets.items():
+            if arm not in arms:
+                raise ConfigError(f"targets.{arm}", f"unknown arm; the robot's arms: "
+                                                    f"{', '.join(arms)}")
+            targets[arm] = build_trajectory(tcfg, np.array(kin0.ee_pose(arm)))
+        sources, _humans = build_sources(spec)
+        ctrl = make_controller(spec, name, robot)
+    except ConfigError as exc:
+        raise _prefixed(spec, exc) from None
+    gt = None
+    if ground_truth:
+        checker = CollisionChecker(robot, [s.geometry() for s in sources])
+        gt = GroundTruth(checker, sources, self_distance=spec.self_distance)
+    meta = {"task": spec.name, "task_file": str(spec.path), "robot_yaml": str(spec.robot_yaml)}
+    sim = Simulation(robot, ctrl, targets, sources, q0=q0, period_s=spec.period_s,
+                     duration_s=duration_s or spec.duration_s, ground_truth=gt,
+                     distance_every=spec.distance_every, meta=meta)
+    return sim
+
+
+def make_live_viewer(spec: TaskSpec):
+    """A meshcat live viewer for the task's robot and sources (``run --viz``)."""
+    from kssf_qp.viz.live import LiveViewer
+
+    robot = build_robot(spec)
+    sim = build_simulation(spec, ground_truth=False, duration_s=spec.period_s)
+    meta = sim.describe()
+    viewer = LiveViewer(robot.pin_model, robot.visual_model, meta["sources"],
+                        meta["control_points"], meta["arms"], q0=sim.q0)
+    print(f"meshcat live view: {viewer.web_url}")
+    return viewer
+
+
+def write_recording(path: Path, sim, result) -> None:
+    """A self-contained HTML recording of a finished run."""
+    from kssf_qp.viz.recording import write_recording as _write
+    from kssf_qp.viz.run_data import RunData
+
+    run = RunData.from_arrays(result.arrays, result.meta)
+    try:
+        _write(path, sim.robot.pin_model, sim.robot.visual_model, run, title=sim.meta.get("task"))
+    except OSError as exc:
+        raise KssfError(f"cannot write recording {path}: {exc}") from None

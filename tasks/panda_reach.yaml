@@ -1,0 +1,15 @@
+# The Panda hand moves to three reachable poses in turn; no danger source. The smallest
+# task file: it exercises the robot, the targets and the harness with any controller.
+name: panda_reach
+description: Panda end effector visits three poses (no danger source).
+robot: panda
+duration_s: 6.0
+period_s: 0.004          # 250 Hz, as the paper's FRIDA controller
+field:
+  gamma: 2.75            # sec. 4.1, eq. 2: 1 m x (0.25 + 2.5) m/s
+targets:
+  arm:
+    waypoints:
+      - {t: 1.5, offset: [0.10, 0.15, -0.05]}
+      - {t: 3.0, offset: [0.10, -0.15, 0.05]}
+      - {t: 4.5, offset: [0.0, 0.0, 0.0]}
