@@ -58,7 +58,9 @@ class RobotModel:
     (n,); ``q_min``, ``q_max`` (n,) [rad]; ``qdot_max`` (n,) [rad/s]; ``q_neutral`` (n,)
     [rad]; ``arms``; ``control_points``; ``link_sources``; ``self_collision``;
     ``pin_model``, ``collision_model``, ``visual_model`` (reduced); ``config`` (the validated
-    YAML); ``urdf_path``; ``full_model`` (unreduced, for reference).
+    YAML); ``urdf_path``; ``full_model`` (unreduced, for reference); ``link_meshes``
+    (a :class:`LinkMesh` per link source, in its frame); ``field_cache`` (the
+    :class:`LinkFieldCache` used, with its hit/build counters; None without fields).
     """
 
     def __init__(
@@ -194,7 +196,7 @@ class RobotModel:
         self._joint_arm = joint_arm
         cps = self._build_control_points(cfg, joint_arm)
         sources, meshes = self._select_link_sources(cfg, joint_arm)
-        self._link_meshes = meshes
+        self.link_meshes = meshes  # LinkMesh per link source, in its frame
         if build_fields:
             cache = cache if cache is not None else LinkFieldCache()
             fields = [cache.get(m, cfg.gamma, cfg.weighting) for m in meshes]

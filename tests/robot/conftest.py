@@ -1,0 +1,69 @@
+"""Shared robots for the robot-layer tests (loaded once per session; kinematics only)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kssf_qp.robot import RobotModel
+
+REPO = Path(__file__).resolve().parents[2]
+BAXTER_YAML = REPO / "robots" / "baxter.yaml"
+PANDA_YAML = REPO / "robots" / "panda.yaml"
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _private_cache(tmp_path_factory):
+    """Keep link-field libraries of the tests out of the user's cache."""
+    mp = pytest.MonkeyPatch()
+    mp.setenv("KSSF_QP_CACHE", str(tmp_path_factory.mktemp("kssf_cache")))
+    yield
+    mp.undo()
+
+
+@pytest.fixture(scope="session")
+def baxter() -> RobotModel:
+    return RobotModel.from_yaml(BAXTER_YAML, build_fields=False)
+
+
+@pytest.fixture(scope="session")
+def panda() -> RobotModel:
+    return RobotModel.from_yaml(PANDA_YAML, build_fields=False)
+
+
+@pytest.fixture(params=["baxter", "panda"])
+def robot(request) -> RobotModel:
+    return request.getfixturevalue(request.param)
+
+
+def urdf_inertials(urdf_path) -> dict[str, tuple[float, np.ndarray]]:
+    """link name -> (mass [kg], COM xyz [m] in the link frame), straight from the URDF XML."""
+    out = {}
+    for link in ET.parse(urdf_path).getroot().iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        mass = float(inertial.find("mass").get("value"))
+        origin = inertial.find("origin")
+        xyz = np.zeros(3)
+        if origin is not None:
+            xyz = np.array([float(v) for v in origin.get("xyz").split()])
+        out[link.get("name")] = (mass, xyz)
+    return out
+
+
+def urdf_joint_limits(urdf_path) -> dict[str, tuple[float, float, float]]:
+    """joint name -> (lower [rad], upper [rad], velocity [rad/s]) from the URDF XML."""
+    out = {}
+    for joint in ET.parse(urdf_path).getroot().iter("joint"):
+        lim = joint.find("limit")
+        if lim is not None and joint.get("type") in ("revolute", "prismatic"):
+            out[joint.get("name")] = (
+                float(lim.get("lower")),
+                float(lim.get("upper")),
+                float(lim.get("velocity")),
+            )
+    return out

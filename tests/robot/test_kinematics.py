@@ -1,0 +1,168 @@
+"""Kinematics per tick vs central finite differences taken with pin.integrate."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from kssf_qp.errors import KssfError, StateError
+
+H = 1e-6
+ATOL = 2e-7
+
+
+def _step(robot, q, dq, h):
+    return pin.integrate(robot.pin_model, q, h * dq)
+
+
+def _rot_fd(Rp, Rm, h):
+    """World angular velocity from R(+h), R(-h): log3(Rp Rm^T) / 2h."""
+    return pin.log3(Rp @ Rm.T) / (2 * h)
+
+
+def _states(robot, seed, k=3):
+    rng = np.random.default_rng(seed)
+    for _ in range(k):
+        q = robot.random_q(rng)
+        qdot = rng.uniform(-robot.qdot_max, robot.qdot_max)
+        yield q, qdot
+
+
+def test_cp_jacobians_match_finite_differences(robot):
+    n = robot.n
+    for q, _ in _states(robot, 1):
+        kin = robot.kinematics(q)
+        J_fd = np.zeros_like(kin.cp_jacobians)
+        for k in range(n):
+            e = np.zeros(n)
+            e[k] = 1.0
+            pp = robot.kinematics(_step(robot, q, e, H)).cp_positions
+            pm = robot.kinematics(_step(robot, q, e, -H)).cp_positions
+            J_fd[:, :, k] = (pp - pm) / (2 * H)
+        err = np.abs(kin.cp_jacobians - J_fd).max()
+        assert err < ATOL, f"q={q.tolist()}: max |J_cp - FD| = {err:g}"
+
+
+def test_cp_velocities_are_position_rates(robot):
+    for q, qdot in _states(robot, 2):
+        kin = robot.kinematics(q, qdot)
+        pp = robot.kinematics(_step(robot, q, qdot, H)).cp_positions
+        pm = robot.kinematics(_step(robot, q, qdot, -H)).cp_positions
+        v_fd = (pp - pm) / (2 * H)
+        err = np.abs(kin.cp_velocities - v_fd).max()
+        assert err < 1e-6, f"q={q.tolist()} qdot={qdot.tolist()}: {err:g}"
+        np.testing.assert_allclose(kin.cp_velocities, kin.cp_jacobians @ qdot, atol=1e-12)
+
+
+def test_ee_jacobian_6d_matches_finite_differences(robot):
+    n = robot.n
+    for q, _ in _states(robot, 3):
+        kin = robot.kinematics(q)
+        for arm in robot.arms:
+            J = kin.ee_jacobian(arm.name)
+            assert J.shape == (6, n)
+            J_fd = np.zeros((6, n))
+            for k in range(n):
+                e = np.zeros(n)
+                e[k] = 1.0
+                Tp = robot.kinematics(_step(robot, q, e, H)).ee_pose(arm.name)
+                Tm = robot.kinematics(_step(robot, q, e, -H)).ee_pose(arm.name)
+                J_fd[:3, k] = (Tp[:3, 3] - Tm[:3, 3]) / (2 * H)
+                J_fd[3:, k] = _rot_fd(Tp[:3, :3], Tm[:3, :3], H)
+            err = np.abs(J - J_fd).max()
+            assert err < ATOL, f"arm {arm.name} q={q.tolist()}: max |J_ee - FD| = {err:g}"
+            # joints of other arms do not move this EE
+            others = np.setdiff1d(np.arange(n), arm.joint_idx)
+            assert np.all(J[:, others] == 0.0)
+
+
+def test_ee_pose_and_jacobian_agree_with_pinocchio_frames(robot):
+    model = robot.pin_model
+    data = model.createData()
+    for q, _ in _states(robot, 4, k=2):
+        kin = robot.kinematics(q)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        for arm in robot.arms:
+            fid = model.getFrameId(arm.ee_frame)
+            np.testing.assert_allclose(kin.ee_pose(arm.name), data.oMf[fid].homogeneous, atol=1e-12)
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            np.testing.assert_allclose(kin.ee_jacobian(arm.name), J, atol=1e-12)
+
+
+def test_link_twists_match_finite_differences_of_link_poses(robot):
+    for q, qdot in _states(robot, 5):
+        kin = robot.kinematics(q, qdot)
+        Tp = robot.kinematics(_step(robot, q, qdot, H)).link_poses
+        Tm = robot.kinematics(_step(robot, q, qdot, -H)).link_poses
+        v_fd = (Tp[:, :3, 3] - Tm[:, :3, 3]) / (2 * H)
+        w_fd = np.array([_rot_fd(a[:3, :3], b[:3, :3], H) for a, b in zip(Tp, Tm, strict=True)])
+        ev = np.abs(kin.link_v_o - v_fd).max()
+        ew = np.abs(kin.link_omega - w_fd).max()
+        assert ev < 1e-6 and ew < 1e-6, f"q={q.tolist()} qdot={qdot.tolist()}: {ev:g} {ew:g}"
+
+
+def test_link_poses_are_the_link_frames(robot):
+    model = robot.pin_model
+    data = model.createData()
+    q = robot.random_q(np.random.default_rng(6))
+    pin.framesForwardKinematics(model, data, q)
+    kin = robot.kinematics(q)
+    for i, s in enumerate(robot.link_sources):
+        np.testing.assert_allclose(
+            kin.link_poses[i], data.oMf[model.getFrameId(s.frame_name)].homogeneous, atol=1e-12
+        )
+
+
+def test_outputs_are_read_only(baxter):
+    kin = baxter.kinematics(baxter.q_neutral, np.ones(baxter.n))
+    arrays = [
+        kin.cp_positions,
+        kin.cp_jacobians,
+        kin.cp_velocities,
+        kin.link_poses,
+        kin.link_v_o,
+        kin.link_omega,
+        kin.ee_pose("left"),
+        kin.ee_jacobian("right"),
+        kin.q,
+    ]
+    for a in arrays:
+        with pytest.raises(ValueError):
+            a[...] = 0.0
+    for a in (baxter.q_min, baxter.q_max, baxter.qdot_max, baxter.q_neutral):
+        with pytest.raises(ValueError):
+            a[0] = 1.0
+
+
+def test_state_is_a_snapshot(baxter):
+    """A Kinematics keeps its values when the robot computes another state."""
+    rng = np.random.default_rng(7)
+    q1, q2 = baxter.random_q(rng), baxter.random_q(rng)
+    k1 = baxter.kinematics(q1)
+    p1 = k1.cp_positions.copy()
+    T1 = k1.ee_pose("left").copy()
+    baxter.kinematics(q2)
+    np.testing.assert_array_equal(k1.cp_positions, p1)
+    np.testing.assert_array_equal(baxter.kinematics(q1).ee_pose("left"), T1)
+
+
+@pytest.mark.parametrize(
+    "q, qdot, match",
+    [
+        (np.zeros(13), None, "shape"),
+        (np.zeros(14), np.zeros(3), "shape"),
+        (np.r_[np.nan, np.zeros(13)], None, "non-finite"),
+        (np.zeros(14), np.r_[np.inf, np.zeros(13)], "non-finite"),
+    ],
+)
+def test_bad_states_are_rejected(baxter, q, qdot, match):
+    with pytest.raises(StateError, match=match):
+        baxter.kinematics(q, qdot)
+
+
+def test_unknown_arm_is_rejected(baxter):
+    kin = baxter.kinematics(baxter.q_neutral)
+    with pytest.raises(KssfError, match="arms: left, right"):
+        kin.ee_pose("middle")
