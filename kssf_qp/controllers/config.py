@@ -362,7 +362,7 @@ class HqpConfig:
     (0, 1]: fraction of the remaining distance to the limit allowed per period;
     ``velocity_scale`` in (0, 1]: fraction of ``robot.qdot_max`` used as the bound;
     ``regularization`` >= 0: ``lam |qdot|^2`` added to every level (keeps Hessians PD);
-    ``eps_abs`` solver tolerance; ``max_iter`` solver iteration cap.
+    ``eps_abs`` solver tolerance; ``max_iter`` iteration cap.
     """
 
     period_s: float = 0.004
@@ -373,8 +373,8 @@ class HqpConfig:
     position_gain: float = 1.0
     velocity_scale: float = 1.0
     regularization: float = 1e-9
-    eps_abs: float = 1e-9
-    max_iter: int = 1000
+    eps_abs: float = 1e-7
+    max_iter: int = 200
     evasion: EvasionConfig = field(default_factory=EvasionConfig)
     relaxation: RelaxationConfig = field(default_factory=RelaxationConfig)
     recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
@@ -399,7 +399,7 @@ class HqpConfig:
                 x = _number(d[k], _join(path, k))
                 if not 0.0 < x <= 1.0:
                     raise ConfigError(_join(path, k), f"must be in (0, 1], got {d[k]!r}")
-        max_iter = d.get("max_iter", 1000)
+        max_iter = d.get("max_iter", 200)
         if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
             raise ConfigError(_join(path, "max_iter"), f"must be an integer >= 1, got {max_iter!r}")
         levels = _levels(d["levels"], _join(path, "levels")) if "levels" in d else DEFAULT_LEVELS
@@ -412,7 +412,7 @@ class HqpConfig:
             position_gain=float(d.get("position_gain", 1.0)),
             velocity_scale=float(d.get("velocity_scale", 1.0)),
             regularization=_nonnegative(d, "regularization", path, 1e-9),
-            eps_abs=_positive(d, "eps_abs", path, 1e-9),
+            eps_abs=_positive(d, "eps_abs", path, 1e-7),
             max_iter=max_iter,
             evasion=EvasionConfig.from_config(d.get("evasion"), _join(path, "evasion")),
             relaxation=RelaxationConfig.from_config(d.get("relaxation"),

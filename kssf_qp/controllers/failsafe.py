@@ -13,6 +13,8 @@ its reason, the controller carries on with the next tick) when
 * the command is non-finite -- ``"non-finite qdot"``;
 * the tick overran its budget (caller's ``tick_elapsed_s`` plus the controller's own
   measured time > ``max_tick_s``, default the period) -- ``"tick overrun <us> us"``.
+  The first tick after ``reset`` is exempt: it builds the caches (pair layout, QP
+  objects, lazy imports) and is not representative of the loop.
 """
 
 from __future__ import annotations
@@ -58,6 +60,7 @@ class FailSafe:
         self.reasons: Counter[str] = Counter()
         self.log: list[tuple[float, str]] = []
         self._last_valid: dict[str, tuple[float, Any]] = {}
+        self._warm = False
 
     def screen_sources(self, t: float, sources: list[Any]) -> ScreenedSources:
         """Apply the tracker rules to the tick's sources (see the module docstring)."""
@@ -81,6 +84,9 @@ class FailSafe:
         return None
 
     def check_time(self, elapsed_s: float) -> str | None:
+        if not self._warm:
+            self._warm = True
+            return None
         if not math.isfinite(elapsed_s) or elapsed_s > self.max_tick_s:
             return f"tick overrun {elapsed_s * 1e6:.0f} us > {self.max_tick_s * 1e6:.0f} us"
         return None

@@ -9,12 +9,20 @@ tasks ``w_t |A_t qdot - b_t|^2`` (``tasks/``). Level k solves
               lb <= qdot <= ub                 (velocity and position limits, ``limits/``)
 
 with ``qdot*_{k-1}`` the previous level's solution: each level keeps every higher
-level's task values at their optimum, so a lower level can never degrade a higher one
-beyond solver tolerance. ``lam`` (``regularization``, default 1e-9) keeps the Hessians
-positive definite. The box ``[lb, ub]`` intersects ``|qdot| <= s qdot_max`` with
-``g (q_min + margin - q)/dt <= qdot <= g (q_max - margin - q)/dt``; it is never empty
-(``limits/box.py``), and the returned ``qdot`` is clipped into it (removing solver
-tolerance), so with Euler integration at the period the joints never leave their limits.
+level's task values at their optimum, so a lower level can never degrade a higher one.
+The equalities are eliminated rather than handed to the solver: ``qdot = qdot*_{k-1} +
+N_{k-1} z`` with ``N_{k-1}`` (n, d_{k-1}) an orthonormal basis of the null space of all
+higher rows (built level by level, ``N_k = N_{k-1} null(A_k N_{k-1})`` from an SVD, with
+the nominal dimension ``d_k = max(d_{k-1} - r_k, 0)``, conservative at singularities),
+so the level QP in ``z`` has only the inequality rows ``lb - qdot* <= N z <= ub - qdot*``.
+(Exact equalities next to an active box make a degenerate feasible set on which ProxQP
+reports false infeasibility; the elimination also keeps higher levels exact to
+round-off.) Once ``d_k = 0`` the lower levels are fully determined and skipped.
+``lam`` (``regularization``, default 1e-9) keeps the Hessians positive definite. The box
+``[lb, ub]`` intersects ``|qdot| <= s qdot_max`` with ``g (q_min + margin - q)/dt <= qdot
+<= g (q_max - margin - q)/dt``; it is never empty (``limits/box.py``), and the returned
+``qdot`` is clipped into it (removing solver tolerance), so with Euler integration at the
+period the joints never leave their limits.
 
 The relaxation weight m (one per arm, figs. 9-10) enters through the end-effector rows'
 targets. Let ``qdot_e`` be the *evasion-only* solution: the same cascade and limits
@@ -35,9 +43,8 @@ With joint-space repulsion on level 2, limits inactive and full-rank J,
 = m J^+ v + (I - m J^+ J) qdot0`` -- eq. 13 exactly, for every m (tested). The
 evasion-only pass is solved only on ticks where some arm has m < 1.
 
-Levels below one containing an identity-Jacobian task (posture, damping,
-repulsion_joint) are fully determined by it and are skipped. QP objects are created
-once per level with fixed row counts and reused (``backends/``): ``update`` + warm start.
+QP objects are created once per level with fixed sizes and reused (``backends/``):
+``update`` + warm start.
 """
 
 from __future__ import annotations
@@ -66,8 +73,6 @@ from kssf_qp.controllers.tasks import (
 )
 from kssf_qp.errors import ConfigError
 
-_IDENTITY_TASKS = (PostureTask, DampingTask, JointRepulsionTask)
-
 
 class CascadeResult(NamedTuple):
     """``qdot`` (n,) the lowest solved level's solution (None on failure);
@@ -79,54 +84,64 @@ class CascadeResult(NamedTuple):
 
 
 class Cascade:
-    """A fixed list of task levels with their persistent level solvers."""
+    """A fixed list of task levels with their persistent level solvers (null-space form)."""
 
     def __init__(self, levels: list[list[Task]], n: int, backend: str,
                  settings: SolverSettings, regularization: float):
-        # drop levels below one whose identity task fixes qdot completely
-        kept: list[list[Task]] = []
-        for lv in levels:
-            if not lv:
-                continue
-            kept.append(lv)
-            if any(isinstance(t, _IDENTITY_TASKS) for t in lv):
-                break
-        self.levels = kept
+        levels = [lv for lv in levels if lv]
         self.n = n
         self.lam = regularization
-        self.rows = [sum(t.n_rows for t in lv) for lv in kept]
-        n_eq = np.concatenate(([0], np.cumsum(self.rows)))[:-1].astype(int)
-        self.solvers = [make_level_solver(backend, n, int(e), settings) for e in n_eq]
-        self._A_eq = [np.zeros((int(e), n)) for e in n_eq]
-        self._I = np.eye(n)
+        self.levels: list[list[Task]] = []
+        self.dims: list[int] = []  # free dimension of each kept level's variable z
+        self.solvers = []
+        d = n
+        for k, lv in enumerate(levels):
+            if d == 0:
+                break
+            self.levels.append(lv)
+            self.dims.append(d)
+            if k == 0:
+                self.solvers.append(make_level_solver(backend, n, 0, True, settings))
+            else:
+                self.solvers.append(make_level_solver(backend, d, n, False, settings))
+            d = max(d - sum(t.n_rows for t in lv), 0)
+        self._lamI = regularization * np.eye(n)
 
     def solve(self, ctx: TickContext, lb: np.ndarray, ub: np.ndarray) -> CascadeResult:
-        x_prev = None
-        A_hist: list[np.ndarray] = []
+        x = None
+        N = None  # (n, d) null-space basis of all higher rows
         xs = []
         for k, lv in enumerate(self.levels):
-            H = self.lam * self._I
+            H = self._lamI.copy()
             g = np.zeros(self.n)
             A_rows = []
             for t in lv:
                 A, b, w = t.rows(ctx)
                 Aw = A.T * w
-                H = H + Aw @ A
-                g = g - Aw @ b
+                H += Aw @ A
+                g -= Aw @ b
                 A_rows.append(A)
             if k == 0:
-                A_eq = b_eq = None
+                res = self.solvers[0].solve(H, g, None, None, None, lb, ub)
+                if not res.ok:
+                    return CascadeResult(None, xs, f"solver: level 1 {res.status}")
+                x = np.clip(res.x, lb, ub)
             else:
-                A_eq = self._A_eq[k]
-                np.concatenate(A_hist, axis=0, out=A_eq)
-                b_eq = A_eq @ x_prev
-            res = self.solvers[k].solve(H, g, A_eq, b_eq, lb, ub)
-            if not res.ok:
-                return CascadeResult(None, xs, f"solver: level {k + 1} {res.status}")
-            x_prev = res.x
-            xs.append(x_prev)
-            A_hist.extend(A_rows)
-        return CascadeResult(x_prev, xs, None)
+                Hz = N.T @ H @ N
+                gz = N.T @ (H @ x + g)
+                res = self.solvers[k].solve(Hz, gz, N, lb - x, ub - x, None, None)
+                if not res.ok:
+                    return CascadeResult(None, xs, f"solver: level {k + 1} {res.status}")
+                x = np.clip(x + N @ res.x, lb, ub)
+            xs.append(x)
+            if k + 1 < len(self.levels):
+                A_k = np.concatenate(A_rows, axis=0) if len(A_rows) > 1 else A_rows[0]
+                M = A_k if N is None else A_k @ N
+                d_next = self.dims[k + 1]
+                Vt = np.linalg.svd(M, full_matrices=True)[2]
+                Z = Vt[Vt.shape[0] - d_next:].T  # (d, d_next) smallest singular directions
+                N = Z if N is None else N @ Z
+        return CascadeResult(x, xs, None)
 
 
 class HqpController:

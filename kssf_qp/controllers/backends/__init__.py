@@ -3,7 +3,7 @@
 Every backend builds *level solvers*: objects that solve, tick after tick, one QP of a
 fixed size
 
-    min_x  1/2 x^T H x + g^T x   s.t.  A x = b  (n_eq rows),  lb <= x <= ub
+    min_x  1/2 x^T H x + g^T x   s.t.  l <= C x <= u  (n_in rows),  lb <= x <= ub
 
 and return a :class:`~kssf_qp.controllers.backends.base.QPResult`. See
 ``registry.available_backends()`` for the names.

@@ -28,15 +28,16 @@ class SolverSettings:
 
 
 class LevelSolver(Protocol):
-    """Solves ``min 1/2 x'Hx + g'x s.t. A x = b, lb <= x <= ub`` with fixed sizes.
+    """Solves ``min 1/2 x'Hx + g'x s.t. l <= C x <= u, lb <= x <= ub`` with fixed sizes.
 
-    ``H`` (n, n) symmetric PSD, ``g`` (n,), ``A`` (n_eq, n) and ``b`` (n_eq,) (``None``
-    when ``n_eq == 0``), ``lb``/``ub`` (n,). Never raises on a failed solve: returns
-    ``QPResult(None, False, status, it)``.
+    ``H`` (n, n) symmetric PSD, ``g`` (n,), ``C`` (n_in, n), ``l``/``u`` (n_in,) (all
+    ``None`` when ``n_in == 0``), ``lb``/``ub`` (n,) (``None`` for a solver built without
+    a box). Never raises on a failed solve: returns ``QPResult(None, False, status, it)``.
     """
 
     n: int
-    n_eq: int
+    n_in: int
+    box: bool
 
-    def solve(self, H: np.ndarray, g: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
-              lb: np.ndarray, ub: np.ndarray) -> QPResult: ...
+    def solve(self, H: np.ndarray, g: np.ndarray, C: np.ndarray | None, l: np.ndarray | None,
+              u: np.ndarray | None, lb: np.ndarray, ub: np.ndarray) -> QPResult: ...

@@ -1,7 +1,8 @@
 """proxsuite (ProxQP dense) level solver: one ``proxqp.dense.QP`` per level, created once
-with fixed sizes (n variables, n_eq equalities, box constraints), then ``update`` + warm
-start from the previous tick's solution every tick. After a failure the next solve
-re-initialises the QP (cold start) so a bad iterate is not reused.
+with fixed sizes (n variables, n_in two-sided inequalities, optional box), then
+``update`` + warm start from the previous tick's solution every tick. After a failure
+the next solve re-initialises the QP (cold start) so a bad iterate is not reused.
+Only ``PROXQP_SOLVED`` counts as success.
 """
 
 from __future__ import annotations
@@ -15,31 +16,43 @@ _OK = proxqp.QPSolverOutput.PROXQP_SOLVED
 
 
 class ProxsuiteLevelSolver:
-    """Persistent dense ProxQP of size (n, n_eq) with box constraints."""
+    """Persistent dense ProxQP: n variables, no equalities, n_in inequalities, optional box."""
 
-    def __init__(self, n: int, n_eq: int, settings: SolverSettings):
-        self.n, self.n_eq = int(n), int(n_eq)
+    def __init__(self, n: int, n_in: int, box: bool, settings: SolverSettings):
+        self.n, self.n_in, self.box = int(n), int(n_in), bool(box)
         self.settings = settings
-        self._qp = proxqp.dense.QP(self.n, self.n_eq, 0, True)
+        self._qp = proxqp.dense.QP(self.n, 0, self.n_in, self.box)
         s = self._qp.settings
         s.eps_abs = settings.eps_abs
         s.eps_rel = 0.0
         s.max_iter = settings.max_iter
+        s.max_iter_in = settings.max_iter  # the inner loop too, else a cap is no cap
         s.verbose = False
+        # every level QP of the cascade is feasible by construction (the previous level's
+        # solution satisfies all its constraints); ProxQP's infeasibility test reports
+        # false positives on these thin feasible sets, so it is effectively disabled:
+        # a genuinely infeasible QP ends as MAX_ITER_REACHED, still a failed solve.
+        s.eps_primal_inf = 1e-14
         if settings.warm_start:
             s.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         self._initialised = False
 
-    def solve(self, H, g, A, b, lb, ub) -> QPResult:
-        if self.n_eq == 0:
-            A = b = None
+    def solve(self, H, g, C, l, u, lb, ub) -> QPResult:
+        if self.n_in == 0:
+            C = l = u = None
         qp = self._qp
         try:
             if not self._initialised:
-                qp.init(H, g, A, b, None, None, None, lb, ub)
+                if self.box:
+                    qp.init(H, g, None, None, C, l, u, lb, ub)
+                else:
+                    qp.init(H, g, None, None, C, l, u)
                 self._initialised = True
+            elif self.box:
+                qp.update(H=H, g=g, C=C, l=l, u=u, l_box=lb, u_box=ub,
+                          update_preconditioner=False)
             else:
-                qp.update(H=H, g=g, A=A, b=b, l_box=lb, u_box=ub, update_preconditioner=False)
+                qp.update(H=H, g=g, C=C, l=l, u=u, update_preconditioner=False)
             qp.solve()
         except (ValueError, RuntimeError, TypeError) as exc:
             self._initialised = False

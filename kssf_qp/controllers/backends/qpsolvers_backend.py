@@ -11,6 +11,8 @@ import numpy as np
 from kssf_qp.controllers.backends.base import QPResult, SolverSettings
 
 PREFIX = "qpsolvers-"
+#: solvers that take sparse matrices (converted here, as qpsolvers would, without a warning)
+SPARSE_SOLVERS = ("osqp", "scs", "clarabel", "highs", "piqp", "qpalm")
 
 
 def installed_solvers() -> list[str]:
@@ -24,27 +26,39 @@ def installed_solvers() -> list[str]:
 class QpsolversLevelSolver:
     """Level solver through ``qpsolvers`` with solver ``solver`` (e.g. ``"osqp"``)."""
 
-    def __init__(self, n: int, n_eq: int, settings: SolverSettings, solver: str):
+    def __init__(self, n: int, n_in: int, box: bool, settings: SolverSettings, solver: str):
         import qpsolvers
 
         self._qpsolvers = qpsolvers
-        self.n, self.n_eq = int(n), int(n_eq)
+        self.n, self.n_in, self.box = int(n), int(n_in), bool(box)
         self.solver = solver
         self.settings = settings
         if solver == "osqp":
             self._kw = {"eps_abs": settings.eps_abs, "eps_rel": 0.0,
-                        "max_iter": max(settings.max_iter, 20000), "polish": True}
+                        "max_iter": max(settings.max_iter, 20000), "polishing": True,
+                        "raise_error": False}
         elif solver == "proxqp":
             self._kw = {"eps_abs": settings.eps_abs, "eps_rel": 0.0}
         else:
             self._kw = {}
+        self._sparse = solver in SPARSE_SOLVERS
+        if self._sparse:
+            from scipy.sparse import csc_matrix
 
-    def solve(self, H, g, A, b, lb, ub) -> QPResult:
+            self._csc = csc_matrix
+
+    def solve(self, H, g, C, l, u, lb, ub) -> QPResult:
         qps = self._qpsolvers
-        if self.n_eq == 0:
-            A = b = None
+        G = h = None
+        if self.n_in:
+            G = np.vstack((C, -C))
+            h = np.concatenate((u, -l))
+        if self._sparse:
+            H = self._csc(H)
+            G = self._csc(G) if G is not None else None
         try:
-            prob = qps.Problem(H, g, None, None, A, b, lb, ub)
+            prob = qps.Problem(H, g, G, h, None, None, lb if self.box else None,
+                               ub if self.box else None)
             sol = qps.solve_problem(prob, solver=self.solver, **self._kw)
         except Exception as exc:  # any third-party failure becomes a typed result
             return QPResult(None, False, f"{self.solver} raised {exc}", -1)

@@ -31,8 +31,10 @@ def available_backends() -> list[str]:
     return names + [PREFIX + s for s in installed_solvers()]
 
 
-def make_level_solver(name: str, n: int, n_eq: int, settings: SolverSettings) -> LevelSolver:
-    """A level solver of backend ``name`` for ``n`` variables and ``n_eq`` equalities."""
+def make_level_solver(name: str, n: int, n_in: int, box: bool,
+                      settings: SolverSettings) -> LevelSolver:
+    """A level solver of backend ``name``: ``n`` variables, ``n_in`` two-sided inequality
+    rows, a box on the variables if ``box``."""
     names = available_backends()
     if name not in names:
         raise SolverError(f"unknown or unavailable QP backend {name!r}; available: "
@@ -40,7 +42,7 @@ def make_level_solver(name: str, n: int, n_eq: int, settings: SolverSettings) ->
     if name == "proxsuite":
         from kssf_qp.controllers.backends.proxsuite_backend import ProxsuiteLevelSolver
 
-        return ProxsuiteLevelSolver(n, n_eq, settings)
+        return ProxsuiteLevelSolver(n, n_in, box, settings)
     from kssf_qp.controllers.backends.qpsolvers_backend import PREFIX, QpsolversLevelSolver
 
-    return QpsolversLevelSolver(n, n_eq, settings, name[len(PREFIX):])
+    return QpsolversLevelSolver(n, n_in, box, settings, name[len(PREFIX):])
