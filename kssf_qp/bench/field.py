@@ -172,9 +172,7 @@ def _per_tick(fields, quick: bool):
             median_time(lambda bank=bank: bank.evaluate(idx, r_w, v_w), number, repeat) * 1e6
         )
         out[f"{b}_with_displacement_us"] = (
-            median_time(
-                lambda bank=bank: bank.evaluate(idx, r_w, v_w).displacement(), number, repeat
-            )
+            median_time(lambda bank=bank: bank.evaluate(idx, r_w, v_w).displacement, number, repeat)
             * 1e6
         )
     out["to_local_us"] = (

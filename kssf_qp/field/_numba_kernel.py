@@ -23,10 +23,13 @@ OK, BAD_INDEX, NON_FINITE = 0, 1, 2
 
 
 @numba.njit(cache=True, nogil=True)
-def csf_kernel(
-    params, index, r, v, want_grad, value, grad, valid, bound_ok, status
-):  # pragma: no cover
-    """CSF (+ gradient), ``valid`` = finite and ``> 0``, eq.-2 sufficient test, per row."""
+def csf_kernel(params, index, r, v, want_grad, value, grad, disp, valid, bound_ok, status):
+    """CSF, gradient and eq. 11 displacement, ``valid``, eq.-2 sufficient test, per row.
+
+    Outputs ``value (K,)``, ``grad (K, 3)``, ``disp (K, 3)`` (the last two untouched when
+    ``want_grad`` is false), ``valid (K,)``, ``bound_ok (K,)``; ``status (2,)`` =
+    (code, first bad row) with codes ``OK``, ``BAD_INDEX``, ``NON_FINITE``.
+    """
     n_fields = params.shape[0]
     status[0] = OK
     status[1] = -1
@@ -85,6 +88,16 @@ def csf_kernel(
             grad[k, 1] = gy
             grad[k, 2] = gz
             ok = ok and math.isfinite(gx) and math.isfinite(gy) and math.isfinite(gz)
+            norm = math.sqrt(gx * gx + gy * gy + gz * gz)
+            if ok and norm > 0.0:
+                s = 1.0 / (val * norm)
+                disp[k, 0] = gx * s
+                disp[k, 1] = gy * s
+                disp[k, 2] = gz * s
+            else:
+                disp[k, 0] = 0.0
+                disp[k, 1] = 0.0
+                disp[k, 2] = 0.0
         valid[k] = ok
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         bound_ok[k] = (math.sqrt(uu) + p[14]) * speed <= gamma
@@ -104,6 +117,7 @@ def warm_up() -> None:
             one,
             True,
             np.empty(1),
+            np.empty((1, 3)),
             np.empty((1, 3)),
             np.empty(1, np.bool_),
             np.empty(1, np.bool_),

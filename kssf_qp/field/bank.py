@@ -15,7 +15,7 @@ The result, :class:`FieldEvaluation`, tells the caller which rows are usable:
 
 * ``valid[k]``: CSF is finite and ``> 0`` (and the gradient finite, when computed). A
   row with ``valid`` false has gamma below eq. 2's bound at that point: its repulsion
-  would have the wrong sign, and :meth:`FieldEvaluation.displacement` returns zeros there.
+  would have the wrong sign, and ``FieldEvaluation.displacement`` is zero there.
 * ``bound_ok[k]``: the cheap sufficient test ``(|r - m1| + R) |v| <= gamma`` of eq. 2
   over the whole surface (``R`` = bounding radius). ``bound_ok`` implies ``valid`` away
   from the surface; ``valid`` without ``bound_ok`` means the field is positive here but
@@ -40,28 +40,27 @@ class FieldEvaluation:
     """Batched field values for ``K`` (point, source) pairs, body frames.
 
     ``value (K,)`` CSF [m^4/s] (true signed value); ``gradient (K, 3)`` dCSF/dr
-    [m^3/s] or ``None`` if not requested; ``valid (K,)`` bool (finite and CSF > 0);
-    ``bound_ok (K,)`` bool (eq. 2 guaranteed over the surface).
+    [m^3/s]; ``displacement (K, 3)`` eq. 11 before ``R_lw``, ``grad / (CSF |grad|)``
+    [s/m^4], zero on rows that are not ``valid`` or whose gradient is zero;
+    ``valid (K,)`` bool (finite and CSF > 0); ``bound_ok (K,)`` bool (eq. 2 guaranteed
+    over the surface). ``gradient`` and ``displacement`` are ``None`` when the
+    evaluation was called with ``gradient=False``.
     """
 
     value: np.ndarray
     gradient: np.ndarray | None
+    displacement: np.ndarray | None
     valid: np.ndarray
     bound_ok: np.ndarray
 
-    def displacement(self) -> np.ndarray:
-        """Eq. 11 before ``R_lw``: ``grad / (CSF |grad|)`` ``(K, 3)``, body frames.
 
-        Rows that are not ``valid`` or have a zero gradient are zero (check ``valid``).
-        """
-        if self.gradient is None:
-            raise FieldInputError("displacement needs the gradient: evaluate(..., gradient=True)")
-        g = self.gradient
-        norm = np.sqrt((g * g).sum(axis=1))
-        ok = self.valid & (norm > 0.0)
-        out = np.zeros_like(g)
-        out[ok] = g[ok] / (self.value[ok] * norm[ok])[:, None]
-        return out
+def displacement_numpy(value: np.ndarray, grad: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Eq. 11 rows ``grad / (CSF |grad|)``, zero where not ``valid`` or ``|grad| = 0``."""
+    norm = np.sqrt((grad * grad).sum(axis=1))
+    ok = valid & (norm > 0.0)
+    out = np.zeros_like(grad)
+    out[ok] = grad[ok] / (value[ok] * norm[ok])[:, None]
+    return out
 
 
 class FieldBank:
@@ -131,13 +130,18 @@ class FieldBank:
         idx64 = np.ascontiguousarray(idx, dtype=np.int64)
         value = np.empty(K)
         grad = np.empty((K, 3)) if gradient else _EMPTY_GRAD
+        disp = np.empty((K, 3)) if gradient else _EMPTY_GRAD
         valid = np.empty(K, dtype=np.bool_)
         bound_ok = np.empty(K, dtype=np.bool_)
         status = np.empty(2, dtype=np.int64)
-        self._kernel(self._params, idx64, rr, vv, gradient, value, grad, valid, bound_ok, status)
+        self._kernel(
+            self._params, idx64, rr, vv, gradient, value, grad, disp, valid, bound_ok, status
+        )
         if status[0] != 0:
             self._raise_bad_row(int(status[0]), int(status[1]), idx, rr, vv)
-        return FieldEvaluation(value, grad if gradient else None, valid, bound_ok)
+        if not gradient:
+            return FieldEvaluation(value, None, None, valid, bound_ok)
+        return FieldEvaluation(value, grad, disp, valid, bound_ok)
 
     def _evaluate_numpy(self, idx, rr, vv, gradient: bool) -> FieldEvaluation:
         K = idx.shape[0]
@@ -150,9 +154,11 @@ class FieldBank:
         p = self.params[idx]
         value, grad = csf_numpy(p, rr, vv, gradient)
         valid = np.isfinite(value) & (value > 0.0)
+        disp = None
         if grad is not None:
             valid &= np.isfinite(grad).all(axis=1)
-        return FieldEvaluation(value, grad, valid, bound_ok_numpy(p, rr, vv))
+            disp = displacement_numpy(value, grad, valid)
+        return FieldEvaluation(value, grad, disp, valid, bound_ok_numpy(p, rr, vv))
 
     def _raise_bad_row(self, code: int, k: int, idx, rr, vv):
         if code == 1:
