@@ -129,7 +129,7 @@ def plot_run(
     fig.axes[-1].set_xlabel("t [s]")
     paths.append(_save(fig, out / f"{prefix}m_ee.png"))
 
-    fig = Figure(figsize=(8, 4.5))
+    fig = Figure(figsize=(10, 4.5))
     ax = fig.add_subplot(1, 1, 1)
     ratio = _speed_ratio(run, qdot_max)
     names = _joint_names(run)
@@ -144,7 +144,7 @@ def plot_run(
     ax.set_xlabel("t [s]")
     ax.set_title(f"joint velocities -- {title}")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right", ncol=max(1, y.shape[1] // 8), fontsize=6)
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), ncol=1 + y.shape[1] // 12, fontsize=7)
     paths.append(_save(fig, out / f"{prefix}joint_velocities.png"))
 
     fig = Figure(figsize=(8, 5))

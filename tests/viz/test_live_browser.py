@@ -29,7 +29,7 @@ def _oMg(robot, q, name):
     data = robot.model.createData()
     go = robot.visual.geometryObjects[robot.visual.getGeometryId(name)]
     pin.framesForwardKinematics(robot.model, data, q)
-    return (data.oMf[go.parentFrame] * go.placement).homogeneous
+    return (data.oMi[go.parentJoint] * go.placement).homogeneous
 
 
 def _port_open(url: str) -> bool:

@@ -52,11 +52,11 @@ def page_on_recording(baxter_recording):
 
 
 def _geometry_pose(robot, q: np.ndarray, geom_name: str) -> np.ndarray:
-    """World pose of a visual geometry via its parent *frame* (oMf * placement)."""
+    """World pose of a visual geometry: its parent joint placement times its placement."""
     model, data = robot.model, robot.model.createData()
     go = robot.visual.geometryObjects[robot.visual.getGeometryId(geom_name)]
     pin.framesForwardKinematics(model, data, q)
-    return (data.oMf[go.parentFrame] * go.placement).homogeneous
+    return (data.oMi[go.parentJoint] * go.placement).homogeneous
 
 
 def test_recording_opens_offline_and_viewer_starts(page_on_recording):
