@@ -18,6 +18,7 @@ with ``a = v_peak / t_acc``. ``t_flat = 0`` is the triangular case.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -86,6 +87,8 @@ class TrapezoidProfile:
 
     def position(self, tau: float | np.ndarray) -> float | np.ndarray:
         """``s(tau)`` (see module docstring); ``tau`` [s] local time, scalar or array."""
+        if isinstance(tau, float | int):
+            return self._position_scalar(float(tau))
         tau = np.asarray(tau, dtype=float)
         if self.duration == 0.0:
             return _out(np.zeros_like(tau))
@@ -104,12 +107,37 @@ class TrapezoidProfile:
 
     def velocity(self, tau: float | np.ndarray) -> float | np.ndarray:
         """``ds/dtau`` [unit/s]; 0 outside ``(0, T)``."""
+        if isinstance(tau, float | int):
+            return self._velocity_scalar(float(tau))
         tau = np.asarray(tau, dtype=float)
         if self.duration == 0.0:
             return _out(np.zeros_like(tau))
         a, ta, tf, T = self.accel, self.t_acc, self.t_flat, self.duration
         v = np.where(tau < ta, a * tau, np.where(tau < ta + tf, self.v_peak, a * (T - tau)))
         return _out(np.where((tau <= 0.0) | (tau >= T), 0.0, v))
+
+    def _position_scalar(self, tau: float) -> float:
+        T = self.duration
+        if T == 0.0 or tau <= 0.0:
+            return 0.0
+        if tau >= T:
+            return self.distance
+        a, ta = self.accel, self.t_acc
+        if tau < ta:
+            return 0.5 * a * tau * tau
+        if tau < ta + self.t_flat:
+            return 0.5 * a * ta * ta + self.v_peak * (tau - ta)
+        return self.distance - 0.5 * a * (T - tau) ** 2
+
+    def _velocity_scalar(self, tau: float) -> float:
+        T = self.duration
+        if T == 0.0 or tau <= 0.0 or tau >= T:
+            return 0.0
+        if tau < self.t_acc:
+            return self.accel * tau
+        if tau < self.t_acc + self.t_flat:
+            return self.v_peak
+        return self.accel * (T - tau)
 
     def acceleration(self, tau: float | np.ndarray) -> float | np.ndarray:
         """``d^2 s/dtau^2`` [unit/s^2]: ``+accel``, 0 or ``-accel`` by phase (0 outside)."""
@@ -160,9 +188,14 @@ def waypoint_phase(times: np.ndarray, t: float, accel_fraction: float = 0.25) ->
     if t >= times[-1]:
         return WaypointPhase(m - 2, 1.0, 0.0)
     i = int(np.searchsorted(times, t, side="right")) - 1
-    prof = TrapezoidProfile.from_duration(1.0, float(times[i + 1] - times[i]), accel_fraction)
-    tau = t - float(times[i])
-    return WaypointPhase(i, float(prof.position(tau)), float(prof.velocity(tau)))
+    prof = _unit_profile(float(times[i + 1] - times[i]), float(accel_fraction))
+    tau = float(t) - float(times[i])
+    return WaypointPhase(i, prof._position_scalar(tau), prof._velocity_scalar(tau))
+
+
+@functools.lru_cache(maxsize=256)
+def _unit_profile(duration: float, accel_fraction: float) -> TrapezoidProfile:
+    return TrapezoidProfile.from_duration(1.0, duration, accel_fraction)
 
 
 def _out(a: np.ndarray) -> float | np.ndarray:

@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from kssf_qp.errors import ConfigError
-from kssf_qp.world.human.body import PART_NAMES, PARTS, HumanBody, shortest_arc
+from kssf_qp.world.human.body import PART_NAMES, PARTS, HumanBody, shortest_arc, shortest_arcs
 from kssf_qp.world.human.skeleton import KEYPOINT_INDEX, KEYPOINT_NAMES, keypoint_index
 
 from .helpers import is_rotation, random_pose, rotvec
@@ -136,6 +136,14 @@ def test_shortest_arc_maps_a_to_b():
         np.testing.assert_allclose(R @ a, b, atol=1e-12, err_msg=f"a={a} b={b}")
         angle = np.linalg.norm(Rotation.from_matrix(R).as_rotvec())
         assert angle == pytest.approx(np.arccos(np.clip(a @ b, -1, 1)), abs=1e-7)
+    a = rng.normal(size=(20, 3))
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    b = rng.normal(size=(20, 3))
+    b /= np.linalg.norm(b, axis=1, keepdims=True)
+    b[3] = -a[3]  # antiparallel row takes the fallback
+    batch = shortest_arcs(a, b)
+    for i in range(20):
+        np.testing.assert_allclose(batch[i], shortest_arc(a[i], b[i]), atol=1e-12)
     z = np.array([0.0, 0.0, 1.0])
     R = shortest_arc(z, -z)
     assert is_rotation(R) and np.allclose(R @ z, -z)

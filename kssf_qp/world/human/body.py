@@ -105,6 +105,10 @@ def _parts() -> tuple[BoxPart, ...]:
 
 
 PARTS: tuple[BoxPart, ...] = _parts()
+_PROX = np.array([KEYPOINT_INDEX[p.proximal] for p in PARTS])
+_DIST = np.array([KEYPOINT_INDEX[p.distal] for p in PARTS])
+_D0 = np.stack([p.d0 for p in PARTS])  # (8,3)
+_R0 = np.stack([p.R0 for p in PARTS])  # (8,3,3)
 
 #: Drillis & Contini ratios used for the defaults (fractions of stature H).
 SHOULDER_HEIGHT_RATIO = 0.818
@@ -212,33 +216,33 @@ class HumanBody:
         if ny < 1e-3:
             return np.eye(3), False
         y = y / ny
-        return np.column_stack([np.cross(y, z), y, z]), True
+        x = np.array(
+            [y[1] * z[2] - y[2] * z[1], y[2] * z[0] - y[0] * z[2], y[0] * z[1] - y[1] * z[0]]
+        )
+        return np.column_stack([x, y, z]), True
 
     def box_poses(self, keypoints: np.ndarray) -> BoxPoses:
         """World poses of the eight boxes from (K,3) keypoints [m] (module docstring).
 
         Degenerate or non-finite parts get ``ok`` False and an identity rotation; their
-        origin is the (possibly non-finite) midpoint replaced by 0 when non-finite.
+        origin is the midpoint, with non-finite coordinates replaced by 0. Vectorised over
+        the parts (about 50 us).
         """
         kp = np.asarray(keypoints, dtype=float)
         if kp.shape != (N_KEYPOINTS, 3):
             raise ConfigError("keypoints", f"must have shape ({N_KEYPOINTS}, 3), got {kp.shape}")
         R_t, torso_ok = self.torso_rotation(kp)
+        a, b = kp[_PROX], kp[_DIST]
+        mid = 0.5 * (a + b)
+        bone = b - a
+        with np.errstate(invalid="ignore"):
+            n = np.linalg.norm(bone, axis=1)
+            ok = np.isfinite(n) & (n > 1e-3) & torso_ok
+        d = np.where(ok[:, None], bone / np.where(ok, n, 1.0)[:, None], _D0) @ R_t  # R_t^T u
         T = np.tile(np.eye(4), (len(PARTS), 1, 1))
-        ok = np.zeros(len(PARTS), dtype=bool)
-        for i, part in enumerate(PARTS):
-            a = kp[KEYPOINT_INDEX[part.proximal]]
-            b = kp[KEYPOINT_INDEX[part.distal]]
-            mid = 0.5 * (a + b)
-            bone = b - a
-            n = np.linalg.norm(bone)
-            if not (torso_ok and np.isfinite(n) and n > 1e-3):
-                T[i, :3, 3] = np.where(np.isfinite(mid), mid, 0.0)
-                continue
-            d = R_t.T @ (bone / n)
-            T[i, :3, :3] = R_t @ shortest_arc(part.d0, d) @ part.R0
-            T[i, :3, 3] = mid
-            ok[i] = True
+        R = R_t @ shortest_arcs(_D0, d) @ _R0
+        T[:, :3, :3] = np.where(ok[:, None, None], R, np.eye(3))
+        T[:, :3, 3] = np.where(np.isfinite(mid), mid, 0.0)
         return BoxPoses(T, ok)
 
     @classmethod
@@ -278,3 +282,25 @@ def shortest_arc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         axis = ey - (ey @ a) * a
     axis /= np.linalg.norm(axis)
     return 2.0 * np.outer(axis, axis) - np.eye(3)
+
+
+def shortest_arcs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Batched :func:`shortest_arc`: unit vectors ``a``, ``b`` (N,3) -> rotations (N,3,3)."""
+    k = np.stack(
+        [
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ],
+        axis=1,
+    )
+    c = np.sum(a * b, axis=1)
+    K = np.zeros((len(a), 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
+    regular = c > -1.0 + 1e-9
+    denom = np.where(regular, 1.0 + c, 1.0)
+    R = np.eye(3) + K + (K @ K) / denom[:, None, None]
+    for i in np.flatnonzero(~regular):
+        R[i] = shortest_arc(a[i], b[i])
+    return R

@@ -116,16 +116,24 @@ class HumanSource:
         self._initial = self.body.box_poses(motion.positions(0.0))
         self._frame_boxes: dict[int, BoxPoses] = {}
         self._cache_t: float | None = None
+        self._true_t: float | None = None
+        self._true_cache: list[TrueBox] = []
         self._cache_states: list[SourceState] = []
 
     # ---- ground truth -------------------------------------------------------------
     def true_boxes(self, t: float) -> list[TrueBox]:
-        """Ground-truth boxes at ``t`` [s] (from the true keypoints), PART_NAMES order."""
-        bp = self.body.box_poses(self.motion.positions(as_float(t, "t")))
-        return [
+        """Ground-truth boxes at ``t`` [s] (from the true keypoints), PART_NAMES order
+        (cached for the last t asked)."""
+        t = as_float(t, "t")
+        if self._true_t == t:
+            return self._true_cache
+        bp = self.body.box_poses(self.motion.positions(t))
+        self._true_t = t
+        self._true_cache = [
             TrueBox(n, readonly(bp.T[i]), self.body.size(p))
             for i, (n, p) in enumerate(zip(self.part_names, PART_NAMES, strict=True))
         ]
+        return self._true_cache
 
     def true_states(self, t: float) -> list[SourceState]:
         """Ground-truth states at ``t`` [s] (the ideal tracker; module docstring)."""
