@@ -155,3 +155,19 @@ def test_mesh_source_errors(mesh_file, tmp_path):
     bad.write_text("not a mesh")
     with pytest.raises(KssfError):
         MeshSource.from_file("p", bad, 1.0, Static(np.eye(4)))
+
+
+def test_pose_convention_matches_a_field_built_in_the_world():
+    """T_wl maps l to w: the box field evaluated at to_local(r_w) equals the field of the
+    box mesh moved into the world and evaluated at r_w (static field)."""
+    from kssf_qp.field import to_local
+
+    rng = np.random.default_rng(11)
+    T = random_pose(rng, 0.5)
+    src = BoxSource("b", "obstacle", [0.3, 0.2, 0.5], Static(T), gamma=1.5)
+    st = src.state(0.0)
+    V_w = st.field.vertices @ T[:3, :3].T + T[:3, 3]
+    world = SafetyField.from_mesh(V_w, st.field.faces, 1.5)
+    r_w = rng.uniform(-1, 1, (20, 3))
+    local = to_local(st.T_wl, st.v_o, st.omega, r_w, np.zeros((20, 3)))
+    np.testing.assert_allclose(st.field.value(local.r), world.value(r_w), rtol=1e-10)

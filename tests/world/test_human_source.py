@@ -230,3 +230,11 @@ def test_from_config_errors_name_the_key_path(patch, path, text, tmp_path):
         HumanSource.from_config(FULL | patch, "sources[2]", gamma=2.75, base_dir=tmp_path)
     assert info.value.path == path, str(info.value)
     assert text in str(info.value)
+
+
+def test_keypoints_for_viz():
+    m = RigidSway()
+    h = HumanSource(m, 2.0, tracker=TrackerSettings(latency_s=0.1))
+    assert h.tracked_keypoints(0.05) is None
+    np.testing.assert_allclose(h.tracked_keypoints(1.0), m.positions(27 / 30))
+    np.testing.assert_allclose(h.true_keypoints(1.0), m.positions(1.0))

@@ -15,8 +15,9 @@ What the controller gets (``state(t)``), with a tracker:
   ``v_o = (p_k - p_j) / Dt``, ``omega = log(R_k R_j^T) / Dt`` (world frame); zero when
   there is only one valid frame;
 * ``valid``: the tracker reading's validity, and False for a box whose keypoints are
-  degenerate. Before any frame has arrived the pose is the configured initial one (the
-  motion at t = 0) with ``valid`` False; poses are never NaN.
+  degenerate. When there is no valid frame at all (before the first frame arrives, or
+  after ``history_s`` of dropout) the pose is the configured initial one (the motion at
+  t = 0) with zero twist and ``valid`` False; poses are never NaN.
 
 With ``tracker=None`` (ideal tracking) the state is the ground truth: box poses from the
 true keypoints at t, ``v_o`` exact (mean of the two keypoint velocities), ``omega`` by a
@@ -149,6 +150,18 @@ class HumanSource:
             omega = log_so3(bq.T[i, :3, :3] @ bm.T[i, :3, :3].T) / (2.0 * _OMEGA_H)
             out.append(self._state(i, bp.T[i], v_o, omega, bool(bp.ok[i])))
         return out
+
+    def true_keypoints(self, t: float) -> np.ndarray:
+        """Ground-truth keypoints (K,3) [m] at ``t`` [s] (for viz)."""
+        return self.motion.positions(as_float(t, "t"))
+
+    def tracked_keypoints(self, t: float) -> np.ndarray | None:
+        """Keypoints (K,3) [m] of the newest valid tracked frame at ``t`` (None if none;
+        the ground truth with ideal tracking)."""
+        if self.tracker is None:
+            return self.true_keypoints(t)
+        rd = self.tracker.read(t)
+        return None if rd.latest is None else rd.latest.keypoints
 
     # ---- what the controller sees ---------------------------------------------------
     def states(self, t: float) -> list[SourceState]:
