@@ -9,6 +9,8 @@ its reason, the controller carries on with the next tick) when
   its last valid state is older than ``tracking_timeout_s`` (or there is none); until
   then the last valid state is held -- reason ``"stale source <name>"``;
 * the kinematics hand non-finite numbers -- ``"non-finite kinematics"``;
+* an end-effector target is non-finite -- ``"non-finite target <arm>"``;
+* the evasive displacements are non-finite -- ``"non-finite evasion"``;
 * a QP level does not solve -- ``"solver: <detail>"``;
 * the command is non-finite -- ``"non-finite qdot"``;
 * the tick overran its budget (caller's ``tick_elapsed_s`` plus the controller's own

@@ -228,6 +228,8 @@ class HqpController:
             return self._stop(inp, "non-finite evasion", t0)
         m = {a: self.relaxation(ev.sf[a]) for a in self.arms}
         refs = self.refs.compute(kin, inp.targets, m, self._qdot_prev)
+        if refs.reason is not None:
+            return self._stop(inp, refs.reason, t0, m=m, sf=ev.sf, dp0=ev.dp0)
         box = self.bounds(q)
         ctx = TickContext(kin=kin, q=q, ee_ref=refs.pose, ee_ref_twist=refs.twist, m=m,
                           dp0=ev.dp0, qdot0=ev.qdot0)

@@ -67,9 +67,13 @@ class NoneController:
                 T_d, twist = self._hold[arm], np.zeros(6)
             else:
                 T_d, twist = tgt.pose, tgt.twist
+                if not (np.isfinite(T_d).all() and np.isfinite(twist).all()):
+                    return self._stop(inp.t, f"non-finite target {arm}", t0)
             refs[arm] = T_d
             J[6 * i : 6 * i + 6] = kin.ee_jacobian(arm)
             v[6 * i : 6 * i + 6] = twist + self.gain * pose_error(T_d, T).error
+        if not (np.isfinite(J).all() and np.isfinite(v).all()):
+            return self._stop(inp.t, "non-finite kinematics", t0)
         qdot = right_pinv(J, self.cfg.damping) @ v
         reason = self.failsafe.check_command(qdot)
         if reason is None:

@@ -78,6 +78,8 @@ class PinvController:
             return self._stop(inp, "non-finite evasion", t0)
         m = {a: self.relaxation(ev.sf[a]) for a in self.arms}
         refs = self.refs.compute(kin, inp.targets, m, self._qdot_prev)
+        if refs.reason is not None:
+            return self._stop(inp, refs.reason, t0, m=m, sf=ev.sf, dp0=ev.dp0)
         A = len(self.arms)
         J = np.empty((6 * A, self.n))
         v = np.empty(6 * A)
@@ -87,6 +89,8 @@ class PinvController:
             J[s] = kin.ee_jacobian(arm)
             v[s] = refs.twist[arm] + self.gain * pose_error(refs.pose[arm], kin.ee_pose(arm)).error
             mrow[s] = m[arm]
+        if not (np.isfinite(J).all() and np.isfinite(v).all()):
+            return self._stop(inp, "non-finite kinematics", t0, m=m, sf=ev.sf, dp0=ev.dp0)
         Jp = right_pinv(J, self.cfg.damping)
         qdot = Jp @ (mrow * v) + ev.qdot0 - Jp @ (mrow * (J @ ev.qdot0))  # eq. 13 with M
         reason = self.failsafe.check_command(qdot)

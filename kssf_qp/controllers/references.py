@@ -20,11 +20,14 @@ from kssf_qp.controllers.recovery import ArmRecovery
 
 class EERefs(NamedTuple):
     """``pose``: arm -> (4, 4) reference; ``twist``: arm -> (6,) [m/s, rad/s];
-    ``ok``: False if a trajectory generator failed (its reference was held)."""
+    ``ok``: False if a trajectory generator failed (its reference was held);
+    ``reason``: ``"non-finite target <arm>"`` when a target has non-finite numbers (the
+    controller stops), else None."""
 
     pose: dict[str, np.ndarray]
     twist: dict[str, np.ndarray]
     ok: bool
+    reason: str | None = None
 
 
 class EEReferences:
@@ -55,6 +58,8 @@ class EEReferences:
                 T_d, tw_d = self._hold[arm], self._zero
             else:
                 T_d, tw_d = tgt.pose, np.asarray(tgt.twist, dtype=float)
+                if not (np.isfinite(T_d).all() and np.isfinite(tw_d).all()):
+                    return EERefs(poses, twists, False, f"non-finite target {arm}")
             if self.cfg.enabled:
                 relaxed = m.get(arm, 1.0) < 1.0
                 T_a = kin.ee_pose(arm)

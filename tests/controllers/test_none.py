@@ -4,7 +4,7 @@ import numpy as np
 import pinocchio as pin
 
 from kssf_qp.controllers.base import ControlInput, EETarget
-from kssf_qp.controllers.config import NoneConfig
+from kssf_qp.controllers.config import FailSafeConfig, NoneConfig
 from kssf_qp.controllers.none import NoneController
 from kssf_qp.controllers.pose_error import pose_error
 
@@ -16,7 +16,7 @@ def test_none_converges_to_reachable_pose():
     rng = np.random.default_rng(1)
     q_goal = robot.q_neutral + rng.uniform(-0.3, 0.3, 7)
     T_goal = robot.kinematics(q_goal).ee_pose("arm").copy()
-    ctrl = NoneController(robot, NoneConfig(period_s=0.004))
+    ctrl = NoneController(robot, NoneConfig(period_s=0.004, failsafe=FailSafeConfig(max_tick_s=1.0)))
     q = robot.q_neutral.copy()
     ctrl.reset(q)
     for k in range(1500):

@@ -7,6 +7,7 @@ Only ``PROXQP_SOLVED`` counts as success.
 
 from __future__ import annotations
 
+import numpy as np
 from proxsuite import proxqp
 
 from kssf_qp.controllers.backends.base import QPResult, SolverSettings
@@ -40,6 +41,11 @@ class ProxsuiteLevelSolver:
     def solve(self, H, g, C, l, u, lb, ub) -> QPResult:
         if self.n_in == 0:
             C = l = u = None
+        if not (np.isfinite(H).all() and np.isfinite(g).all()
+                and (C is None or (np.isfinite(C).all() and not np.isnan(l).any()
+                                   and not np.isnan(u).any()))
+                and (lb is None or (not np.isnan(lb).any() and not np.isnan(ub).any()))):
+            return QPResult(None, False, "non-finite QP data", 0)  # solver state untouched
         qp = self._qp
         try:
             if not self._initialised:
@@ -58,7 +64,7 @@ class ProxsuiteLevelSolver:
             self._initialised = False
             return QPResult(None, False, f"proxsuite raised {exc}", -1)
         info = qp.results.info
-        if info.status != _OK:
+        if info.status != _OK or not np.isfinite(qp.results.x).all():
             self._initialised = False
             return QPResult(None, False, str(info.status).split(".")[-1], int(info.iter))
         return QPResult(qp.results.x.copy(), True, "solved", int(info.iter))

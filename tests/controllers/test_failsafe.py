@@ -1,0 +1,139 @@
+"""Protective stops happen exactly on the injected fault ticks and the run goes on."""
+
+import dataclasses
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from kssf_qp.controllers.base import ControlInput, EETarget
+from kssf_qp.controllers.config import (
+    EvasionConfig,
+    FailSafeConfig,
+    HqpConfig,
+    PinvConfig,
+    RelaxationConfig,
+)
+from kssf_qp.controllers.hqp import HqpController
+from kssf_qp.controllers.limits import Box
+from kssf_qp.controllers.pinv import PinvController
+
+from .fakes import FakeBank, box_source, panda
+
+DT = 0.004
+FS = FailSafeConfig(tracking_timeout_s=0.1, max_tick_s=0.5)  # generous: no load-induced stops
+
+
+def _make(name, robot):
+    common = dict(evasion=EvasionConfig(k_v=0.05), relaxation=RelaxationConfig(True, 50.0, 0.2),
+                  failsafe=FS)
+    if name == "pinv":
+        return PinvController(robot, PinvConfig(**common), bank_factory=FakeBank)
+    return HqpController(robot, HqpConfig(**common), bank_factory=FakeBank)
+
+
+def _human(t, valid=True, nan=False):
+    T = pin.SE3(np.eye(3), np.array([0.5, 0.3 + 0.1 * np.sin(t), 0.4])).homogeneous
+    if nan:
+        T[0, 3] = np.nan
+    return box_source("human_torso", T, kind="human", v_o=(0, 0.1 * np.cos(t), 0), valid=valid)
+
+
+@pytest.mark.parametrize("name", ["pinv", "hqp"])
+def test_stops_exactly_on_injected_faults(name):
+    robot = panda()
+    ctrl = _make(name, robot)
+    q = robot.q_neutral.copy()
+    ctrl.reset(q)
+    T0 = robot.kinematics(q).ee_pose("arm").copy()
+    target = T0.copy()
+    target[:3, 3] += [0.05, -0.05, 0.05]
+    # fault schedule: tick -> kind
+    faults = {20: "invalid", 21: "invalid", 40: "overrun", 60: "nan_target"}
+    faults.update({k: "nan_pose" for k in range(100, 100 + 40)})  # 40 ticks = 0.16 s of NaN
+    if name == "hqp":
+        faults[80] = "bad_bounds"
+    n_ticks = 220
+    expected = set()
+    stopped = []
+    real_bounds = getattr(ctrl, "bounds", None)
+    for k in range(n_ticks):
+        t = k * DT
+        kind = faults.get(k)
+        src = _human(t, valid=(kind != "invalid"), nan=(kind == "nan_pose"))
+        tgt = EETarget(target)
+        if kind == "nan_target":
+            bad = target.copy()
+            bad[1, 3] = np.nan
+            tgt = EETarget(bad)
+        elapsed = 1.0 if kind == "overrun" else 0.0
+        if kind == "bad_bounds":
+            ctrl.bounds = lambda q_: Box(np.full(7, 1.0), np.full(7, -1.0))  # lb > ub
+        kin = robot.kinematics(q)
+        out = ctrl.step(ControlInput(t, kin, {"arm": tgt}, [src], tick_elapsed_s=elapsed, q=q))
+        if kind == "bad_bounds":
+            ctrl.bounds = real_bounds
+        if kind in ("invalid", "overrun", "nan_target", "bad_bounds"):
+            expected.add(k)
+        if kind == "nan_pose" and (k - 100 + 1) * DT > 0.1 + 1e-9:  # held for 0.1 s, then stop
+            expected.add(k)
+        if out.stopped:
+            stopped.append(k)
+            assert np.all(out.qdot == 0) and out.reason
+        assert np.all(np.isfinite(out.qdot)), k
+        q = q + DT * out.qdot
+    assert set(stopped) == expected, (sorted(set(stopped) ^ expected))
+    assert ctrl.failsafe.protective_stops == len(expected)
+    reasons = {r.split(" ")[0] for _, r in ctrl.failsafe.log}
+    assert {"invalid", "tick", "stale"} <= reasons, reasons
+    # the run went on: after the last fault the arm converges to the target
+    err = np.linalg.norm(robot.kinematics(q).ee_pose("arm")[:3, 3] - target[:3, 3])
+    assert err < 0.02, err
+
+
+def test_nonfinite_field_gives_stop_not_nan():
+    robot = panda()
+    ctrl = _make("hqp", robot)
+    q = robot.q_neutral.copy()
+    src = _human(0.0)
+
+    class NanField:
+        def value_grad(self, r, v):
+            return np.full(len(r), np.nan), np.full((len(r), 3), np.nan)
+
+    bad = dataclasses.replace(src, field=NanField())
+    kin = robot.kinematics(q)
+    tgt = {"arm": EETarget(kin.ee_pose("arm").copy())}
+    out = ctrl.step(ControlInput(0.0, kin, tgt, [bad], q=q))
+    assert out.stopped and out.reason == "non-finite evasion"
+    out = ctrl.step(ControlInput(0.004, kin, tgt, [src], q=q))
+    assert not out.stopped
+
+
+class _NanJacobianKin:
+    """Wraps a Kinematics and makes the EE Jacobian non-finite (a corrupted state)."""
+
+    def __init__(self, kin):
+        self._kin = kin
+
+    def __getattr__(self, name):
+        return getattr(self._kin, name)
+
+    def ee_jacobian(self, arm):
+        J = np.array(self._kin.ee_jacobian(arm))
+        J[0, 0] = np.nan
+        return J
+
+
+@pytest.mark.parametrize("name", ["pinv", "hqp"])
+def test_nonfinite_qdot_is_stopped(name):
+    robot = panda()
+    ctrl = _make(name, robot)
+    q = robot.q_neutral.copy()
+    kin = robot.kinematics(q)
+    tgt = {"arm": EETarget(kin.ee_pose("arm").copy())}
+    out = ctrl.step(ControlInput(0.0, _NanJacobianKin(kin), tgt, [_human(0.0)], q=q))
+    assert out.stopped and np.all(out.qdot == 0), out.reason
+    assert out.reason.startswith(("non-finite", "solver")), out.reason
+    out = ctrl.step(ControlInput(0.004, kin, tgt, [_human(0.0)], q=q))
+    assert not out.stopped and ctrl.failsafe.protective_stops == 1
