@@ -40,3 +40,25 @@ def test_errors(cfg, path, text):
         sources_from_config(cfg, "sources", gamma=2.75)
     assert info.value.path == path, str(info.value)
     assert text in str(info.value)
+
+
+def test_example_yaml_builds():
+    import numpy as np
+    import yaml
+
+    from kssf_qp.world.config import EXAMPLE_YAML
+
+    raw = yaml.safe_load(EXAMPLE_YAML)
+    sources, humans = sources_from_config(raw["sources"], "sources", gamma=2.75)
+    names = [s.name for s in sources]
+    assert names[:4] == ["virtual_forearm", "spinning_box", "shuttle", "table"]
+    assert "human.forearm_right" in names and len(sources) == 12
+    for t in np.arange(0.0, 5.0, 0.25):
+        for s in sources:
+            st = s.state(t)
+            assert np.all(np.isfinite(st.T_wl)) and np.all(np.isfinite(st.v_o)), (s.name, t)
+    # the forearm arrives 0.4 m along -x
+    np.testing.assert_allclose(sources[0].state(10.0).T_wl[:3, 3], [0.5, -0.4, 0.3], atol=1e-12)
+    # the scripted hand is in front of the person (towards -x in the world) at t = 3
+    hand = humans[0].true_keypoints(3.0)[10]
+    assert hand[0] < 1.3 - 0.5
