@@ -1,0 +1,34 @@
+# A single arm and a moving box: the Panda holds its hand pose while a 20 cm box sweeps
+# through the space of its elbow along a straight line with a trapezoidal velocity profile,
+# then comes back. The arm must use its redundancy (null space) to keep away from it.
+name: panda_moving_obstacle
+description: Panda holds its hand pose while a box sweeps past its elbow and back.
+robot: panda
+duration_s: 8.0
+period_s: 0.004
+field:
+  gamma: 2.75            # eq. 2 with 1 m, 0.25 m/s and 2.5 m/s (sec. 4.1)
+  weighting: triangle
+  kinetic: true          # eq. 6: the box's velocity shapes its field
+targets:
+  arm: hold
+sources:
+  - type: box
+    name: box
+    kind: obstacle
+    size: [0.2, 0.2, 0.2]
+    motion:
+      type: waypoints
+      poses:
+        - {position: [0.25, 0.65, 0.55]}
+        - {position: [0.25, 0.20, 0.55]}
+        - {position: [0.25, 0.65, 0.55]}
+      times: [1.0, 3.5, 6.5]
+      accel_fraction: 0.25
+controllers:
+  pinv:
+    evasion: {k_v: 0.05}
+    relaxation: {delta: 12.0, eps: 0.25}   # SF is 3.7 with the box far, 14 at its closest
+  hqp:
+    evasion: {k_v: 0.05}
+    relaxation: {delta: 12.0, eps: 0.25}   # SF is 3.7 with the box far, 14 at its closest
