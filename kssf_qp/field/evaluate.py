@@ -53,8 +53,14 @@ def csf_numpy(params: np.ndarray, r: np.ndarray, v: np.ndarray, gradient: bool =
     ``params`` is ``(K, N_PARAMS)`` (row ``k`` is the field of point ``k``) or
     ``(1, N_PARAMS)`` (one field for all points); ``r``, ``v`` are ``(K, 3)`` float64
     (``v`` may be ``(1, 3)``). Returns ``(value (K,), grad (K, 3) or None)``. No input
-    checks: callers validate.
+    checks: callers validate; overflow gives inf/nan silently here and callers reject
+    non-finite results.
     """
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _csf_numpy(params, r, v, gradient)
+
+
+def _csf_numpy(params, r, v, gradient):
     u = r - params[:, M1]
     c = params[:, COV]
     k3 = params[:, K3]
@@ -90,7 +96,8 @@ def bound_ok_numpy(params: np.ndarray, r: np.ndarray, v: np.ndarray) -> np.ndarr
     surface point is within ``|r - m1| + R`` of ``r``, so this implies eq. 2 for all of
     them (and hence ``CSF > 0`` wherever ``r`` is off the surface).
     """
-    u = r - params[:, M1]
-    dist = np.sqrt((u * u).sum(1)) + params[:, RADIUS]
-    speed = np.sqrt((v * v).sum(1))
-    return dist * speed <= params[:, GAMMA]
+    with np.errstate(over="ignore", invalid="ignore"):
+        u = r - params[:, M1]
+        dist = np.sqrt((u * u).sum(1)) + params[:, RADIUS]
+        speed = np.sqrt((v * v).sum(1))
+        return dist * speed <= params[:, GAMMA]
