@@ -84,6 +84,8 @@ class KinematicsPlan:
         self.cp_off = np.array(cp_off, dtype=float).reshape(-1, 3)
         self.ls_u = np.array([pos[j] for j in ls_joint], dtype=np.int64)
         self.ls_M = np.array(ls_M, dtype=float).reshape(-1, 4, 4)
+        #: link frames that coincide with their joint frames (the URDF norm) skip a product
+        self.ls_identity = bool(np.allclose(self.ls_M, np.eye(4), rtol=0.0, atol=0.0))
         self.ee_u = np.array([pos[j] for j in ee_joint], dtype=np.int64)
         self.ee_M = np.array(ee_M, dtype=float).reshape(-1, 4, 4)
         self.cp_mask = mask[self.cp_u]  # (P, n)
@@ -166,7 +168,7 @@ class Kinematics:
         # link sources: pose and twist of the link frame
         Jq = J * qdot  # (6,n): columns scaled by qdot
         self._Jq = Jq
-        Tl = T_u[plan.ls_u] @ plan.ls_M
+        Tl = T_u[plan.ls_u] if plan.ls_identity else T_u[plan.ls_u] @ plan.ls_M
         V = plan.ls_mask @ Jq.T  # (L,6) spatial twists [v0; w] at the world origin
         o = Tl[:, :3, 3]
         w = V[:, 3:]

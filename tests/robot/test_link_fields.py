@@ -121,3 +121,17 @@ def test_collision_geometry_sources(tmp_path, geometry):
     )
     assert [s.name for s in r.link_sources] == [f"panda_link{i}" for i in range(1, 8)]
     assert all(s.field.n_triangles > 100 for s in r.link_sources)
+
+
+def test_mesh_scale_is_baked_in(tmp_path, panda):
+    """A URDF ``scale="2 2 2"`` on panda_link1's visual doubles the link-frame mesh."""
+    text = panda.urdf_path.read_text()
+    tag = 'meshes/visual/link1.dae" />'
+    assert text.count(tag) == 1
+    urdf = tmp_path / "panda_scaled.urdf"
+    urdf.write_text(text.replace(tag, 'meshes/visual/link1.dae" scale="2 2 2"/>'))
+    scaled = RobotModel.from_yaml(PANDA_YAML, {"urdf": str(urdf)}, build_fields=False)
+    np.testing.assert_allclose(
+        scaled.link_meshes[0].vertices, 2.0 * panda.link_meshes[0].vertices, atol=1e-12
+    )
+    np.testing.assert_array_equal(scaled.link_meshes[1].vertices, panda.link_meshes[1].vertices)
