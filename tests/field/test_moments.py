@@ -10,6 +10,7 @@ from quadrature import BARY, WEIGHTS, mesh_average
 
 from kssf_qp.errors import MeshError
 from kssf_qp.field import SafetyField, surface_moments
+from kssf_qp.field.backend import numba_enabled
 from kssf_qp.field.moments import triangle_moments
 from kssf_qp.field.shapes import box_mesh, subdivide
 
@@ -47,7 +48,8 @@ def test_surface_moments_are_weighted_triangle_moments(weighting):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("weighting", ["triangle", "area"])
 def test_numba_and_numpy_backends_agree(seed, weighting):
-    pytest.importorskip("numba")
+    if not numba_enabled():
+        pytest.skip("numba not available")
     rng = np.random.default_rng(seed)
     v, f = random_mesh(rng, 60, 5000, offset=rng.normal(size=3) * 10)
     f[:7, 2] = f[:7, 0]  # some degenerate triangles
@@ -66,8 +68,8 @@ def test_numba_and_numpy_backends_agree(seed, weighting):
 
 @pytest.mark.parametrize("backend", ["numba", "numpy"])
 def test_degenerate_triangles_are_dropped_and_counted(backend):
-    if backend == "numba":
-        pytest.importorskip("numba")
+    if backend == "numba" and not numba_enabled():
+        pytest.skip("numba not available")
     rng = np.random.default_rng(3)
     v, f = random_mesh(rng, 20, 30)
     good = SafetyField.from_mesh(v, f, 1.0)
