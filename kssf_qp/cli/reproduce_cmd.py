@@ -55,9 +55,12 @@ def _dump(obj: dict, path: Path | None) -> None:
 
 
 def cmd_fig5(args) -> int:
-    from kssf_qp.bench.field import run_field_bench
+    from kssf_qp.bench import field as bench_field
 
-    run_field_bench(json_path=args.json)
+    parser = argparse.ArgumentParser()
+    bench_field.add_arguments(parser)
+    res = bench_field.run(parser.parse_args([]))
+    _dump(res, args.json)
     return 0
 
 
