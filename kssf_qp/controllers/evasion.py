@@ -26,17 +26,28 @@ magnitude ``1 / csf_floor``; such pairs are counted in ``EvasionResult.n_floored
 
 The pair index arrays (which control point, which source, which field row) and the
 scatter matrices are built once per layout (robot + the tuple of external fields and
-their kinetic flags) and cached, not rebuilt per tick.
+their kinetic flags) and cached, not rebuilt per tick. The per-pair loops before and
+after the field call run in numba (``_evasion_kernels.py``); ``KSSF_QP_NO_NUMBA=1``
+selects the equivalent numpy code (kept as the readable reference, tested against it).
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from kssf_qp.controllers.config import EvasionConfig
+from kssf_qp.errors import KssfError
+
+try:
+    if os.environ.get("KSSF_QP_NO_NUMBA") == "1":
+        raise ImportError("numba disabled by KSSF_QP_NO_NUMBA=1")
+    from kssf_qp.controllers import _evasion_kernels as _kern
+except ImportError:  # pragma: no cover - numba is a dependency
+    _kern = None
 
 
 class EvasionResult(NamedTuple):
@@ -66,6 +77,7 @@ class _Layout:
     human: np.ndarray  # (K,) bool
     scatter: np.ndarray  # (P, K) 0/1: pair -> control point sum
     arm_of_cp: np.ndarray  # (A, P) 0/1
+    arm_index: np.ndarray  # (P,) int: arm of each control point
 
 
 def _make_bank(fields: list[Any]) -> Any:
@@ -116,11 +128,14 @@ class Evasion:
         scatter = np.zeros((self.P, K))
         scatter[cp, np.arange(K)] = 1.0
         arm_of_cp = np.zeros((len(self.arms), self.P))
+        arm_idx = np.zeros(self.P, dtype=np.int64)
         for c, point in enumerate(robot.control_points):
             arm_of_cp[arm_index[point.arm], c] = 1.0
+            arm_idx[c] = arm_index[point.arm]
         bank = self.bank_factory(fields) if fields else None
-        return _Layout(key, bank, cp, np.asarray(srcs, dtype=np.intp),
-                       np.asarray(kin_flags), np.asarray(human, dtype=bool), scatter, arm_of_cp)
+        return _Layout(key, bank, cp.astype(np.int64), np.asarray(srcs, dtype=np.int64),
+                       np.asarray(kin_flags), np.asarray(human, dtype=bool), scatter, arm_of_cp,
+                       arm_idx)
 
     def layout(self, sources: list[Any]) -> _Layout:
         key = tuple((id(s.field), bool(s.kinetic), s.kind) for s in sources)
@@ -128,28 +143,71 @@ class Evasion:
             self._layout = self._build_layout(key, sources)
         return self._layout
 
-    def compute(self, kin: Any, sources: list[Any]) -> EvasionResult:
-        """Evasion for the kinematics ``kin`` and the (screened) external ``sources``."""
+    def compute(self, kin: Any, sources: list[Any], ext: tuple | None = None,
+                use_numba: bool | None = None) -> EvasionResult:
+        """Evasion for the kinematics ``kin`` and the (screened) external ``sources``.
+
+        ``ext``: optional pre-stacked ``(T_wl (E,4,4), v_o (E,3), omega (E,3))`` of
+        ``sources``; ``use_numba`` False forces the numpy reference path.
+        """
         lay = self.layout(sources)
         K = lay.cp.shape[0]
         if K == 0:
             z = np.zeros((self.P, 3))
             return EvasionResult(z, dict(self._zero_sf), np.zeros(self.n), np.zeros((0, 3)),
                                  np.zeros(0), True, 0)
-        # stacked source poses and twists: [link sources..., external sources...]
         E = len(sources)
-        if E:
-            T_ext = np.array([s.T_wl for s in sources], dtype=float)
-            vo_ext = np.array([s.v_o for s in sources], dtype=float)
-            om_ext = np.array([s.omega for s in sources], dtype=float)
-            if self.L:
-                T_all = np.concatenate((kin.link_poses, T_ext))
-                vo_all = np.concatenate((kin.link_v_o, vo_ext))
-                om_all = np.concatenate((kin.link_omega, om_ext))
+        if ext is None:
+            if E:
+                ext = (np.array([s.T_wl for s in sources], dtype=float),
+                       np.array([s.v_o for s in sources], dtype=float),
+                       np.array([s.omega for s in sources], dtype=float))
             else:
-                T_all, vo_all, om_all = T_ext, vo_ext, om_ext
+                ext = (np.zeros((0, 4, 4)), np.zeros((0, 3)), np.zeros((0, 3)))
+        if self.L:
+            link = (kin.link_poses, kin.link_v_o, kin.link_omega)
         else:
-            T_all, vo_all, om_all = kin.link_poses, kin.link_v_o, kin.link_omega
+            link = (np.zeros((0, 4, 4)), np.zeros((0, 3)), np.zeros((0, 3)))
+        numba_ok = _kern is not None if use_numba is None else (use_numba and _kern is not None)
+        try:
+            if numba_ok:
+                return self._compute_numba(kin, lay, link, ext)
+            return self._compute_numpy(kin, lay, link, ext)
+        except KssfError:  # the field rejected its input (non-finite r, v): fail safe
+            z = np.zeros((self.P, 3))
+            return EvasionResult(z, dict(self._zero_sf), np.zeros(self.n), np.zeros((K, 3)),
+                                 np.zeros(K), False, 0)
+
+    def _compute_numba(self, kin, lay: _Layout, link, ext) -> EvasionResult:
+        K = lay.cp.shape[0]
+        r = np.empty((K, 3))
+        v = np.empty((K, 3))
+        _kern.pairs_local(self.L, link[0], link[1], link[2], ext[0], ext[1], ext[2],
+                          kin.cp_positions, kin.cp_velocities, lay.cp, lay.src, lay.kinetic,
+                          r, v)
+        ev = lay.bank.evaluate(lay.src, r, v)
+        A = len(self.arms)
+        dp0_pairs = np.empty((K, 3))
+        dp0 = np.empty((self.P, 3))
+        dp0_h = np.empty((self.P, 3))
+        sf_all = np.empty(A)
+        sf_h = np.empty(A)
+        qdot0 = np.empty(self.n)
+        n_floored = _kern.pairs_displacement(
+            self.L, link[0], ext[0], lay.cp, lay.src, lay.human,
+            np.ascontiguousarray(ev.value, dtype=float),
+            np.ascontiguousarray(ev.gradient, dtype=float), self.cfg.csf_floor,
+            kin.cp_jacobians, self.cfg.k_v, lay.arm_index, dp0_pairs, dp0, dp0_h, sf_all, sf_h,
+            qdot0)
+        sf_arm = sf_h if self.cfg.sf_sources == "human" else sf_all
+        finite = bool(np.isfinite(qdot0.sum() + sf_arm.sum()))
+        sf = {a: float(sf_arm[i]) for i, a in enumerate(self.arms)}
+        return EvasionResult(dp0, sf, qdot0, dp0_pairs, ev.value, finite, int(n_floored))
+
+    def _compute_numpy(self, kin, lay: _Layout, link, ext) -> EvasionResult:
+        T_all = np.concatenate((link[0], ext[0]))
+        vo_all = np.concatenate((link[1], ext[1]))
+        om_all = np.concatenate((link[2], ext[2]))
         R = T_all[lay.src, :3, :3]  # (K, 3, 3) R_wl
         d_w = kin.cp_positions[lay.cp] - T_all[lay.src, :3, 3]  # r_w - p_wl
         r = np.einsum("kji,kj->ki", R, d_w)  # eq. 3

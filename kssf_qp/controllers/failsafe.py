@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 import time
 from collections import Counter
-from dataclasses import replace
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -37,16 +36,26 @@ MAX_LOG = 1000
 
 
 class ScreenedSources(NamedTuple):
-    """Sources to use this tick (held states substituted) and a stop reason or None."""
+    """Sources to use this tick (held states substituted), a stop reason or None, and the
+    stacked ``(T_wl (E,4,4), v_o (E,3), omega (E,3))`` of ``sources`` (None on a stop)."""
 
     sources: list[Any]
     reason: str | None
+    stacked: tuple | None = None
 
 
 def _state_finite(s: Any) -> bool:
     return bool(
         np.all(np.isfinite(s.T_wl)) and np.all(np.isfinite(s.v_o)) and np.all(np.isfinite(s.omega))
     )
+
+
+def _stack(sources: list[Any]) -> tuple:
+    if not sources:
+        return (np.zeros((0, 4, 4)), np.zeros((0, 3)), np.zeros((0, 3)))
+    return (np.array([s.T_wl for s in sources], dtype=float),
+            np.array([s.v_o for s in sources], dtype=float),
+            np.array([s.omega for s in sources], dtype=float))
 
 
 class FailSafe:
@@ -66,6 +75,12 @@ class FailSafe:
 
     def screen_sources(self, t: float, sources: list[Any]) -> ScreenedSources:
         """Apply the tracker rules to the tick's sources (see the module docstring)."""
+        if all(getattr(s, "valid", True) for s in sources):
+            st = _stack(sources)
+            if math.isfinite(float(st[0].sum() + st[1].sum() + st[2].sum())):  # fast path
+                for s in sources:
+                    self._last_valid[s.name] = (t, s)
+                return ScreenedSources(list(sources), None, st)
         out = []
         for s in sources:
             if not getattr(s, "valid", True):
@@ -77,8 +92,8 @@ class FailSafe:
             held = self._last_valid.get(s.name)
             if held is None or t - held[0] > self.cfg.tracking_timeout_s:
                 return ScreenedSources(out, f"stale source {s.name}")
-            out.append(replace(held[1]) if hasattr(held[1], "__dataclass_fields__") else held[1])
-        return ScreenedSources(out, None)
+            out.append(held[1])
+        return ScreenedSources(out, None, _stack(out))
 
     def check_command(self, qdot: np.ndarray) -> str | None:
         if not np.all(np.isfinite(qdot)):

@@ -73,7 +73,7 @@ class PinvController:
             return self._stop(inp, screened.reason, t0)
         if not np.isfinite(kin.cp_positions).all():
             return self._stop(inp, "non-finite kinematics", t0)
-        ev = self.evasion.compute(kin, screened.sources)
+        ev = self.evasion.compute(kin, screened.sources, screened.stacked)
         if not ev.finite:
             return self._stop(inp, "non-finite evasion", t0)
         m = {a: self.relaxation(ev.sf[a]) for a in self.arms}

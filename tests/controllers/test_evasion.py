@@ -2,6 +2,7 @@
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 from kssf_qp.controllers.config import EvasionConfig
 from kssf_qp.controllers.evasion import Evasion
@@ -57,11 +58,12 @@ def _naive(robot, kin, sources, cfg, human_only=False):
     return dp0, qdot0, sf
 
 
-def test_matches_per_pair_loop():
+@pytest.mark.parametrize("use_numba", [True, False])
+def test_matches_per_pair_loop(use_numba):
     for seed in range(4):
         for kinetic, sfs in ((True, "all"), (False, "human")):
             robot, kin, sources, ev, cfg = _setup(seed, kinetic, sfs, self_kinetic=kinetic)
-            res = ev.compute(kin, sources)
+            res = ev.compute(kin, sources, use_numba=use_numba)
             dp0, qdot0, sf = _naive(robot, kin, sources, cfg, human_only=(sfs == "human"))
             np.testing.assert_allclose(res.dp0, dp0, rtol=1e-10, atol=1e-12, err_msg=str(seed))
             np.testing.assert_allclose(res.qdot0, qdot0, rtol=1e-10, atol=1e-12)
