@@ -27,8 +27,8 @@ flips: it would push the point *towards* the source. Therefore:
   the maximum of ``|r_s - r|`` over a triangle is at a vertex);
 * the batched :class:`~kssf_qp.field.bank.FieldBank` returns per row ``valid``
   (finite and ``CSF > 0``) and ``bound_ok`` (a cheap sufficient test of eq. 2), and its
-  displacement helper returns zero rows where ``valid`` is false, so the controller can
-  see and count them.
+  ``displacement`` (eq. 11) is zero on rows where ``valid`` is false, so the controller
+  can see and count them.
 """
 
 from __future__ import annotations
