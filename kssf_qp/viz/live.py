@@ -1,27 +1,40 @@
-"""Live meshcat view of a running simulation, streamed from its own thread.
+"""Live meshcat view of a running simulation, streamed without slowing the control loop.
 
-The control loop (250 Hz) calls :meth:`LiveViewer.update` with the tick's state; that call
-only copies the arrays into a one-frame slot (replacing any frame not yet shown -- stale
-frames are dropped, counted in ``frames_dropped``) and returns: it never waits on the
-network or the browser. A daemon thread takes the newest frame at most ``fps`` times a
-second, runs Pinocchio's forward kinematics and sends meshcat ``set_transform`` commands
-(and ``set_object`` for the markers whose m colour changed, quantised to 0.05).
+The control loop (250 Hz) calls :meth:`LiveViewer.update` with the tick's state. That
+call checks shapes and copies the arrays into a one-frame shared-memory slot
+(:mod:`kssf_qp.viz.frame_slot`; a newer frame overwrites one not yet shown -- stale frames
+are dropped) and returns; it never waits on the network, the browser or the viewer. The
+drawing happens in a sender of its own (:mod:`kssf_qp.viz.live_sender`), a separate
+process so that its forward kinematics, packing and ZeroMQ round trips do not compete with
+the loop for Python's GIL (a thread would). It sends at most ``fps`` frames a second.
 
 Content (see :mod:`kssf_qp.viz.scene`): robot meshes, sources, control points, dp0 arrows
-(eq. 11), m by colour. Arrow length is ``arrow_max_len_m * |dp0| / max |dp0| seen so far``.
+(eq. 11) whose length is ``arrow_max_len_m * |dp0| / max |dp0| seen so far``, m by colour
+(markers red at m = 0 to green at m = 1, in steps of 0.05).
+
+Processes: the meshcat server (``kssf_qp.viz.server``) and the sender are started here and
+both are stopped by :meth:`close` (also on ``with`` exit); the sender also exits by itself
+if this process dies.
 """
 
 from __future__ import annotations
 
+import collections
+import os
+import pickle
+import subprocess
+import sys
 import threading
 import time
 import webbrowser
 from collections.abc import Sequence
-from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from kssf_qp.errors import ConfigError
+from kssf_qp.viz.frame_slot import READY, SENT, SHOWN, STOP, FrameSlot, SlotShape
+from kssf_qp.viz.live_sender import SenderConfig
 from kssf_qp.viz.run_data import (
     ArmMeta,
     ControlPointMeta,
@@ -30,28 +43,20 @@ from kssf_qp.viz.run_data import (
     parse_control_points,
     parse_sources,
 )
-from kssf_qp.viz.scene import SceneLayout, mc_path
-from kssf_qp.viz.server import MeshcatClient, MeshcatServer, ViewerError
+from kssf_qp.viz.scene import SceneLayout
+from kssf_qp.viz.server import MeshcatServer, ViewerError
 
-
-@dataclass(frozen=True)
-class LiveFrame:
-    """One pushed state: q (nq,), source_T (S,4,4), cp_pos/dp0 (P,3), m (A,), seq number."""
-
-    q: np.ndarray
-    source_T: np.ndarray | None
-    cp_pos: np.ndarray | None
-    dp0: np.ndarray | None
-    m: np.ndarray | None
-    seq: int
+_PKG_ROOT = str(Path(__file__).resolve().parents[2])
 
 
 class LiveViewer:
     """Stream a robot + sources scene to a meshcat server (started and owned here).
 
-    ``sources_meta``/``control_points``/``arms``: the run meta entries (dicts as in the run
-    file, or the parsed ``SourceMeta``/``ControlPointMeta``/``ArmMeta``). ``fps``: maximum
-    frames sent per second. ``open_browser``: open ``web_url`` in the default browser.
+    ``sources_meta``/``control_points``/``arms``: the run meta entries (dicts or names as
+    in the run file, or the parsed ``SourceMeta``/``ControlPointMeta``/``ArmMeta``).
+    ``fps``: maximum frames sent per second. ``open_browser``: open ``web_url`` in the
+    default browser. ``q0``: the configuration the camera is aimed at (default:
+    Pinocchio's neutral). ``web_url`` is the page to open.
     """
 
     def __init__(
@@ -68,6 +73,8 @@ class LiveViewer:
         open_browser: bool = False,
         q0=None,
     ):
+        import pinocchio as pin
+
         if not (np.isfinite(fps) and fps > 0):
             raise ConfigError("fps", f"must be > 0 [1/s], got {fps}")
         arms_p = _parse(arms, ArmMeta, lambda x: parse_arms(list(x), len(x)))
@@ -85,30 +92,48 @@ class LiveViewer:
             max_triangles=max_triangles,
             tint_robot=False,
         )
-        self._q0 = None if q0 is None else np.asarray(q0, dtype=float).reshape(-1)
-        self.period_s = 1.0 / float(fps)
-        self._cond = threading.Condition()
-        self._slot: LiveFrame | None = None
-        self._seq_pushed = 0
-        self._seq_shown = 0
-        self._closing = False
-        self.frames_sent = 0
-        self.frames_dropped = 0
-        self.error: BaseException | None = None
-        self._dp0_peak = 0.0
-        self._colour_level: dict[str, int] = {}
+        lay = self.layout
+        self.nq = pin_model.nq
+        self.shape = SlotShape(self.nq, len(lay.sources), len(lay.control_points), len(lay.arms))
+        q0 = pin.neutral(pin_model) if q0 is None else np.asarray(q0, dtype=float).reshape(-1)
+        if q0.shape != (self.nq,) or not np.all(np.isfinite(q0)):
+            raise ConfigError("q0", f"must be {self.nq} finite numbers, got {q0.shape}")
+        self._pushed = 0
+        self._closed = False
+        self.log: collections.deque[str] = collections.deque(maxlen=100)
         self.server = MeshcatServer()
         self.web_url = self.server.web_url
         self.zmq_url = self.server.zmq_url
-        self._ready = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="kssf-live-viewer", daemon=True)
-        self._thread.start()
+        self.slot = FrameSlot.create(self.shape)
+        try:
+            cfg = SenderConfig(lay, self.zmq_url, self.shape, float(fps), q0, os.getpid())
+            env = dict(os.environ)
+            env["PYTHONPATH"] = os.pathsep.join(
+                p for p in (_PKG_ROOT, env.get("PYTHONPATH", "")) if p
+            )
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "kssf_qp.viz.live_sender", str(self.slot.path)],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                env=env,
+                start_new_session=True,
+            )
+            self._drain = threading.Thread(target=self._drain_stderr, daemon=True)
+            self._drain.start()
+            self._proc.stdin.write(pickle.dumps(cfg, protocol=pickle.HIGHEST_PROTOCOL))
+            self._proc.stdin.close()
+        except BaseException:
+            self.server.close()
+            self.slot.unlink()
+            raise
         if open_browser:
             webbrowser.open(self.web_url, new=2)
 
     # ---- called from the control loop -------------------------------------------------
     def update(self, q, source_T=None, cp_pos=None, dp0=None, m=None) -> None:
-        """Push the newest state; returns immediately. Shapes as in :class:`LiveFrame`.
+        """Push the newest state; returns at once (microseconds). Shapes: q (nq,),
+        source_T (S,4,4), cp_pos and dp0 (P,3), m (A,); optional ones may be None.
 
         ``q`` may also be a record with attributes ``q, source_T, cp_pos, dp0, m`` (the
         simulator's ``TickFrame``), so ``sim.on_tick = viewer.update`` works.
@@ -121,44 +146,81 @@ class LiveViewer:
                 getattr(q, "dp0", None),
                 getattr(q, "m", None),
             )
-        frame_args = [
-            None if x is None else np.array(x, dtype=float) for x in (source_T, cp_pos, dp0, m)
-        ]
-        qa = np.array(q, dtype=float).reshape(-1)
-        if qa.shape != (self.layout.model.nq,) or not np.all(np.isfinite(qa)):
-            raise ConfigError(
-                "q", f"must be {self.layout.model.nq} finite numbers, got shape {qa.shape}"
-            )
-        with self._cond:
-            if self._slot is not None:
-                self.frames_dropped += 1
-            self._seq_pushed += 1
-            self._slot = LiveFrame(qa, *frame_args, seq=self._seq_pushed)
-            self._cond.notify()
+        sh = self.shape
+        qa = _arr(q, (sh.nq,), "q", finite=True)
+        src = _arr(source_T, (sh.S, 4, 4), "source_T")
+        cp = _arr(cp_pos, (sh.P, 3), "cp_pos")
+        dp = _arr(dp0, (sh.P, 3), "dp0")
+        ma = _arr(m, (sh.A,), "m")
+        if self._closed:
+            return
+        self.slot.write(qa, src, cp, dp, ma)
+        self._pushed += 1
 
-    # ---- helpers for callers and tests --------------------------------------------------
+    # ---- status, for callers and tests --------------------------------------------------
+    @property
+    def frames_pushed(self) -> int:
+        return self._pushed
+
+    @property
+    def frames_sent(self) -> int:
+        return int(self.slot.get(SENT)) if not self._closed else self._sent_at_close
+
+    @property
+    def frames_dropped(self) -> int:
+        """Pushed frames that were (or, while streaming, are so far) not sent."""
+        return self._pushed - self.frames_sent
+
+    @property
+    def error(self) -> str | None:
+        """The sender's failure message, if it failed or exited."""
+        if self._closed:
+            return None
+        if self.slot.get(READY) < 0 or self._proc.poll() is not None:
+            return "; ".join(self.log) or f"sender exited with code {self._proc.returncode}"
+        return None
+
+    @property
+    def running(self) -> bool:
+        return not self._closed and self._proc.poll() is None and self.server.running
+
     def wait_ready(self, timeout_s: float = 60.0) -> bool:
         """Wait until the scene objects have been sent to the server."""
-        return self._ready.wait(timeout_s)
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.error is not None:
+                return False
+            if self.slot.get(READY) > 0.5:
+                return True
+            time.sleep(0.01)
+        return False
 
     def wait_shown(self, timeout_s: float = 10.0) -> bool:
         """Wait until the last pushed frame has been sent to the server."""
         deadline = time.monotonic() + timeout_s
-        with self._cond:
-            while self._seq_shown < self._seq_pushed and self.error is None:
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    return False
-                self._cond.wait(left)
-        return self.error is None
+        while time.monotonic() < deadline:
+            if self.error is not None:
+                return False
+            if int(self.slot.get(SHOWN)) >= self.slot.seq():
+                return True
+            time.sleep(0.005)
+        return False
 
     def close(self) -> None:
-        """Stop the streaming thread and the meshcat server process."""
-        with self._cond:
-            self._closing = True
-            self._cond.notify_all()
-        self._thread.join(10.0)
+        """Stop the sender and the meshcat server processes (idempotent)."""
+        if self._closed:
+            return
+        self._sent_at_close = int(self.slot.get(SENT))
+        self.slot.set(STOP, 1.0)
+        try:
+            self._proc.wait(5.0)
+        except subprocess.TimeoutExpired:
+            self._proc.kill()
+            self._proc.wait(5.0)
+        self._drain.join(5.0)
+        self._closed = True
         self.server.close()
+        self.slot.unlink()
 
     def __enter__(self) -> LiveViewer:
         return self
@@ -166,72 +228,23 @@ class LiveViewer:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    # ---- the streaming thread -----------------------------------------------------------
-    def _run(self) -> None:
-        client = MeshcatClient(self.zmq_url)
-        try:
-            q0 = self._q0 if self._q0 is not None else _neutral(self.layout.model)
-            for cmd in self.layout.static_commands() + self.layout.camera_commands(q0):
-                client.send(cmd)
-            self._ready.set()
-            last = 0.0
-            while True:
-                with self._cond:
-                    while self._slot is None and not self._closing:
-                        self._cond.wait(0.5)
-                    if self._closing:
-                        return
-                    frame, self._slot = self._slot, None
-                wait = last + self.period_s - time.monotonic()
-                if wait > 0:
-                    time.sleep(wait)
-                    with self._cond:  # a newer frame may have arrived meanwhile
-                        if self._slot is not None:
-                            frame, self._slot = self._slot, None
-                            self.frames_dropped += 1
-                last = time.monotonic()
-                self._send(client, frame)
-                with self._cond:
-                    self._seq_shown = frame.seq
-                    self.frames_sent += 1
-                    self._cond.notify_all()
-        except (ViewerError, ConfigError) as exc:
-            self.error = exc
-        finally:
-            self._ready.set()
-            with self._cond:
-                self._cond.notify_all()
-            client.close()
-
-    def _send(self, client: MeshcatClient, f: LiveFrame) -> None:
-        from meshcat.commands import SetObject, SetTransform
-
-        lay = self.layout
-        if f.dp0 is not None:
-            norms = np.linalg.norm(np.nan_to_num(f.dp0, nan=0.0, posinf=0.0, neginf=0.0), axis=1)
-            self._dp0_peak = max(self._dp0_peak, float(norms.max(initial=0.0)))
-            lay.arrow_ref = self._dp0_peak if self._dp0_peak > 0 else None
-        T = lay.transforms(f.q, f.source_T, f.cp_pos, f.dp0)
-        for path, Ti in zip(lay.node_paths, T, strict=True):
-            client.send(SetTransform(Ti, mc_path(path)))
-        if f.m is not None:
-            for nc in lay.colors:
-                if nc.arm >= len(f.m):
-                    continue
-                m_arm = f.m[nc.arm]
-                level = -1 if not np.isfinite(m_arm) else round(np.clip(m_arm, 0, 1) * 20)
-                if self._colour_level.get(nc.path) != level:
-                    self._colour_level[nc.path] = level
-                    m_shown = np.array(f.m, dtype=float)
-                    m_shown[nc.arm] = np.nan if level < 0 else level / 20.0
-                    rgb = lay.color_of(nc, m_shown)
-                    client.send(SetObject(lay.marker_object(nc.path, rgb), path=mc_path(nc.path)))
+    def _drain_stderr(self) -> None:
+        for raw in iter(self._proc.stderr.readline, b""):
+            self.log.append(raw.decode("utf-8", "replace").rstrip())
+        self._proc.stderr.close()
 
 
-def _neutral(model) -> np.ndarray:
-    import pinocchio as pin
-
-    return pin.neutral(model)
+def _arr(x, shape: tuple[int, ...], name: str, finite: bool = False) -> np.ndarray | None:
+    if x is None:
+        if finite:
+            raise ConfigError(name, f"is required, shape {shape}")
+        return None
+    a = np.asarray(x, dtype=float)
+    if a.shape != shape:
+        raise ConfigError(name, f"must have shape {shape}, got {a.shape}")
+    if finite and not np.all(np.isfinite(a)):
+        raise ConfigError(name, f"must be finite, got {a}")
+    return a
 
 
 def _parse(items, record_type, parser):
@@ -239,3 +252,6 @@ def _parse(items, record_type, parser):
     if all(isinstance(x, record_type) for x in items):
         return items
     return parser(items)
+
+
+__all__ = ["LiveViewer", "ViewerError"]

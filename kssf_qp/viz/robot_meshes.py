@@ -22,12 +22,14 @@ class VisualMesh:
     """One visual geometry: vertices (V,3) float32 and faces (F,3) uint32 in frame g.
 
     ``geometry_id`` is the index in the GeometryModel, ``parent_joint`` the Pinocchio joint
-    id it moves with, ``rgba`` its colour (URDF material), ``path`` the viewer node name.
+    id it moves with, ``placement`` (4,4) the pose of g in that joint's frame (so
+    ``oMg = oMi[parent_joint] @ placement``), ``rgba`` its colour (URDF material).
     """
 
     name: str
     geometry_id: int
     parent_joint: int
+    placement: np.ndarray
     vertices: np.ndarray
     faces: np.ndarray
     rgba: np.ndarray
@@ -62,6 +64,7 @@ def visual_meshes(visual_model, max_triangles: int | None = None) -> list[Visual
                 name=str(go.name),
                 geometry_id=gid,
                 parent_joint=int(go.parentJoint),
+                placement=np.array(go.placement.homogeneous, dtype=float),
                 vertices=np.ascontiguousarray(vertices, dtype=np.float32),
                 faces=np.ascontiguousarray(faces, dtype=np.uint32),
                 rgba=np.clip(rgba, 0.0, 1.0),

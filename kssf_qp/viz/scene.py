@@ -85,8 +85,6 @@ class SceneLayout:
             raise ConfigError("arrow_max_len_m", f"must be > 0 [m], got {arrow_max_len_m}")
         self.model = pin_model
         self.data = pin_model.createData()
-        self.visual_model = visual_model
-        self.visual_data = pin.GeometryData(visual_model)
         self.meshes: list[VisualMesh] = visual_meshes(visual_model, max_triangles)
         self.sources = list(sources)
         self.control_points = list(control_points)
@@ -233,6 +231,16 @@ class SceneLayout:
             ),
         ]
 
+    # ---- pickling (the live view's sender process gets a copy) ------------------------
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state.pop("data")
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.data = self.model.createData()
+
     # ---- per-frame state ------------------------------------------------------------
     def transforms(
         self,
@@ -250,8 +258,8 @@ class SceneLayout:
         if q.shape != (self.model.nq,) or not np.all(np.isfinite(q)):
             raise ConfigError("q", f"must be {self.model.nq} finite numbers, got {q.shape}")
         pin.forwardKinematics(self.model, self.data, q)
-        pin.updateGeometryPlacements(self.model, self.data, self.visual_model, self.visual_data)
-        out = [self.visual_data.oMg[m.geometry_id].homogeneous for m in self.meshes]
+        oMi = self.data.oMi
+        out = [oMi[m.parent_joint].homogeneous @ m.placement for m in self.meshes]
         S = len(self.sources)
         if source_T is not None:
             source_T = np.asarray(source_T, dtype=float)

@@ -14,6 +14,7 @@ import pytest
 
 from kssf_qp.errors import ConfigError
 from kssf_qp.viz.colors import m_to_rgb
+from kssf_qp.viz.frame_slot import SHOWN
 from kssf_qp.viz.live import LiveViewer
 
 from .browser_helpers import node_matrix, require_playwright
@@ -94,6 +95,7 @@ def test_live_view_follows_streamed_configuration(panda):
     finally:
         viewer.close()
     assert not viewer.server.running
+    assert not viewer.running
 
 
 def test_update_drops_stale_frames_and_shows_the_newest(panda):
@@ -101,28 +103,54 @@ def test_update_drops_stale_frames_and_shows_the_newest(panda):
     try:
         assert viewer.wait_ready(60), viewer.error
         q_last = None
-        for k in range(200):  # far faster than 5 fps: most frames must be dropped
+        for k in range(200):  # a burst far faster than 5 fps: stale frames are dropped
             q_last = pin.neutral(panda.model) + 0.001 * k
             viewer.update(q_last)
         assert viewer.wait_shown(10), viewer.error
-        assert viewer.frames_sent + viewer.frames_dropped == 200
-        assert viewer.frames_dropped > 150
-        T = viewer.layout.transforms(q_last)
-        np.testing.assert_allclose(T[0], _oMg(panda, q_last, viewer.layout.meshes[0].name))
+        assert viewer.slot.get(SHOWN) == 200  # the newest frame is the one shown
+        assert 1 <= viewer.frames_sent <= 10, viewer.frames_sent
+        assert viewer.frames_dropped == 200 - viewer.frames_sent
+        shown = viewer.slot.read()
+        np.testing.assert_array_equal(shown.q, q_last)
         with pytest.raises(ConfigError, match="q"):
             viewer.update(np.full(panda.model.nq, np.nan))
         with pytest.raises(ConfigError, match="q"):
             viewer.update(np.zeros(3))
+        with pytest.raises(ConfigError, match="source_T"):
+            viewer.update(q_last, np.eye(4))
+    finally:
+        viewer.close()
+
+
+def test_update_never_waits_on_a_dead_server(panda):
+    viewer = LiveViewer(panda.model, panda.visual, fps=100)
+    try:
+        assert viewer.wait_ready(60), viewer.error
+        viewer.server.close()  # the server is gone: sends fail, the sender reports it
+        q = pin.neutral(panda.model)
+        for _ in range(2000):  # would hang here if update() waited for the viewer
+            viewer.update(q)
+        deadline = time.monotonic() + 20
+        while viewer.error is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert viewer.error is not None and "did not answer" in viewer.error, viewer.error
+        viewer.update(q)  # still returns
     finally:
         viewer.close()
 
 
 def test_close_stops_the_server_process(panda):
     viewer = LiveViewer(panda.model, panda.visual)
-    pid, url = viewer.server.pid, viewer.web_url
-    assert viewer.server.running and _port_open(url)
+    pid, url, sender_pid = viewer.server.pid, viewer.web_url, viewer._proc.pid
+    assert viewer.wait_ready(60), viewer.error
+    assert viewer.server.running and viewer.running and _port_open(url)
+    slot_file = viewer.slot.path
     viewer.close()
-    assert not viewer.server.running
+    assert not viewer.server.running and not viewer.running
+    assert not slot_file.exists()
+    with pytest.raises(ProcessLookupError):
+        os.kill(sender_pid, 0)
+    assert not viewer.running
     deadline = time.monotonic() + 5
     while _port_open(url) and time.monotonic() < deadline:
         time.sleep(0.1)

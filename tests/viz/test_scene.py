@@ -27,9 +27,10 @@ def test_robot_node_transforms_match_pinocchio(panda, panda_run):
         T = lay.transforms(q, panda_run.source_T[i], panda_run.cp_pos[i], panda_run.dp0[i])
         assert T.shape == (len(lay.node_paths), 4, 4)
         pin.framesForwardKinematics(panda.model, data, q)
+        gdata = pin.GeometryData(panda.visual)  # Pinocchio's own geometry placements
+        pin.updateGeometryPlacements(panda.model, data, panda.visual, gdata)
         for k, mesh in enumerate(lay.meshes):
-            go = panda.visual.geometryObjects[mesh.geometry_id]
-            want = (data.oMi[go.parentJoint] * go.placement).homogeneous
+            want = gdata.oMg[mesh.geometry_id].homogeneous
             np.testing.assert_allclose(T[k], want, atol=1e-12, err_msg=f"trial {trial} q={q}")
         n_r = len(lay.robot_paths)
         np.testing.assert_allclose(T[n_r : n_r + 2], panda_run.source_T[i])
