@@ -78,6 +78,9 @@ def _meshes(quick: bool):
         link = _panda_link()
         if link is not None:
             out.append(("panda link1.dae", link))
+            for k in (1, 2, 3):  # the real link, subdivided up to ~8e5 triangles
+                link = subdivide(*link)
+                out.append((f"link1/4^{k}", link))
         out.append(("torus 500x1000", torus_mesh(500, 1000)))
     out.sort(key=lambda item: item[1].faces.shape[0])
     return out
@@ -234,6 +237,7 @@ def _machine():
         "numpy": np.__version__,
         "platform": platform.platform(),
         "cpu_count": os.cpu_count(),
+        "load_average_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
         "numba": None,
     }
     if numba_enabled():
@@ -270,6 +274,7 @@ def _print(res: dict) -> None:
     print(
         "per tick (300 pairs): " + ", ".join(f"{k} {v:.1f}" for k, v in pt.items() if k != "pairs")
     )
+    print(f"machine load average (1 min) at the end: {res['machine']['load_average_1min']}")
     t = res["targets"]
     largest = max(res["offline"], key=lambda r: r["triangles"])
     print(
