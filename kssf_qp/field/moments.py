@@ -20,8 +20,11 @@ moment form (DESIGN.md sec. 2). For one triangle with vertices ``a, b, c`` and
 Weighting of the triangles (how the per-triangle means are averaged):
 
 * ``"triangle"``: eq. 8, every *kept* triangle weighs ``1/N`` (the paper's definition).
+  It depends on the tessellation: regions meshed with more triangles weigh more. (A
+  uniform 1->4 midpoint subdivision of *every* triangle leaves it unchanged, because
+  the four children have equal areas; refining only part of a mesh changes it.)
 * ``"area"``: triangle ``i`` weighs ``A_i / sum A``, i.e. the true surface average,
-  invariant under re-tessellation.
+  invariant under any re-tessellation of the same surface.
 
 Degenerate triangles: a triangle whose doubled area ``|(b-a) x (c-a)|`` is at most
 ``DEGENERATE_RTOL`` times its longest squared edge (including exact zeros, e.g. repeated
