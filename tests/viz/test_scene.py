@@ -124,3 +124,36 @@ def test_bad_scene_inputs(panda, panda_run):
         lay.transforms(pin.neutral(panda.model), np.eye(4)[None])
     with pytest.raises(ConfigError, match="cp_pos"):
         lay.transforms(pin.neutral(panda.model), panda_run.source_T[0], np.zeros((2, 3)))
+
+
+def test_frame_slot_round_trip_and_torn_reads():
+    from kssf_qp.viz.frame_slot import SEQ, FrameSlot, SlotShape
+
+    rng = np.random.default_rng(8)
+    slot = FrameSlot.create(SlotShape(nq=7, S=2, P=3, A=1))
+    try:
+        assert slot.read() is None and slot.seq() == 0
+        q, T, cp, dp, m = (
+            rng.normal(size=7),
+            rng.normal(size=(2, 4, 4)),
+            rng.normal(size=(3, 3)),
+            rng.normal(size=(3, 3)),
+            rng.uniform(size=1),
+        )
+        assert slot.write(q, T, cp, dp, m) == 1
+        f = slot.read()
+        assert f.seq == 1
+        for got, want in ((f.q, q), (f.source_T, T), (f.cp_pos, cp), (f.dp0, dp), (f.m, m)):
+            np.testing.assert_array_equal(got, want)
+        # the reader in another process sees the same bytes
+        other = FrameSlot(slot.path, slot.shape)
+        np.testing.assert_array_equal(other.read().source_T, T)
+        assert slot.write(2 * q) == 2
+        f = other.read()
+        np.testing.assert_array_equal(f.q, 2 * q)
+        assert f.source_T is None and f.m is None
+        slot.set(SEQ, slot.get(SEQ) + 1)  # a writer stopped half-way: no torn frame read
+        assert other.read(retries=5) is None
+    finally:
+        slot.unlink()
+    assert not slot.path.exists()
