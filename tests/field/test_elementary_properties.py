@@ -47,7 +47,7 @@ def sf(rho, speed, phi, gamma, seed):
     return float(elementary_field(r + rho * n, r, v, gamma))
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=150, deadline=None, derandomize=True)
 @given(rho=rho_s, speed=speed_s, phi=phi_s, gamma=gamma_s, seed=seed_s)
 def test_i_increasing_in_squared_distance(rho, speed, phi, gamma, seed):
     assume(gamma >= 1.5 * rho * speed * 1.01)
@@ -71,7 +71,7 @@ def test_i_can_fail_under_eq2_alone():
     assert d < 0 and math.isclose(d, gamma - 1.5 * rho * speed, rel_tol=1e-6)
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=150, deadline=None, derandomize=True)
 @given(rho=rho_s, speed=speed_s, phi=phi_s, gamma=gamma_s, seed=seed_s)
 def test_ii_decreasing_in_speed_when_approaching(rho, speed, phi, gamma, seed):
     assume(abs(phi) < math.pi / 2 and math.cos(phi) > 1e-3)
@@ -83,7 +83,7 @@ def test_ii_decreasing_in_speed_when_approaching(rho, speed, phi, gamma, seed):
     assert math.isclose(d, -(rho**3) * math.cos(phi), rel_tol=1e-5, abs_tol=1e-9)
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=150, deadline=None, derandomize=True)
 @given(rho=rho_s, speed=st.floats(1e-2, 5.0), phi=phi_s, gamma=gamma_s, seed=seed_s)
 def test_iii_safety_grows_with_declination(rho, speed, phi, gamma, seed):
     assume(abs(math.sin(phi)) > 1e-2)
