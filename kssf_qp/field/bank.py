@@ -63,6 +63,17 @@ def displacement_numpy(value: np.ndarray, grad: np.ndarray, valid: np.ndarray) -
     return out
 
 
+def _float_rows(name: str, x, K: int) -> np.ndarray:
+    """``x`` as a C-contiguous float64 ``(K, 3)`` array (no copy if it already is one)."""
+    try:
+        a = np.ascontiguousarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise FieldInputError(f"{name} must be a (K, 3) array of numbers: {exc}") from None
+    if a.shape != (K, 3):
+        raise FieldInputError(f"{name} must have shape (K, 3) = ({K}, 3), got {a.shape}")
+    return a
+
+
 class FieldBank:
     """Stacked fields for batched evaluation (see the module docstring).
 
@@ -112,15 +123,8 @@ class FieldBank:
                 f"index must be a (K,) integer array, got shape {idx.shape} dtype {idx.dtype}"
             )
         K = idx.shape[0]
-        rr = np.ascontiguousarray(r, dtype=np.float64)
-        if rr.shape != (K, 3):
-            raise FieldInputError(f"r must have shape (K, 3) = ({K}, 3), got {rr.shape}")
-        if v is None:
-            vv = np.zeros((K, 3))
-        else:
-            vv = np.ascontiguousarray(v, dtype=np.float64)
-            if vv.shape != (K, 3):
-                raise FieldInputError(f"v must have shape (K, 3) = ({K}, 3), got {vv.shape}")
+        rr = _float_rows("r", r, K)
+        vv = np.zeros((K, 3)) if v is None else _float_rows("v", v, K)
         if self._kernel is not None:
             return self._evaluate_numba(idx, rr, vv, gradient)
         return self._evaluate_numpy(idx, rr, vv, gradient)

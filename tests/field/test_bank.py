@@ -120,6 +120,8 @@ def test_bad_inputs_raise(backend):
         bank.evaluate(idx, r, v[:, :2])
     with pytest.raises(FieldInputError, match="integer"):
         bank.evaluate(idx.astype(float), r, v)
+    with pytest.raises(FieldInputError, match="numbers"):
+        bank.evaluate(idx, [["a", "b", "c"]] * 5, v)
     ev = bank.evaluate(np.zeros(0, int), np.zeros((0, 3)), np.zeros((0, 3)))
     assert ev.value.shape == (0,)
 
