@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_mesh
 
 from kssf_qp.errors import FieldInputError
 from kssf_qp.field import FieldBank, SafetyField
 from kssf_qp.field.backend import numba_enabled
+
+from .helpers import random_mesh
 
 BACKENDS = ["numpy", *(["numba"] if numba_enabled() else [])]
 

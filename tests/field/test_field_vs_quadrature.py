@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_mesh, rel_err, robot_mesh
-from quadrature import mesh_average
 
 from kssf_qp.field import SafetyField
 from kssf_qp.field.elementary import elementary_field, elementary_gradient
+
+from .helpers import random_mesh, rel_err, robot_mesh
+from .quadrature import mesh_average
 
 RTOL = 1e-9
 

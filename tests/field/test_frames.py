@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_mesh, random_pose, rel_err
-from quadrature import mesh_average
 
 from kssf_qp.errors import FieldInputError
 from kssf_qp.field import SafetyField, to_local
 from kssf_qp.field.elementary import elementary_field
+
+from .helpers import random_mesh, random_pose, rel_err
+from .quadrature import mesh_average
 
 
 def _rodrigues(w, t):

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_mesh
-from quadrature import quadrature_points
 
 from kssf_qp.errors import FieldInputError
 from kssf_qp.field import SafetyField
+
+from .helpers import random_mesh
+from .quadrature import quadrature_points
 
 
 def test_gamma_lower_bound_matches_dense_surface_sampling():

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_mesh
 
 from kssf_qp.errors import LibraryFormatError
 from kssf_qp.field import SafetyField
 from kssf_qp.field.library import KEYS
+
+from .helpers import random_mesh
 
 
 def _field(weighting="area"):

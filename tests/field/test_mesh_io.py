@@ -5,12 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
-from conftest import robot_mesh
 
 from kssf_qp.errors import MeshFileError
 from kssf_qp.field import SafetyField
 from kssf_qp.field.mesh_io import load_mesh
 from kssf_qp.field.shapes import box_mesh
+
+from .helpers import robot_mesh
 
 
 @pytest.mark.parametrize("ext", ["stl", "obj", "ply"])

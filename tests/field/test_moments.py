@@ -5,14 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_mesh, rel_err
-from quadrature import BARY, WEIGHTS, mesh_average
 
 from kssf_qp.errors import MeshError
 from kssf_qp.field import SafetyField, surface_moments
 from kssf_qp.field.backend import numba_enabled
 from kssf_qp.field.moments import triangle_moments
 from kssf_qp.field.shapes import box_mesh, subdivide
+
+from .helpers import random_mesh, rel_err
+from .quadrature import BARY, WEIGHTS, mesh_average
 
 
 def test_triangle_moments_match_quadrature():

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_mesh
 
 from kssf_qp.field import SafetyField
+
+from .helpers import random_mesh
 
 
 def test_scalar_fast_path_equals_array_path():

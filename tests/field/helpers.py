@@ -10,8 +10,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))  # tests/field/quadrature.py
-
 
 def robots_dir() -> Path | None:
     """example-robot-data's ``robots`` folder, found without the project's robot layer."""
