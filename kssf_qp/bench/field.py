@@ -16,7 +16,9 @@ JSON keys:
 * ``online_single_us``: ``value(r, v)`` of a (3,) point; ``online_single``: details
 * ``online_batched_ns_per_eval``: value+gradient, 10^4 pairs, best backend;
   ``online_batched``: list of ``{pairs, mode, backend, us_per_call, ns_per_eval}``
-* ``per_tick``: 300 pairs; ``targets``; ``machine``; ``wall_s``
+* ``per_tick``: 300 pairs; ``targets``; ``machine``; ``clock``; ``wall_s``
+
+``--clock cpu`` times with this process's CPU time instead of elapsed time.
 """
 
 from __future__ import annotations
@@ -29,7 +31,8 @@ import time
 
 import numpy as np
 
-from kssf_qp.bench.timing import calls_for, estimate, median_time
+from kssf_qp.bench import timing
+from kssf_qp.bench.timing import calls_for, estimate
 from kssf_qp.field import FieldBank, SafetyField, to_local
 from kssf_qp.field.backend import numba_enabled
 from kssf_qp.field.moments import surface_moments
@@ -47,7 +50,21 @@ PANDA_LINK = "panda_description/meshes/visual/link1.dae"
 GAMMA = 2.0  # [m^2/s]
 
 
+_CLOCK = {"name": "wall"}
+
+
+def median_time(fn, number: int, repeat: int) -> float:
+    """:func:`kssf_qp.bench.timing.median_time` with the clock chosen by ``--clock``."""
+    return timing.median_time(fn, number, repeat, clock=_CLOCK["name"])
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="wall: elapsed time (default); cpu: this process's CPU time (shared machines)",
+    )
     parser.add_argument(
         "--quick",
         action="store_true",
@@ -196,6 +213,7 @@ def _offline_numpy_1e6(quick: bool):
 
 def run(args: argparse.Namespace) -> dict:
     quick = bool(getattr(args, "quick", False))
+    _CLOCK["name"] = getattr(args, "clock", "wall")
     t0 = time.perf_counter()
     SafetyField.box([1, 1, 1], 1.0)  # loads the compiled kernels before timing
     meshes = _meshes(quick)
@@ -223,6 +241,7 @@ def run(args: argparse.Namespace) -> dict:
         "per_tick": _per_tick(fields, quick),
         "targets": TARGETS,
         "quick": quick,
+        "clock": _CLOCK["name"],
         "machine": _machine(),
         "wall_s": None,
     }

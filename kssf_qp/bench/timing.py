@@ -1,4 +1,9 @@
-"""Median wall-clock timing helpers for the benchmarks."""
+"""Median timing helpers for the benchmarks.
+
+``clock="wall"`` (``time.perf_counter``) is what a caller waits; ``clock="cpu"``
+(``time.process_time``, this process's CPU time) excludes time spent descheduled, which
+makes figures comparable on a machine shared with other jobs.
+"""
 
 from __future__ import annotations
 
@@ -6,15 +11,18 @@ import statistics
 import time
 from collections.abc import Callable
 
+CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}
 
-def median_time(fn: Callable[[], object], number: int, repeat: int) -> float:
+
+def median_time(fn: Callable[[], object], number: int, repeat: int, clock: str = "wall") -> float:
     """Median over ``repeat`` runs of the mean time of ``number`` calls of ``fn`` [s]."""
+    now = CLOCKS[clock]
     samples = []
     for _ in range(max(1, repeat)):
-        t0 = time.perf_counter()
+        t0 = now()
         for _ in range(max(1, number)):
             fn()
-        samples.append((time.perf_counter() - t0) / max(1, number))
+        samples.append((now() - t0) / max(1, number))
     return statistics.median(samples)
 
 
