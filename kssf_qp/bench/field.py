@@ -191,8 +191,10 @@ def _per_tick(fields, quick: bool):
         out[f"{b}_us"] = (
             median_time(lambda bank=bank: bank.evaluate(idx, r_w, v_w), number, repeat) * 1e6
         )
-        out[f"{b}_with_displacement_us"] = (
-            median_time(lambda bank=bank: bank.evaluate(idx, r_w, v_w).displacement, number, repeat)
+        out[f"{b}_value_only_us"] = (
+            median_time(
+                lambda bank=bank: bank.evaluate(idx, r_w, v_w, gradient=False), number, repeat
+            )
             * 1e6
         )
     out["to_local_us"] = (
