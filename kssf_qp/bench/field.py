@@ -16,7 +16,9 @@ JSON keys:
 * ``online_single_us``: ``value(r, v)`` of a (3,) point; ``online_single``: details
 * ``online_batched_ns_per_eval``: value+gradient, 10^4 pairs, best backend;
   ``online_batched``: list of ``{pairs, mode, backend, us_per_call, ns_per_eval}``
-* ``per_tick``: 300 pairs; ``targets``; ``machine``; ``clock``; ``wall_s``
+* ``per_tick``: 300 pairs in one ``FieldBank.evaluate``: ``{backend}_us`` (value,
+  gradient, displacement, flags), ``{backend}_value_only_us``, ``to_local_us`` (300
+  points, one source); ``targets``; ``machine``; ``clock``; ``wall_s``
 
 ``--clock cpu`` times with this process's CPU time instead of elapsed time.
 """
