@@ -7,8 +7,9 @@ type) and cached on disk (``cache=True``), so later processes load it in millise
 It is optional: :class:`~kssf_qp.field.bank.FieldBank` falls back
 to the numpy implementation when numba is missing or ``KSSF_QP_NO_NUMBA=1`` is set.
 
-The kernel also validates its inputs in the same pass (finite ``r``/``v``, index in
-range) and reports the first bad row, so the caller needs no separate numpy checks.
+The kernel also validates its inputs (finite ``r``/``v``, index in range; a cheap
+reduction pass before the main loop) and reports the first bad row, so the caller needs
+no separate numpy checks.
 """
 
 from __future__ import annotations
@@ -23,43 +24,61 @@ OK, BAD_INDEX, NON_FINITE = 0, 1, 2
 
 
 @numba.njit(cache=True, nogil=True)
+def check_rows(n_fields, index, r, v, status):
+    """Validation pass: ``status = (code, first bad row)``; cheap reductions first."""
+    status[0] = OK
+    status[1] = -1
+    K = index.shape[0]
+    lo = 0
+    hi = 0
+    for k in range(K):
+        lo = min(lo, index[k])
+        hi = max(hi, index[k])
+    if lo < 0 or hi >= n_fields:
+        for k in range(K):
+            if index[k] < 0 or index[k] >= n_fields:
+                status[0] = BAD_INDEX
+                status[1] = k
+                return
+    acc = 0.0  # 0 * x is nan for x = +-inf or nan, 0 otherwise
+    for k in range(K):
+        acc += 0.0 * (r[k, 0] + r[k, 1] + r[k, 2] + v[k, 0] + v[k, 1] + v[k, 2])
+    if acc != 0.0:
+        for k in range(K):
+            if not (
+                math.isfinite(r[k, 0])
+                and math.isfinite(r[k, 1])
+                and math.isfinite(r[k, 2])
+                and math.isfinite(v[k, 0])
+                and math.isfinite(v[k, 1])
+                and math.isfinite(v[k, 2])
+            ):
+                status[0] = NON_FINITE
+                status[1] = k
+                return
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def csf_kernel(params, index, r, v, want_grad, value, grad, disp, valid, bound_ok, status):
     """CSF, gradient and eq. 11 displacement, ``valid``, eq.-2 sufficient test, per row.
 
     Outputs ``value (K,)``, ``grad (K, 3)``, ``disp (K, 3)`` (the last two untouched when
     ``want_grad`` is false), ``valid (K,)``, ``bound_ok (K,)``; ``status (2,)`` =
-    (code, first bad row) with codes ``OK``, ``BAD_INDEX``, ``NON_FINITE``.
+    (code, first bad row) with codes ``OK``, ``BAD_INDEX``, ``NON_FINITE``; on an error
+    code nothing is computed. The inputs are validated in a separate pass
+    (:func:`check_rows`) so the main loop has no early exits.
     """
-    n_fields = params.shape[0]
-    status[0] = OK
-    status[1] = -1
+    check_rows(params.shape[0], index, r, v, status)
+    if status[0] != OK:
+        return
     for k in range(index.shape[0]):
-        j = index[k]
-        if j < 0 or j >= n_fields:
-            status[0] = BAD_INDEX
-            status[1] = k
-            return
-        x = r[k, 0]
-        y = r[k, 1]
-        z = r[k, 2]
+        p = params[index[k]]
+        ux = r[k, 0] - p[0]
+        uy = r[k, 1] - p[1]
+        uz = r[k, 2] - p[2]
         vx = v[k, 0]
         vy = v[k, 1]
         vz = v[k, 2]
-        if not (
-            math.isfinite(x)
-            and math.isfinite(y)
-            and math.isfinite(z)
-            and math.isfinite(vx)
-            and math.isfinite(vy)
-            and math.isfinite(vz)
-        ):
-            status[0] = NON_FINITE
-            status[1] = k
-            return
-        p = params[j]
-        ux = x - p[0]
-        uy = y - p[1]
-        uz = z - p[2]
         cxx = p[3]
         cyy = p[4]
         czz = p[5]
@@ -77,7 +96,7 @@ def csf_kernel(params, index, r, v, want_grad, value, grad, disp, valid, bound_o
         vk3 = vx * p[9] + vy * p[10] + vz * p[11]
         val = gamma * (trc + uu) - vk3 + trc * vu + 2.0 * vcu + uu * vu
         value[k] = val
-        ok = math.isfinite(val) and val > 0.0
+        ok = (val > 0.0) and (val - val == 0.0)  # x - x == 0 <=> x finite
         if want_grad:
             a = 2.0 * gamma + 2.0 * vu
             b = trc + uu
@@ -87,17 +106,12 @@ def csf_kernel(params, index, r, v, want_grad, value, grad, disp, valid, bound_o
             grad[k, 0] = gx
             grad[k, 1] = gy
             grad[k, 2] = gz
-            ok = ok and math.isfinite(gx) and math.isfinite(gy) and math.isfinite(gz)
-            norm = math.sqrt(gx * gx + gy * gy + gz * gz)
-            if ok and norm > 0.0:
-                s = 1.0 / (val * norm)
-                disp[k, 0] = gx * s
-                disp[k, 1] = gy * s
-                disp[k, 2] = gz * s
-            else:
-                disp[k, 0] = 0.0
-                disp[k, 1] = 0.0
-                disp[k, 2] = 0.0
+            ok = ok and ((gx - gx) + (gy - gy) + (gz - gz) == 0.0)
+            n2 = gx * gx + gy * gy + gz * gz
+            s = 1.0 / (val * math.sqrt(n2)) if (ok and n2 > 0.0) else 0.0
+            disp[k, 0] = gx * s
+            disp[k, 1] = gy * s
+            disp[k, 2] = gz * s
         valid[k] = ok
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         bound_ok[k] = (math.sqrt(uu) + p[14]) * speed <= gamma
