@@ -1,0 +1,1 @@
+"""Tests of the numbered demo scripts in ``demos/``."""
