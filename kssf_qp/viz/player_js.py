@@ -4,9 +4,9 @@ It runs after meshcat's viewer (``MeshCat.Viewer``) is created and expects two g
 
 * ``KSSF_SCENE``: base64 strings, each one msgpack meshcat command (set_object, ...),
   replayed through ``viewer.handle_command_bytearray`` -- exactly what a live view gets.
-* ``KSSF_DATA``: ``{fps, times (F,), paths (N,), arms (A,), tints [{path, arm, base, mix}],
-  mats: base64 float32 (F,N,16) column-major world matrices, mrgb: base64 float32
-  (F,A,3) m colours, m: base64 float32 (F,A)}``.
+* ``KSSF_DATA``: ``{fps, times (F,), paths (N,), arms (A,), tints (C,) node paths,
+  mats: base64 float32 (F,N,16) column-major world matrices, rgb: base64 float32
+  (F,C,3) colour of each tinted node per frame, m: base64 float32 (F,A)}``.
 
 It exposes ``window.kssfPlayer``: ``ready``, ``nFrames``, ``duration``, ``seek(t)`` (shows
 the frame whose time is nearest to t [s] and returns that frame's time), ``frame(k)``,
@@ -30,11 +30,11 @@ PLAYER_JS = r"""
     for (const cmd of KSSF_SCENE) viewer.handle_command_bytearray(b64bytes(cmd));
     const D = KSSF_DATA;
     const F = D.times.length, N = D.paths.length, A = D.arms.length;
-    const mats = f32(D.mats), mrgb = f32(D.mrgb), mval = f32(D.m);
+    const mats = f32(D.mats), rgb = f32(D.rgb), mval = f32(D.m);
     const split = p => p.split("/").filter(x => x.length);
     const nodes = D.paths.map(p => viewer.scene_tree.find(split(p)));
-    const tints = D.tints.map(t => ({
-      t: t, node: viewer.scene_tree.find(split(t.path).concat(["<object>"])) }));
+    const tints = D.tints.map(p => viewer.scene_tree.find(split(p).concat(["<object>"])));
+    const C = tints.length;
     player.nFrames = F;
     player.duration = D.times[F - 1] - D.times[0];
     const bar = document.getElementById("kssf-bar");
@@ -49,13 +49,11 @@ PLAYER_JS = r"""
         const off = (k * N + i) * 16;
         nodes[i].set_transform(Array.prototype.slice.call(mats, off, off + 16));
       }
-      for (const x of tints) {
-        const obj = x.node.object;
+      for (let j = 0; j < C; j++) {
+        const obj = tints[j].object;
         if (!obj || !obj.material || !obj.material.color) continue;
-        const a = x.t.arm, c = (k * A + a) * 3, w = x.t.mix;
-        obj.material.color.setRGB((1 - w) * x.t.base[0] + w * mrgb[c],
-                                  (1 - w) * x.t.base[1] + w * mrgb[c + 1],
-                                  (1 - w) * x.t.base[2] + w * mrgb[c + 2]);
+        const c = (k * C + j) * 3;
+        obj.material.color.setRGB(rgb[c], rgb[c + 1], rgb[c + 2]);
       }
       player.current = k;
       slider.value = String(k);

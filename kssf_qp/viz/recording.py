@@ -24,7 +24,6 @@ import numpy as np
 import umsgpack
 
 from kssf_qp.errors import ConfigError
-from kssf_qp.viz.colors import m_to_rgb
 from kssf_qp.viz.player_js import PLAYER_JS
 from kssf_qp.viz.run_data import RunData
 from kssf_qp.viz.scene import SceneLayout
@@ -107,7 +106,10 @@ def write_recording(
         T = layout.transforms(run.q[i], run.source_T[i], run.cp_pos[i], run.dp0[i])
         mats[k] = T.transpose(0, 2, 1).reshape(len(layout.node_paths), 16)  # column-major
     m = run.m[idx]
-    mrgb = m_to_rgb(m.reshape(-1)).reshape(len(idx), m.shape[1], 3)
+    # per frame and tinted node: its colour (computed here, so Python and JS agree)
+    tint_rgb = np.array(
+        [[layout.color_of(nc, m_k) for nc in layout.colors] for m_k in m], dtype=float
+    ).reshape(len(idx), len(layout.colors), 3)
 
     cmds = layout.static_commands(run.m[0]) + layout.camera_commands(run.q[0])
     scene = [base64.b64encode(umsgpack.packb(c.lower())).decode() for c in cmds]
@@ -116,12 +118,9 @@ def write_recording(
         "times": [float(x) for x in run.t[idx]],
         "paths": ["meshcat/" + p for p in layout.node_paths],
         "arms": [a.name for a in run.arms],
-        "tints": [
-            {"path": "meshcat/" + c.path, "arm": c.arm, "base": list(c.base), "mix": c.mix}
-            for c in layout.colors
-        ],
+        "tints": ["meshcat/" + c.path for c in layout.colors],
         "mats": _b64(mats),
-        "mrgb": _b64(mrgb),
+        "rgb": _b64(tint_rgb),
         "m": _b64(np.nan_to_num(m, nan=-1.0)),
     }
     name = title or f"kssf-qp: {run.meta.get('task', '')} / {run.meta.get('controller', '')}"

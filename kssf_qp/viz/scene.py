@@ -8,7 +8,7 @@ Shared by the live view (``kssf_qp.viz.live``) and the offline recording
 * ``kssf/sources/<name>``: every obstacle / human source at its ``T_wl`` (``self`` sources
   are robot links, already drawn, and are skipped);
 * ``kssf/cp/<name>``: a sphere at each control point, coloured by its arm's m;
-* ``kssf/arrows/<name>``: the evasive displacement dp0 (eq. 11) at each control point;
+* ``kssf/arrows/<name>``: the evasive displacement dp0 (eq. 11) at each control point (cyan);
 * ``kssf/m/<arm>``: a sphere at each arm's end effector coloured by m (red 0, green 1).
 
 Node paths are meshcat paths (``/meshcat/...``); each node's object sits at
@@ -28,13 +28,15 @@ from meshcat.path import Path as McPath
 
 from kssf_qp.errors import ConfigError
 from kssf_qp.viz.arrows import arrow_transforms, unit_arrow_mesh
-from kssf_qp.viz.colors import SOURCE_OPACITY, SOURCE_RGB, m_to_rgb, rgb_to_hex
+from kssf_qp.viz.colors import M_RED, SOURCE_OPACITY, SOURCE_RGB, m_to_rgb, rgb_to_hex
 from kssf_qp.viz.robot_meshes import VisualMesh, visual_meshes
 from kssf_qp.viz.run_data import ArmMeta, ControlPointMeta, SourceMeta
 
 ROOT = "kssf"
 CP_RADIUS_M = 0.02
 M_INDICATOR_RADIUS_M = 0.04
+#: dp0 arrows are cyan: distinct from the m colours and from robot/source colours.
+ARROW_RGB = np.array([0.1, 0.85, 0.95])
 
 
 def _safe(name: str) -> str:
@@ -50,13 +52,16 @@ def mc_path(path: str) -> McPath:
 class NodeColor:
     """A node whose material colour follows m: ``arm`` index, ``base`` RGB and ``mix``.
 
-    Displayed colour = (1 - mix) base + mix m_to_rgb(m[arm]).
+    ``mode == "m"`` (markers): colour = (1 - mix) base + mix m_to_rgb(m[arm]).
+    ``mode == "danger"`` (robot links): colour = base + mix (1 - m) (M_RED - base), i.e.
+    the link's own colour while m = 1, shifting toward red as the task is relaxed.
     """
 
     path: str
     arm: int
     base: tuple[float, float, float]
     mix: float
+    mode: str = "m"
 
 
 class SceneLayout:
@@ -104,6 +109,7 @@ class SceneLayout:
         ]
         self.cp_paths = [f"{ROOT}/cp/{_safe(c.name)}" for c in self.control_points]
         self.arrow_paths = [f"{ROOT}/arrows/{_safe(c.name)}" for c in self.control_points]
+        self._arrow_set = set(self.arrow_paths)
         self.m_paths = [
             f"{ROOT}/m/{_safe(a.name)}"
             for a, f in zip(self.arms, self._ee_frames, strict=True)
@@ -144,11 +150,12 @@ class SceneLayout:
         arm_of = self._arm_of_joint() if self.tint_robot else {}
         for mesh, path in zip(self.meshes, self.robot_paths, strict=True):
             if mesh.parent_joint in arm_of:
-                cols.append(NodeColor(path, arm_of[mesh.parent_joint], tuple(mesh.rgba[:3]), 0.45))
-        for c, p, a in zip(self.control_points, self.cp_paths, self.arrow_paths, strict=True):
+                cols.append(
+                    NodeColor(path, arm_of[mesh.parent_joint], tuple(mesh.rgba[:3]), 0.7, "danger")
+                )
+        for c, p in zip(self.control_points, self.cp_paths, strict=True):
             if c.arm_index >= 0:
                 cols.append(NodeColor(p, c.arm_index, (1.0, 1.0, 1.0), 1.0))
-                cols.append(NodeColor(a, c.arm_index, (1.0, 1.0, 1.0), 1.0))
         for ai, p in zip(self._m_arms, self.m_paths, strict=True):
             cols.append(NodeColor(p, ai, (1.0, 1.0, 1.0), 1.0))
         return cols
@@ -156,7 +163,11 @@ class SceneLayout:
     def color_of(self, nc: NodeColor, m: np.ndarray) -> np.ndarray:
         """(3,) displayed RGB of a tinted node for the arms' m (A,)."""
         mm = m[nc.arm] if nc.arm < len(m) else np.nan
-        return (1.0 - nc.mix) * np.asarray(nc.base) + nc.mix * m_to_rgb(mm)
+        base = np.asarray(nc.base, dtype=float)
+        if nc.mode == "danger":
+            w = nc.mix * (1.0 - float(np.clip(mm, 0.0, 1.0))) if np.isfinite(mm) else 0.0
+            return base + w * (M_RED - base)
+        return (1.0 - nc.mix) * base + nc.mix * m_to_rgb(mm)
 
     def robot_object(self, i: int) -> mg.Mesh:
         mesh = self.meshes[i]
@@ -198,7 +209,10 @@ class SceneLayout:
         tinted = {nc.path: nc for nc in self.colors}
         for path in self.cp_paths + self.arrow_paths + self.m_paths:
             nc = tinted.get(path)
-            rgb = self.color_of(nc, m0) if nc else np.array([0.9, 0.9, 0.9])
+            if path in self._arrow_set:
+                rgb = ARROW_RGB
+            else:
+                rgb = self.color_of(nc, m0) if nc else np.array([0.9, 0.9, 0.9])
             cmds.append(SetObject(self.marker_object(path, rgb), path=mc_path(path)))
         return cmds
 
@@ -213,7 +227,7 @@ class SceneLayout:
         lo, hi = allp.min(axis=0), allp.max(axis=0)
         size = float(max(np.linalg.norm(hi - lo), 0.5))
         centre = 0.5 * (lo + hi)
-        eye = centre + size * np.array([0.75, -0.6, 0.35])
+        eye = centre + size * np.array([0.62, -0.5, 0.3])
         grid = np.eye(4)
         grid[2, 3] = lo[2]
         # meshcat's camera lives in a y-up frame rotated by +90 deg about x: (x, y, z)_world

@@ -118,6 +118,15 @@ def test_link_pose_at_seek_time_matches_pinocchio(page_on_recording, baxter, bax
               return [o.material.color.r, o.material.color.g, o.material.color.b]; }"""
     )
     np.testing.assert_allclose(rgb, m_to_rgb(run.m[i, 1]), atol=2e-3)
+    # the right arm's links shift from their own colour toward red as m drops
+    go = baxter.visual.geometryObjects[baxter.visual.getGeometryId("right_lower_forearm_0")]
+    base = np.asarray(go.meshColor[:3])
+    want = base + 0.7 * (1.0 - run.m[i, 1]) * (m_to_rgb(0.0) - base)
+    rgb = page.evaluate(
+        """() => viewer.scene_tree.find(['meshcat','kssf','robot','right_lower_forearm_0',
+              '<object>']).object.material.color.toArray()"""
+    )
+    np.testing.assert_allclose(rgb, want, atol=2e-3, err_msg=f"m = {run.m[i, 1]}")
 
 
 def test_seek_lands_on_frames_of_the_run(baxter_recording, baxter_run):
