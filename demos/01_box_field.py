@@ -32,6 +32,7 @@ class BoxFieldDemo:
     static_value: np.ndarray  # (K,) eq. 7
     displacement: np.ndarray  # (K, 3) eq. 11 (body frame) [s/m^4]
     mc_rel_error: float  # |closed form - Monte Carlo| / closed form, moving point
+    gradient_fd_error: float  # max |gradient - central difference| [m^3/s], moving point
     speeds: np.ndarray  # (S,) [m/s]
     toward: np.ndarray  # (S,) CSF for v = -speed * x (toward the box), point on +x
     away: np.ndarray  # (S,) CSF for v = +speed * x
@@ -74,6 +75,11 @@ def main(argv=None) -> BoxFieldDemo:
     rel = abs(exact - mc) / abs(exact)
     print(f"moving point r = {r}, v = {v}: closed form {exact:.6f}, Monte Carlo {mc:.6f} "
           f"(rel. diff {rel:.1e}, {args.samples} samples/triangle)")
+    e = 1e-6 * np.eye(3)
+    fd = np.array([(box.value(r + e[i], v) - box.value(r - e[i], v)) / 2e-6 for i in range(3)])
+    grad = box.gradient(r, v)
+    grad_err = float(np.max(np.abs(grad - fd)))
+    print(f"  gradient (Remark 2) {grad.round(5)}, max |grad - central diff.| = {grad_err:.1e}")
 
     speeds = np.array([0.0, 0.5, 1.0, 2.0, 3.0])
     x = np.array([0.5, 0.0, 0.0])
@@ -87,7 +93,7 @@ def main(argv=None) -> BoxFieldDemo:
     for s, t, a, d in zip(speeds, toward, away, deriv, strict=True):
         bound = box.gamma_lower_bound(x, [s, 0.0, 0.0])
         print(f"  {s:10.2f}  {t:10.5f}  {a:8.5f}  {d:18.5f}  {bound:8.4f}")
-    return BoxFieldDemo(points, static, disp, rel, speeds, toward, away, deriv)
+    return BoxFieldDemo(points, static, disp, rel, grad_err, speeds, toward, away, deriv)
 
 
 if __name__ == "__main__":

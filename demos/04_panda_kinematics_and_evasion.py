@@ -1,8 +1,9 @@
 """04 -- Panda kinematics, control points and the evasive joint velocity (sec. 3, eq. 11).
 
 Builds the Panda from ``robots/panda.yaml`` (Pinocchio model of example-robot-data),
-runs the kinematics at the neutral posture, and places a 20 cm box near the elbow. For
-every control point S (the links' centres of mass, sec. 3.1) it computes eq. 11 by hand,
+runs the kinematics at the neutral posture, and places a 20 cm box (turned by ``--yaw``
+about z) near the elbow. For every control point S (the links' centres of mass, sec.
+3.1) it computes eq. 11 by hand,
 
     dp0_S = R_wl grad CSF(r, v) / (CSF(r, v) |grad CSF(r, v)|),   (r, v) = to_local(...)
 
@@ -11,7 +12,7 @@ checks both against the controllers' shared hot path (``Evasion.compute``). It p
 first-order rate of the total field along qdot0 (positive: qdot0 moves the arm away),
 how much qdot0 moves the hand, and the same after the null-space projection of eq. 13.
 
-Run: ``python demos/04_panda_kinematics_and_evasion.py [--box X Y Z]``.
+Run: ``python demos/04_panda_kinematics_and_evasion.py [--box X Y Z] [--yaw RAD]``.
 """
 
 from __future__ import annotations
@@ -53,16 +54,19 @@ class EvasionDemo:
 def main(argv=None) -> EvasionDemo:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--box", type=float, nargs=3, default=[0.0, 0.3, 0.6], help="centre [m]")
+    ap.add_argument("--yaw", type=float, default=0.5, help="box rotation about world z [rad]")
     args = ap.parse_args(argv)
     robot = RobotModel.from_yaml(ROOT / "robots" / "panda.yaml")
     q = np.array(robot.q_neutral)
     kin = robot.kinematics(q, np.zeros(robot.n))
+    c, s = np.cos(args.yaw), np.sin(args.yaw)
     T = np.eye(4)
+    T[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
     T[:3, 3] = args.box
     state = BoxSource("box", "obstacle", [0.2, 0.2, 0.2], Static(T), GAMMA).state(0.0)
     print(f"{robot!r}; hand at {kin.ee_pose('arm')[:3, 3].round(3).tolist()} m")
 
-    f, R = state.field, state.T_wl[:3, :3]
+    f, R = state.field, state.T_wl[:3, :3]  # R_wl
     lp = to_local(state.T_wl, state.v_o, state.omega, kin.cp_positions, kin.cp_velocities)
     csf, grad = f.value(lp.r, lp.v), f.gradient(lp.r, lp.v)
     dp0 = f.evasive_displacement(lp.r, lp.v) @ R.T  # rows: R_wl (grad / (CSF |grad|))

@@ -75,6 +75,7 @@ def test_01_box_field():
     np.testing.assert_allclose(np.linalg.norm(res.displacement, axis=1),
                                1.0 / res.static_value, rtol=1e-12)  # |dp0| = 1/CSF
     assert res.mc_rel_error < 5e-3, res.mc_rel_error
+    assert res.gradient_fd_error < 1e-8, res.gradient_fd_error
     # condition (ii): moving toward the box the field drops with speed, moving away it grows
     assert np.all(np.diff(res.toward) < 0), res.toward
     assert np.all(np.diff(res.away) > 0), res.away
