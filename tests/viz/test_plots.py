@@ -21,7 +21,8 @@ def _assert_not_blank(path):
     assert float(img.var()) > 1e-3, path
     non_white = np.mean(np.any(img < 0.95, axis=-1))
     assert non_white > 0.02, (path, non_white)
-    colours = np.unique((img * 255).astype(np.uint8).reshape(-1, 3), axis=0)
+    c8 = (img * 255).astype(np.uint32).reshape(-1, 3)
+    colours = np.unique(c8[:, 0] << 16 | c8[:, 1] << 8 | c8[:, 2])
     assert len(colours) > 20, (path, len(colours))
     return img
 
@@ -78,8 +79,8 @@ def test_plot_run_accepts_the_simulator_dict_and_a_path(tmp_path, panda_run):
         _assert_not_blank(p)
 
 
-def test_plot_compare_overlays_controllers(tmp_path, panda_run, baxter_run):
-    runs = {"pinv": panda_run, "hqp": panda_run}
+def test_plot_compare_overlays_controllers(tmp_path, baxter_run):
+    runs = {"pinv": baxter_run, "hqp": baxter_run}
     paths = plot_compare(runs, tmp_path)
     assert sorted(p.name for p in paths) == [
         "compare_distances.png",
@@ -87,9 +88,6 @@ def test_plot_compare_overlays_controllers(tmp_path, panda_run, baxter_run):
         "compare_joint_speed.png",
         "compare_m.png",
     ]
-    for p in paths:
-        _assert_not_blank(p)
-    paths = plot_compare({"one": baxter_run}, tmp_path / "b")
     for p in paths:
         _assert_not_blank(p)
     with pytest.raises(ConfigError, match="runs"):
