@@ -22,14 +22,33 @@ BENCHES: dict[str, tuple[Callable, Callable]] = {}
 
 
 def discover() -> dict[str, tuple[Callable, Callable]]:
-    """Import every module of :mod:`kssf_qp.bench` that declares ``BENCH_NAME``."""
+    """Import every module of :mod:`kssf_qp.bench` that declares ``BENCH_NAME``.
+
+    A module that fails to import is listed under its module name and exits with its
+    error when run, so the other commands keep working.
+    """
     found: dict[str, tuple[Callable, Callable, str]] = {}
     for info in sorted(pkgutil.iter_modules(kssf_qp.bench.__path__), key=lambda i: i.name):
-        mod = importlib.import_module(f"kssf_qp.bench.{info.name}")
+        try:
+            mod = importlib.import_module(f"kssf_qp.bench.{info.name}")
+        except Exception as exc:  # one broken benchmark must not break the whole CLI
+            found[info.name] = (_no_args, _broken(info.name, exc), f"(unavailable: {exc})")
+            continue
         name = getattr(mod, "BENCH_NAME", None)
         if name:
             found[name] = (mod.add_arguments, mod.run, getattr(mod, "BENCH_HELP", ""))
     return found
+
+
+def _no_args(parser: argparse.ArgumentParser) -> None:
+    pass
+
+
+def _broken(name: str, exc: Exception) -> Callable[[argparse.Namespace], dict]:
+    def run(args: argparse.Namespace) -> dict:
+        raise SystemExit(f"kssf-qp: bench {name} is unavailable: {type(exc).__name__}: {exc}")
+
+    return run
 
 
 def register(subparsers) -> None:
