@@ -88,3 +88,22 @@ def test_bench_field_quick_writes_json(tmp_path, capsys):
     assert (100, "value") in modes and (1000, "value+gradient") in modes
     assert res["per_tick"]["pairs"] == 300
     assert "targets:" in capsys.readouterr().out
+
+
+def test_broken_bench_module_does_not_break_cli(monkeypatch, capsys):
+    import importlib
+
+    from kssf_qp.cli import bench_cmd
+
+    real = importlib.import_module
+
+    def fake(name, *a, **k):
+        if name == "kssf_qp.bench.field":
+            raise ImportError("simulated")
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(bench_cmd.importlib, "import_module", fake)
+    found = bench_cmd.discover()
+    assert "field" in found and "unavailable" in found["field"][2]
+    with pytest.raises(SystemExit, match="simulated"):
+        found["field"][1](None)
