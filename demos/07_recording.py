@@ -7,8 +7,8 @@ Panda's meshes, the box and the per-frame poses, the evasive displacements dp0 o
 as arrows and the links tinted by the relaxation m. It opens from ``file://`` with no
 network. Also writes ``run.npz`` (the run file of docs/ARCHITECTURE.md) next to it.
 
-Run: ``python demos/07_recording.py [--out FILE.html] [--duration S]``; without ``--out``
-the file goes to a new temporary folder, whose path is printed.
+Run: ``python demos/07_recording.py [--out FILE.html] [--duration S] [--tick-budget-s S]``;
+without ``--out`` the file goes to a new temporary folder, whose path is printed.
 """
 
 from __future__ import annotations
@@ -40,11 +40,17 @@ def main(argv=None) -> RecordingDemo:
     ap.add_argument("--task", type=Path, default=ROOT / "tasks" / "panda_moving_obstacle.yaml")
     ap.add_argument("--controller", default="hqp", choices=("none", "pinv", "hqp"))
     ap.add_argument("--duration", type=float, default=3.5, help="simulated time [s]")
+    ap.add_argument("--tick-budget-s", type=float, default=None,
+                    help="fail-safe tick budget [s] (default: the control period)")
     ap.add_argument("--out", type=Path, default=None, help="HTML file (default: temp folder)")
     args = ap.parse_args(argv)
     out = args.out or Path(tempfile.mkdtemp(prefix="kssf_demo07_")) / "recording.html"
     out.parent.mkdir(parents=True, exist_ok=True)
     spec = load_task(args.task)
+    if args.tick_budget_s is not None:
+        cfg = dict(spec.controllers.get(args.controller, {}))
+        cfg["failsafe"] = {**cfg.get("failsafe", {}), "max_tick_s": args.tick_budget_s}
+        spec.controllers[args.controller] = cfg
     sim = build_simulation(spec, args.controller, duration_s=args.duration)
     result = sim.run()
     write_recording(out, sim, result)

@@ -173,7 +173,7 @@ def test_06_compare_controllers(capsys):
 
 def test_07_recording(tmp_path):
     html = tmp_path / "sub" / "rec.html"
-    res = load_demo("07_recording").main(["--out", str(html), "--duration", "1.0"])
+    res = load_demo("07_recording").main(["--out", str(html), "--duration", "1.0", *BUDGET])
     assert res.html == html and html.is_file()
     assert res.html_bytes == html.stat().st_size > 100_000
     text = html.read_text()
@@ -181,3 +181,4 @@ def test_07_recording(tmp_path):
     run = load_run(res.run_file)
     assert run["t"].shape == (res.ticks,) == (250,)
     assert run["meta"]["task"] == "panda_moving_obstacle"
+    assert res.metrics["protective_stops"] == 0 and res.metrics["ticks"] == 250
