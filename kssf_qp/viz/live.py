@@ -34,7 +34,7 @@ import numpy as np
 
 from kssf_qp.errors import ConfigError
 from kssf_qp.viz.frame_slot import READY, SENT, SHOWN, STOP, FrameSlot, SlotShape
-from kssf_qp.viz.live_sender import SenderConfig
+from kssf_qp.viz.live_sender import NICE, SenderConfig
 from kssf_qp.viz.run_data import (
     ArmMeta,
     ControlPointMeta,
@@ -56,7 +56,9 @@ class LiveViewer:
     in the run file, or the parsed ``SourceMeta``/``ControlPointMeta``/``ArmMeta``).
     ``fps``: maximum frames sent per second. ``open_browser``: open ``web_url`` in the
     default browser. ``q0``: the configuration the camera is aimed at (default:
-    Pinocchio's neutral). ``web_url`` is the page to open.
+    Pinocchio's neutral). ``wait_ready_s``: wait that long for the scene to reach the
+    server before returning (0: return at once; ViewerError if it fails). ``web_url`` is
+    the page to open.
     """
 
     def __init__(
@@ -72,6 +74,7 @@ class LiveViewer:
         max_triangles: int | None = None,
         open_browser: bool = False,
         q0=None,
+        wait_ready_s: float = 60.0,
     ):
         import pinocchio as pin
 
@@ -101,7 +104,7 @@ class LiveViewer:
         self._pushed = 0
         self._closed = False
         self.log: collections.deque[str] = collections.deque(maxlen=100)
-        self.server = MeshcatServer()
+        self.server = MeshcatServer(nice=NICE)
         self.web_url = self.server.web_url
         self.zmq_url = self.server.zmq_url
         self.slot = FrameSlot.create(self.shape)
@@ -127,6 +130,10 @@ class LiveViewer:
             self.server.close()
             self.slot.unlink()
             raise
+        if wait_ready_s > 0 and not self.wait_ready(wait_ready_s):
+            err = self.error or f"the scene was not sent within {wait_ready_s} s"
+            self.close()
+            raise ViewerError(f"live view failed to start: {err}")
         if open_browser:
             webbrowser.open(self.web_url, new=2)
 

@@ -25,6 +25,8 @@ from kssf_qp.viz.scene import SceneLayout, mc_path
 
 #: m colour steps of the live view (levels 0..M_LEVELS).
 M_LEVELS = 20
+#: niceness added to the sender and the meshcat server of a live view.
+NICE = 10
 
 
 @dataclass
@@ -101,10 +103,19 @@ def _parent_alive(pid: int) -> bool:
     return os.getppid() == pid
 
 
+def _lower_priority(increment: int = NICE) -> None:
+    """Yield the CPU to the control loop on a busy machine (the view can lag, the loop not)."""
+    try:
+        os.nice(increment)
+    except OSError:
+        pass
+
+
 def main(slot_path: str) -> int:
     from kssf_qp.viz.server import MeshcatClient
 
     cfg: SenderConfig = pickle.loads(sys.stdin.buffer.read())
+    _lower_priority()
     slot = FrameSlot(slot_path, cfg.shape)
     client = MeshcatClient(cfg.zmq_url)
     try:

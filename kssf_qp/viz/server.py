@@ -39,10 +39,11 @@ class MeshcatServer:
     """Start ``python -m meshcat.servers.zmqserver`` and read its URLs.
 
     Attributes: ``zmq_url`` (tcp://127.0.0.1:PORT), ``web_url`` (http://127.0.0.1:PORT/static/),
-    ``pid``, ``log`` (deque of the last 200 lines it printed).
+    ``pid``, ``log`` (deque of the last 200 lines it printed). ``nice`` > 0 lowers the
+    server's CPU priority by that much (the live view uses it so the control loop wins).
     """
 
-    def __init__(self, start_timeout_s: float = 20.0):
+    def __init__(self, start_timeout_s: float = 20.0, nice: int = 0):
         self.log: collections.deque[str] = collections.deque(maxlen=200)
         self._proc = subprocess.Popen(
             [sys.executable, "-u", "-m", "meshcat.servers.zmqserver"],
@@ -52,6 +53,11 @@ class MeshcatServer:
             start_new_session=True,
         )
         self.pid = self._proc.pid
+        if nice > 0:
+            try:  # lowering the priority of our own child is always allowed
+                os.setpriority(os.PRIO_PROCESS, self.pid, os.getpriority(os.PRIO_PROCESS, 0) + nice)
+            except OSError:
+                pass
         urls: dict[str, str] = {}
         got = threading.Event()
 
