@@ -5,7 +5,8 @@
 # box approaches. The paper compares three peak speeds (slow to fast) and the static field
 # (eq. 7) against the kinetostatic one (eq. 6). This file is the medium speed with the
 # kinetostatic field; `kssf-qp reproduce exp2` (kssf_qp/reproduce/exp2.py) loads it and
-# changes `sources[0].motion.v_max` (0.25, 0.5, 1.0 m/s) and `field.kinetic`.
+# changes `sources[0].motion.v_max` (0.25, 0.5, 1.0 m/s), `field.kinetic` and the duration
+# (arrival + 0.5 s), and compares each run with the `none` controller (robot frozen).
 #
 # gamma = 2.75 m^2/s by the rule of sec. 4.1: eq. 2 with a human-robot distance of 1 m, the
 # ISO 10218 TCP speed 0.25 m/s and the human walking speed 2.5 m/s gives gamma >= 2.75.
@@ -37,17 +38,19 @@ sources:
     size: [0.08, 0.08, 0.28]   # [m] forearm cross-section x length (body.py: 0.08 x 0.08 x 0.256)
     motion:
       type: linear_trapezoid
-      # long axis (box z) along world x, pointing at the gripper; centre at EE height
+      # long axis (box z) along world x; aimed at the right wrist (the end effector's
+      # flange, 0.25 m above the gripper tip), where the arm's last control point (the
+      # wrist COM, z = 0.40 m) is: the evasion acts on link COMs only (sec. 3.2)
       pose: {position: [1.58, -0.30, 0.40], rpy: [0.0, 1.5708, 0.0]}
       direction: [-1.0, 0.0, 0.0]
-      distance: 0.60       # [m] stops with its centre at x = 0.93 m: the near face is 3.2 cm
-                           # from the gripper of the frozen robot (coal)
+      distance: 0.60       # [m] stops with its centre at x = 0.98 m: the near face is 3.0 cm
+                           # from the wrist of the frozen robot (coal)
       v_max: 0.5           # [m/s] peak speed (exp2.py: 0.25, 0.5, 1.0)
       a_max: 2.0           # [m/s^2]
       t_start: 0.5         # [s]
 controllers:
   # k_v as in exp1. SF counts the forearm only (sf_sources: human). With the robot frozen
-  # the right arm's SF is 2.2 with the box at its start and 9.2 at its goal; m = 1 below
+  # the right arm's SF is 2.2 with the box at its start and 15 at its goal; m = 1 below
   # SF 2.7 and m = 0 above 3.3 (delta 3.0, eps 0.1), i.e. the task is fully relaxed once the
   # box is within about 0.4 m of the gripper (earlier with the kinetostatic field, whose
   # value drops with the approach velocity). The tick deadline of the fail-safe is lifted

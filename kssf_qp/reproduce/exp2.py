@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from kssf_qp.errors import ConfigError
@@ -57,14 +58,18 @@ FOREARM = 0
 class Exp2Run:
     """One run: peak ``speed_mps`` [m/s], ``mode`` ("frozen" | "static" |
     "kinetostatic"), ``controller`` name, ``min_distance_m`` [m], simulated
-    ``duration_s`` [s] and ``protective_stops`` (ticks with qdot = 0 commanded)."""
+    ``t_min_s`` [s] when it occurred, simulated ``duration_s`` [s], ``protective_stops``
+    (ticks with qdot = 0 commanded) and ``self_collision_pairs`` (link-source pairs acting
+    between the arms in the built robot)."""
 
     speed_mps: float
     mode: str
     controller: str
     min_distance_m: float
+    t_min_s: float
     duration_s: float
     protective_stops: int
+    self_collision_pairs: int
 
 
 def increase_pct(d_controller_m: float, d_frozen_m: float) -> float:
@@ -121,13 +126,17 @@ def _one_run(raw: dict, path: Path, controller: str, speed: float, mode: str) ->
     from kssf_qp.scenario.task import parse_task
 
     spec = parse_task(raw, path)
-    res = build_simulation(spec, controller).run()
+    sim = build_simulation(spec, controller)
+    res = sim.run()
     d = res.metrics["min_distance_human_m"]
     if d is None:
         raise ConfigError(str(path), "no human-kind source was measured: the forearm box "
                                      "must have kind: human")
-    return Exp2Run(speed, mode, controller, float(d), float(spec.duration_s),
-                   int(res.metrics["protective_stops"]))
+    d_h = np.asarray(res.arrays["d_human"], dtype=float)
+    t_min = float(res.arrays["t"][int(np.nanargmin(d_h))])
+    pairs = sum(len(v) for v in sim.robot.self_collision.values())
+    return Exp2Run(speed, mode, controller, float(d), t_min, float(spec.duration_s),
+                   int(res.metrics["protective_stops"]), int(pairs))
 
 
 def run_exp2(
@@ -136,16 +145,19 @@ def run_exp2(
     *,
     speeds_mps: Sequence[float] = SPEEDS_MPS,
     task_file: str | Path = TASK_FILE,
-    settle_s: float = 1.0,
+    settle_s: float = 0.5,
     progress: Callable[[str], None] | None = None,
 ) -> dict:
     """Run experiment #2 and return the JSON-ready result (module docstring).
 
     Keys: ``speeds_mps``, ``static_increase_pct``, ``kinetostatic_increase_pct`` (lists,
     one per speed), ``min_distance_m`` ``{static, kinetostatic, frozen}`` (lists [m]),
-    ``protective_stops`` (same layout), ``definition``, ``paper``, ``controller``,
-    ``task``, ``settle_s``. With ``out_dir``, the plot ``exp2.png`` is written there
-    (path under ``plot``). ``progress`` gets a line per finished run.
+    ``t_min_s`` and ``protective_stops`` (same layout), ``definition``, ``paper``,
+    ``controller``, ``task``, ``settle_s``, ``self_collision_active`` (True if the built
+    robot still has arm-arm link sources although the task says ``self_collision:
+    false``; the right arm is then also pushed by the left arm's links). With
+    ``out_dir``, the plot ``exp2.png`` is written there (path under ``plot``).
+    ``progress`` gets a line per finished run.
     """
     if controller not in CONTROLLERS:
         raise ConfigError("exp2.controller", f"must be one of {', '.join(CONTROLLERS)}, got "
@@ -173,8 +185,11 @@ def run_exp2(
         "kinetostatic_increase_pct": [increase_pct(d, f) for d, f in
                                       zip(dist["kinetostatic"], dist["frozen"], strict=True)],
         "min_distance_m": dist,
+        "t_min_s": {mode: [r.t_min_s for r in rs] for mode, rs in runs.items()},
         "protective_stops": {mode: [r.protective_stops for r in rs]
                              for mode, rs in runs.items()},
+        "self_collision_active": any(r.self_collision_pairs > 0 for rs in runs.values()
+                                     for r in rs),
         "definition": DEFINITION,
         "paper": dict(PAPER),
         "controller": controller,
