@@ -28,6 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="override the task's duration [s]")
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
                    help="write run.npz, metrics.json and plots into DIR")
+    _budget_arg(p)
     p.add_argument("--record", type=Path, default=None, metavar="FILE.html",
                    help="write a self-contained HTML recording of the run")
     p.add_argument("--viz", action="store_true", help="stream the run live to meshcat")
@@ -46,7 +47,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help='write {"task": ..., "controllers": {NAME: {metric: value}}}')
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
                    help="write each run and the overlay plots into DIR")
+    _budget_arg(p)
     p.set_defaults(func=cmd_compare)
+
+
+def _budget_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--tick-budget-s", type=float, default=None, metavar="S",
+                   help="compute time per tick before the fail-safe stops the robot [s] "
+                        "(default: the task's tick_budget_s, itself the control period)")
 
 
 def _duration(value: float | None) -> float | None:
@@ -81,10 +89,11 @@ def cmd_validate(args) -> int:
 
 
 def run_one(spec, controller: str, duration_s: float | None, *, label: str | None = None,
-            viz=None):
+            viz=None, tick_budget_s: float | None = None):
     from kssf_qp.scenario.build import build_simulation
 
-    sim = build_simulation(spec, controller, duration_s=duration_s)
+    sim = build_simulation(spec, controller, duration_s=duration_s,
+                           tick_budget_s=tick_budget_s)
     if viz is not None:
         sim.on_tick = viz.update
     return sim, sim.run(progress=ProgressBar(label or f"{spec.name} [{controller}]"))
@@ -112,7 +121,8 @@ def cmd_run(args) -> int:
 
         viz = make_live_viewer(spec)
     try:
-        sim, result = run_one(spec, name, _duration(args.duration), viz=viz)
+        sim, result = run_one(spec, name, _duration(args.duration), viz=viz,
+                              tick_budget_s=args.tick_budget_s)
     finally:
         if viz is not None:
             viz.close()
@@ -145,7 +155,7 @@ def cmd_compare(args) -> int:
     duration = _duration(args.duration)
     metrics, runs = {}, {}
     for n in names:
-        sim, result = run_one(spec, n, duration)
+        sim, result = run_one(spec, n, duration, tick_budget_s=args.tick_budget_s)
         metrics[n] = result.metrics
         if args.out:
             _write_run(sim, result, args.out / n)

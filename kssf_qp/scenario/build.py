@@ -66,6 +66,8 @@ def make_controller(spec: TaskSpec, name: str, robot):
         raise ConfigError(f"controllers.{name}.period_s",
                           "is set by the task's period_s; remove it here")
     cfg = cfg_cls.from_config(raw, f"controllers.{name}")
+    if cfg.failsafe.max_tick_s is None:
+        cfg = replace(cfg, failsafe=replace(cfg.failsafe, max_tick_s=spec.tick_budget_s))
     return ctrl_cls(robot, replace(cfg, period_s=spec.period_s))
 
 
@@ -81,14 +83,22 @@ def build_sources(spec: TaskSpec):
 
 
 def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None, *,
-                     duration_s: float | None = None, ground_truth: bool = True):
-    """The simulation of ``spec`` with ``controller`` (default: the task's default)."""
+                     duration_s: float | None = None, ground_truth: bool = True,
+                     tick_budget_s: float | None = None):
+    """The simulation of ``spec`` with ``controller`` (default: the task's default).
+
+    ``tick_budget_s`` overrides the task's ``tick_budget_s`` (the fail-safe's overrun limit).
+    """
     from kssf_qp.robot.collision import CollisionChecker
     from kssf_qp.sim.ground_truth import GroundTruth
     from kssf_qp.sim.simulator import Simulation
 
     if not isinstance(spec, TaskSpec):
         spec = load_task(spec)
+    if tick_budget_s is not None:
+        if not tick_budget_s > 0:
+            raise ConfigError("tick_budget_s", f"must be > 0 [s], got {tick_budget_s:g}")
+        spec = replace(spec, tick_budget_s=float(tick_budget_s))
     name = controller or spec.default_controller
     try:
         robot = build_robot(spec)

@@ -8,6 +8,8 @@ error names its key path)::
     robot: baxter                      # robots/<name>.yaml, or a path to a robot YAML
     duration_s: 20.0                   # simulated time [s], > 0
     period_s: 0.004                    # control period [s], > 0 (250 Hz)
+    tick_budget_s: 0.004               # compute time per tick before a protective stop [s]
+                                       # (default: the period, as on a real-time controller)
     initial_q: {left_e1: 1.2, ...}     # joint name -> [rad]; unnamed joints: robot neutral
     field:                             # defaults for every source
       gamma: 2.75                      # eq. 2 (sec. 4.1: 1 m * 2.75 m/s)
@@ -45,7 +47,8 @@ from kssf_qp import config_reader as cr
 from kssf_qp.errors import ConfigError
 
 TOP_KEYS = (
-    "name", "description", "robot", "duration_s", "period_s", "initial_q", "field",
+    "name", "description", "robot", "duration_s", "period_s", "tick_budget_s", "initial_q",
+    "field",
     "self_collision", "controllers", "default_controller", "targets", "sources", "metrics",
 )
 CONTROLLER_NAMES = ("none", "pinv", "hqp")
@@ -70,6 +73,7 @@ class TaskSpec:
     robot_yaml: Path
     duration_s: float
     period_s: float
+    tick_budget_s: float
     initial_q: dict[str, float]
     field: FieldDefaults
     self_collision: bool
@@ -152,6 +156,7 @@ def parse_task(raw: Any, path: Path) -> TaskSpec:
             robot_yaml=robot_yaml,
             duration_s=duration,
             period_s=period,
+            tick_budget_s=cr.get_float(raw, "tick_budget_s", p, period, gt=0),
             initial_q=initial_q,
             field=fdef,
             self_collision=cr.get_bool(raw, "self_collision", p, True),
