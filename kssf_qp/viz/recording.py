@@ -25,7 +25,7 @@ import umsgpack
 
 from kssf_qp.errors import ConfigError
 from kssf_qp.viz.player_js import PLAYER_JS
-from kssf_qp.viz.run_data import RunData
+from kssf_qp.viz.run_data import RunData, as_run
 from kssf_qp.viz.scene import SceneLayout
 
 _MAIN_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
@@ -67,7 +67,7 @@ def write_recording(
     path_html: str | Path,
     pin_model,
     visual_model,
-    run: RunData,
+    run: RunData | dict | str | Path,
     fps: float = 25.0,
     *,
     title: str | None = None,
@@ -77,8 +77,10 @@ def write_recording(
     """Write ``run`` as a self-contained HTML animation; returns a :class:`RecordingInfo`.
 
     ``pin_model``/``visual_model``: the Pinocchio model whose configuration ``run.q``
-    holds (nq columns) and its visual GeometryModel. ``fps`` > 0 frames per second.
+    holds (nq columns) and its visual GeometryModel. ``run``: a RunData, a ``run.npz`` path
+    or the simulator's dict (see :func:`~kssf_qp.viz.run_data.as_run`). ``fps`` > 0.
     """
+    run = as_run(run)
     if not (np.isfinite(fps) and fps > 0):
         raise ConfigError("fps", f"must be > 0 [1/s], got {fps}")
     if run.q.shape[1] != pin_model.nq:
