@@ -1,0 +1,133 @@
+# Experiment #3 of the paper (sec. 4.3, fig. 17) on Baxter, the 14-DOF stand-in for ABB
+# FRIDA: a human standing in front of the robot moves toward it from several directions --
+# front-left, front, front-right -- and reaches with his arms onto the robot's arms (one
+# arm at the left, both at the front, one at the right). Both end effectors hold their
+# pose (m = 1, no relaxation); the null-space motion must keep the arms away from the
+# human's eight boxes (fig. 15) and from each other (self-collision sources on). As in the
+# paper, the tracked human acts through the static field only (eq. 7, field.kinetic false:
+# "due to the inaccuracy in human velocity estimation"); the robot's own links keep the
+# kinetostatic field (their velocities are known exactly).
+#
+# gamma = 2.75 m^2/s by the rule of sec. 4.1: eq. 2 with a human-robot distance of 1 m, the
+# ISO 10218 TCP speed 0.25 m/s and the human walking speed 2.5 m/s gives gamma >= 2.75.
+name: exp3_human_coexistence
+description: A human approaches from the left, the front and the right and reaches onto both arms; both EEs hold; static field.
+robot: baxter
+duration_s: 25.0
+period_s: 0.004
+# "ready" posture: both grippers pointing down in front of the robot, 0.6 m apart,
+# at (0.75, +-0.30, 0.15) m in the base frame.
+initial_q: {left_s0: -0.6037, left_s1: -0.9547, left_e0: -0.199, left_e1: 1.2688,
+            left_w0: 0.1199, left_w1: 1.2682, left_w2: -0.0173,
+            right_s0: 0.6037, right_s1: -0.9547, right_e0: 0.199, right_e1: 1.2688,
+            right_w0: -0.1199, right_w1: 1.2682, right_w2: 0.0173}
+field:
+  gamma: 2.75            # sec. 4.1: eq. 2 with 1 m x (0.25 + 2.5) m/s
+  weighting: triangle    # eq. 8
+  kinetic: false         # the human: static field, eq. 7 (sec. 4.3)
+self_collision: true
+targets:
+  left: hold
+  right: hold
+sources:
+  - type: human
+    name: human
+    body: {stature_m: 1.75}
+    # human frame h: origin on the floor (z = -0.93 m in the robot base frame) between the
+    # feet, facing the robot (yaw pi: h x = world -x, h y = world -y). Starts at the
+    # robot's front-left, 1.55 m ahead.
+    placement: {position: [1.55, 0.90, -0.93], rpy: [0.0, 0.0, 3.1416]}
+    motion:
+      type: script
+      # whole-body walk, world-frame offsets from the placement [m]: front-left (1.20,
+      # 0.35), front (1.15, 0.0), front-right (1.20, -0.35), away (1.55, -0.90). At the
+      # front the torso's front face is 0.28 m ahead of the grippers.
+      translation:
+        - {t: 0.5, offset: [0.0, 0.0, 0.0]}
+        - {t: 3.5, offset: [-0.35, -0.55, 0.0]}
+        - {t: 5.0, offset: [-0.35, -0.55, 0.0]}
+        - {t: 7.5, offset: [-0.40, -0.90, 0.0]}
+        - {t: 14.5, offset: [-0.40, -0.90, 0.0]}
+        - {t: 17.0, offset: [-0.35, -1.25, 0.0]}
+        - {t: 21.5, offset: [-0.35, -1.25, 0.0]}
+        - {t: 24.0, offset: [0.0, -1.80, 0.0]}
+      # arm keypoints in frame h [m] (x forward, y the person's left, z up); the standing
+      # pose (body.py) has elbow/wrist/hand at z 1.106/0.851/0.662, y +-0.177. Reaches are
+      # consistent with the bone lengths (0.326 / 0.256 / 0.189 m): the hand 0.2 m above
+      # the shoulder, 0.65-0.70 m ahead, i.e. onto the robot's elbow / upper forearm at
+      # world (0.50, +-0.30, 0.70) -- the part of the arm the null space can move (the
+      # wrists are pinned by the held end-effector poses).
+      keypoints:
+        elbow_left:
+          - {t: 3.5, position: [0.0, 0.177, 1.106]}
+          - {t: 4.5, position: [0.32, 0.119, 1.409]}     # onto the robot's left elbow
+          - {t: 5.0, position: [0.32, 0.119, 1.409]}
+          - {t: 6.5, position: [0.0, 0.177, 1.106]}
+          - {t: 8.0, position: [0.0, 0.177, 1.106]}
+          - {t: 10.0, position: [0.31, 0.235, 1.35]}    # both arms onto the robot's elbows
+          - {t: 12.0, position: [0.31, 0.235, 1.35]}
+          - {t: 14.0, position: [0.0, 0.177, 1.106]}
+        wrist_left:
+          - {t: 3.5, position: [0.0, 0.177, 0.851]}
+          - {t: 4.5, position: [0.539, 0.079, 1.536]}
+          - {t: 5.0, position: [0.539, 0.079, 1.536]}
+          - {t: 6.5, position: [0.0, 0.177, 0.851]}
+          - {t: 8.0, position: [0.0, 0.177, 0.851]}
+          - {t: 10.0, position: [0.506, 0.273, 1.511]}
+          - {t: 12.0, position: [0.506, 0.273, 1.511]}
+          - {t: 14.0, position: [0.0, 0.177, 0.851]}
+        hand_left:
+          - {t: 3.5, position: [0.0, 0.177, 0.662]}
+          - {t: 4.5, position: [0.70, 0.05, 1.63]}
+          - {t: 5.0, position: [0.70, 0.05, 1.63]}
+          - {t: 6.5, position: [0.0, 0.177, 0.662]}
+          - {t: 8.0, position: [0.0, 0.177, 0.662]}
+          - {t: 10.0, position: [0.65, 0.30, 1.63]}
+          - {t: 12.0, position: [0.65, 0.30, 1.63]}
+          - {t: 14.0, position: [0.0, 0.177, 0.662]}
+        elbow_right:
+          - {t: 8.0, position: [0.0, -0.177, 1.106]}
+          - {t: 10.0, position: [0.31, -0.235, 1.35]}
+          - {t: 12.0, position: [0.31, -0.235, 1.35]}
+          - {t: 14.0, position: [0.0, -0.177, 1.106]}
+          - {t: 17.5, position: [0.0, -0.177, 1.106]}
+          - {t: 19.0, position: [0.32, -0.119, 1.409]}   # onto the robot's right elbow
+          - {t: 20.0, position: [0.32, -0.119, 1.409]}
+          - {t: 21.5, position: [0.0, -0.177, 1.106]}
+        wrist_right:
+          - {t: 8.0, position: [0.0, -0.177, 0.851]}
+          - {t: 10.0, position: [0.506, -0.273, 1.511]}
+          - {t: 12.0, position: [0.506, -0.273, 1.511]}
+          - {t: 14.0, position: [0.0, -0.177, 0.851]}
+          - {t: 17.5, position: [0.0, -0.177, 0.851]}
+          - {t: 19.0, position: [0.539, -0.079, 1.536]}
+          - {t: 20.0, position: [0.539, -0.079, 1.536]}
+          - {t: 21.5, position: [0.0, -0.177, 0.851]}
+        hand_right:
+          - {t: 8.0, position: [0.0, -0.177, 0.662]}
+          - {t: 10.0, position: [0.65, -0.30, 1.63]}
+          - {t: 12.0, position: [0.65, -0.30, 1.63]}
+          - {t: 14.0, position: [0.0, -0.177, 0.662]}
+          - {t: 17.5, position: [0.0, -0.177, 0.662]}
+          - {t: 19.0, position: [0.70, -0.05, 1.63]}
+          - {t: 20.0, position: [0.70, -0.05, 1.63]}
+          - {t: 21.5, position: [0.0, -0.177, 0.662]}
+      accel_fraction: 0.25
+    # a Kinect-like tracker: 30 Hz frames, 50 ms latency, 5 mm keypoint noise (seeded)
+    tracker: {rate_hz: 30.0, latency_s: 0.05, noise_std_m: 0.005, seed: 3,
+              tracking_timeout_s: 0.1}
+controllers:
+  # the tick deadline of the fail-safe is lifted (max_tick_s 1 s): the simulated result
+  # must not depend on the host's load. Experiment #3 keeps the task: relaxation off.
+  none:
+    failsafe: {max_tick_s: 1.0}
+  pinv:
+    evasion: {k_v: 0.05}
+    relaxation: {enabled: false}
+    failsafe: {max_tick_s: 1.0}
+  hqp:
+    evasion: {k_v: 0.05}
+    relaxation: {enabled: false}
+    failsafe: {max_tick_s: 1.0}
+metrics:
+  self_distance: true
