@@ -1,7 +1,7 @@
 # Experiment #3 of the paper (sec. 4.3, fig. 17) on Baxter, the 14-DOF stand-in for ABB
 # FRIDA: a human standing in front of the robot moves toward it from several directions --
-# front-left, front, front-right -- and reaches with his arms onto the robot's arms (one
-# arm at the left, both at the front, one at the right). Both end effectors hold their
+# front-left, front, front-right -- and reaches past the robot's arms (one arm at the
+# left, both at the front, one at the right). Both end effectors hold their
 # pose (m = 1, no relaxation); the null-space motion must keep the arms away from the
 # human's eight boxes (fig. 15) and from each other (self-collision sources on). As in the
 # paper, the tracked human acts through the static field only (eq. 7, field.kinetic false:
@@ -52,66 +52,69 @@ sources:
         - {t: 21.5, offset: [-0.35, -1.25, 0.0]}
         - {t: 24.0, offset: [0.0, -1.80, 0.0]}
       # arm keypoints in frame h [m] (x forward, y the person's left, z up); the standing
-      # pose (body.py) has elbow/wrist/hand at z 1.106/0.851/0.662, y +-0.177. Reaches are
-      # consistent with the bone lengths (0.326 / 0.256 / 0.189 m): the hand 0.2 m above
-      # the shoulder, 0.65-0.70 m ahead, i.e. onto the robot's elbow / upper forearm at
-      # world (0.50, +-0.30, 0.70) -- the part of the arm the null space can move (the
-      # wrists are pinned by the held end-effector poses).
+      # pose (body.py) has elbow/wrist/hand at z 1.106/0.851/0.662, y +-0.177. Each reach
+      # keeps the bone lengths (0.326 / 0.256 / 0.189 m) and brings the hand to about
+      # shoulder height 0.60-0.65 m ahead, beside a robot forearm (the wrists are pinned
+      # by the held end-effector poses, so the human reaches past the arms, not through
+      # the grippers): front-left, the right hand past the outer side of the robot's left
+      # forearm, world (0.55, 0.43, 0.50); front, both hands between the robot's arms,
+      # world (0.55, +-0.16, 0.55); front-right, the left hand past the outer side of the
+      # robot's right forearm, world (0.55, -0.42, 0.50).
       keypoints:
-        elbow_left:
-          - {t: 3.5, position: [0.0, 0.177, 1.106]}
-          - {t: 4.5, position: [0.32, 0.119, 1.409]}     # onto the robot's left elbow
-          - {t: 5.0, position: [0.32, 0.119, 1.409]}
-          - {t: 6.5, position: [0.0, 0.177, 1.106]}
-          - {t: 8.0, position: [0.0, 0.177, 1.106]}
-          - {t: 10.0, position: [0.31, 0.235, 1.35]}    # both arms onto the robot's elbows
-          - {t: 12.0, position: [0.31, 0.235, 1.35]}
-          - {t: 14.0, position: [0.0, 0.177, 1.106]}
-        wrist_left:
-          - {t: 3.5, position: [0.0, 0.177, 0.851]}
-          - {t: 4.5, position: [0.539, 0.079, 1.536]}
-          - {t: 5.0, position: [0.539, 0.079, 1.536]}
-          - {t: 6.5, position: [0.0, 0.177, 0.851]}
-          - {t: 8.0, position: [0.0, 0.177, 0.851]}
-          - {t: 10.0, position: [0.506, 0.273, 1.511]}
-          - {t: 12.0, position: [0.506, 0.273, 1.511]}
-          - {t: 14.0, position: [0.0, 0.177, 0.851]}
-        hand_left:
-          - {t: 3.5, position: [0.0, 0.177, 0.662]}
-          - {t: 4.5, position: [0.70, 0.05, 1.63]}
-          - {t: 5.0, position: [0.70, 0.05, 1.63]}
-          - {t: 6.5, position: [0.0, 0.177, 0.662]}
-          - {t: 8.0, position: [0.0, 0.177, 0.662]}
-          - {t: 10.0, position: [0.65, 0.30, 1.63]}
-          - {t: 12.0, position: [0.65, 0.30, 1.63]}
-          - {t: 14.0, position: [0.0, 0.177, 0.662]}
         elbow_right:
+          - {t: 3.5, position: [0.0, -0.177, 1.106]}
+          - {t: 4.5, position: [0.256, -0.139, 1.233]}
+          - {t: 5.0, position: [0.256, -0.139, 1.233]}
+          - {t: 6.5, position: [0.0, -0.177, 1.106]}
           - {t: 8.0, position: [0.0, -0.177, 1.106]}
-          - {t: 10.0, position: [0.31, -0.235, 1.35]}
-          - {t: 12.0, position: [0.31, -0.235, 1.35]}
+          - {t: 10.0, position: [0.243, -0.17, 1.214]}
+          - {t: 12.0, position: [0.243, -0.17, 1.214]}
           - {t: 14.0, position: [0.0, -0.177, 1.106]}
-          - {t: 17.5, position: [0.0, -0.177, 1.106]}
-          - {t: 19.0, position: [0.32, -0.119, 1.409]}   # onto the robot's right elbow
-          - {t: 20.0, position: [0.32, -0.119, 1.409]}
-          - {t: 21.5, position: [0.0, -0.177, 1.106]}
         wrist_right:
+          - {t: 3.5, position: [0.0, -0.177, 0.851]}
+          - {t: 4.5, position: [0.482, -0.105, 1.346]}
+          - {t: 5.0, position: [0.482, -0.105, 1.346]}
+          - {t: 6.5, position: [0.0, -0.177, 0.851]}
           - {t: 8.0, position: [0.0, -0.177, 0.851]}
-          - {t: 10.0, position: [0.506, -0.273, 1.511]}
-          - {t: 12.0, position: [0.506, -0.273, 1.511]}
+          - {t: 10.0, position: [0.448, -0.164, 1.367]}
+          - {t: 12.0, position: [0.448, -0.164, 1.367]}
           - {t: 14.0, position: [0.0, -0.177, 0.851]}
-          - {t: 17.5, position: [0.0, -0.177, 0.851]}
-          - {t: 19.0, position: [0.539, -0.079, 1.536]}
-          - {t: 20.0, position: [0.539, -0.079, 1.536]}
-          - {t: 21.5, position: [0.0, -0.177, 0.851]}
         hand_right:
+          - {t: 3.5, position: [0.0, -0.177, 0.662]}
+          - {t: 4.5, position: [0.65, -0.08, 1.43]}
+          - {t: 5.0, position: [0.65, -0.08, 1.43]}
+          - {t: 6.5, position: [0.0, -0.177, 0.662]}
           - {t: 8.0, position: [0.0, -0.177, 0.662]}
-          - {t: 10.0, position: [0.65, -0.30, 1.63]}
-          - {t: 12.0, position: [0.65, -0.30, 1.63]}
+          - {t: 10.0, position: [0.60, -0.16, 1.48]}
+          - {t: 12.0, position: [0.60, -0.16, 1.48]}
           - {t: 14.0, position: [0.0, -0.177, 0.662]}
-          - {t: 17.5, position: [0.0, -0.177, 0.662]}
-          - {t: 19.0, position: [0.70, -0.05, 1.63]}
-          - {t: 20.0, position: [0.70, -0.05, 1.63]}
-          - {t: 21.5, position: [0.0, -0.177, 0.662]}
+        elbow_left:
+          - {t: 8.0, position: [0.0, 0.177, 1.106]}
+          - {t: 10.0, position: [0.243, 0.17, 1.214]}
+          - {t: 12.0, position: [0.243, 0.17, 1.214]}
+          - {t: 14.0, position: [0.0, 0.177, 1.106]}
+          - {t: 17.5, position: [0.0, 0.177, 1.106]}
+          - {t: 19.0, position: [0.256, 0.135, 1.234]}
+          - {t: 20.0, position: [0.256, 0.135, 1.234]}
+          - {t: 21.5, position: [0.0, 0.177, 1.106]}
+        wrist_left:
+          - {t: 8.0, position: [0.0, 0.177, 0.851]}
+          - {t: 10.0, position: [0.448, 0.164, 1.367]}
+          - {t: 12.0, position: [0.448, 0.164, 1.367]}
+          - {t: 14.0, position: [0.0, 0.177, 0.851]}
+          - {t: 17.5, position: [0.0, 0.177, 0.851]}
+          - {t: 19.0, position: [0.483, 0.097, 1.347]}
+          - {t: 20.0, position: [0.483, 0.097, 1.347]}
+          - {t: 21.5, position: [0.0, 0.177, 0.851]}
+        hand_left:
+          - {t: 8.0, position: [0.0, 0.177, 0.662]}
+          - {t: 10.0, position: [0.60, 0.16, 1.48]}
+          - {t: 12.0, position: [0.60, 0.16, 1.48]}
+          - {t: 14.0, position: [0.0, 0.177, 0.662]}
+          - {t: 17.5, position: [0.0, 0.177, 0.662]}
+          - {t: 19.0, position: [0.65, 0.07, 1.43]}
+          - {t: 20.0, position: [0.65, 0.07, 1.43]}
+          - {t: 21.5, position: [0.0, 0.177, 0.662]}
       accel_fraction: 0.25
     # a Kinect-like tracker: 30 Hz frames, 50 ms latency, 5 mm keypoint noise (seeded)
     tracker: {rate_hz: 30.0, latency_s: 0.05, noise_std_m: 0.005, seed: 3,
