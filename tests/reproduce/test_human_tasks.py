@@ -71,3 +71,27 @@ def test_exp3_keeps_the_task_and_the_human_field_static():
         assert spec.controllers[name]["relaxation"] == {"enabled": False}
     sources, _ = build_sources(spec)
     assert sources and all(s.kind == "human" and not s.state(1.0).kinetic for s in sources)
+
+
+@pytest.mark.xfail(strict=True, raises=(AssertionError, ValueError), reason=(
+    "controllers/recovery.py: while m < 1 the generator is re-seeded every tick with the "
+    "actual EE twist, and the EE task returns it amplified by m (1 + K_e dt) > 1 for "
+    "m > 0.96: the reference speed runs away (pinv: ruckig -101 -> bare ValueError at "
+    "t = 3.28 s; hqp: left EE 0.8 m off its target, back only at t = 10.4 s)"))
+@pytest.mark.parametrize("controller", ["pinv", "hqp"])
+def test_exp4_closed_loop_relaxes_gives_way_locally_and_recovers(controller):
+    """Fig. 19: m(left) < 1 during the intrusion, 1 after; the EE gives way but does not
+    run off (< 0.5 m; with recovery disabled, which does not have the defect, pinv and hqp
+    give way by 0.35 m with m down to 0.15) and is back on target (ruckig recovery) at the
+    end; the right arm keeps its task."""
+    from kssf_qp.scenario.build import build_simulation
+
+    res = build_simulation(EXP4, controller, duration_s=11.0).run()
+    a, t = res.arrays, res.arrays["t"]
+    m_left, err = a["m"][:, 0], a["ee_pos_err"]
+    during, after = (t > 3.5) & (t < 6.5), t > 9.0
+    assert m_left[during].min() < 0.9, m_left[during].min()
+    assert np.all(m_left[after] == 1.0), m_left[after].min()
+    assert err[:, 0].max() < 0.5, (err[:, 0].max(), t[np.argmax(err[:, 0])])
+    assert err[-1, 0] < 2e-3, err[-1, 0]
+    assert err[:, 1].max() < 1e-3, err[:, 1].max()
