@@ -11,10 +11,13 @@
 # gamma = 2.75 m^2/s by the rule of sec. 4.1: eq. 2 with a human-robot distance of 1 m, the
 # ISO 10218 TCP speed 0.25 m/s and the human walking speed 2.5 m/s gives gamma >= 2.75.
 name: exp2_human_arm_speeds
-description: Virtual forearm approaches the right EE (trapezoid, 0.5 m/s); task relaxed; kinetostatic field.
+description: Virtual forearm approaches the right wrist (trapezoid, 0.5 m/s), task relaxed, kinetostatic.
 robot: baxter
 duration_s: 3.5
 period_s: 0.004
+# the fail-safe's compute-time limit per tick is lifted to 1 s: a simulated result must not
+# depend on the host's load (the default, the period, stops the robot on an overrun).
+tick_budget_s: 1.0
 # "ready" posture: both grippers pointing down in front of the robot, 0.6 m apart,
 # at (0.75, +-0.30, 0.15) m in the base frame.
 initial_q: {left_s0: -0.6037, left_s1: -0.9547, left_e0: -0.199, left_e1: 1.2688,
@@ -52,18 +55,13 @@ controllers:
   # k_v as in exp1. SF counts the forearm only (sf_sources: human). With the robot frozen
   # the right arm's SF is 2.2 with the box at its start and 15 at its goal; m = 1 below
   # SF 2.7 and m = 0 above 3.3 (delta 3.0, eps 0.1), i.e. the task is fully relaxed once the
-  # box is within about 0.4 m of the gripper (earlier with the kinetostatic field, whose
-  # value drops with the approach velocity). The tick deadline of the fail-safe is lifted
-  # (max_tick_s 1 s): the simulated result must not depend on the host's load.
-  none:
-    failsafe: {max_tick_s: 1.0}
+  # box is within about 0.5 m of the wrist (earlier with the kinetostatic field, whose
+  # value drops with the approach velocity).
   pinv:
     evasion: {k_v: 0.05, sf_sources: human}
     relaxation: {delta: 3.0, eps: 0.1}
-    failsafe: {max_tick_s: 1.0}
   hqp:
     evasion: {k_v: 0.05, sf_sources: human}
     relaxation: {delta: 3.0, eps: 0.1}
-    failsafe: {max_tick_s: 1.0}
 metrics:
   self_distance: false

@@ -11,10 +11,13 @@
 # gamma = 2.75 m^2/s by the rule of sec. 4.1: eq. 2 with a human-robot distance of 1 m, the
 # ISO 10218 TCP speed 0.25 m/s and the human walking speed 2.5 m/s gives gamma >= 2.75.
 name: exp3_human_coexistence
-description: A human approaches from the left, the front and the right and reaches onto both arms; both EEs hold; static field.
+description: A human approaches from front-left, front, front-right, reaching past the arms; EEs hold.
 robot: baxter
 duration_s: 25.0
 period_s: 0.004
+# the fail-safe's compute-time limit per tick is lifted to 1 s: a simulated result must not
+# depend on the host's load (the default, the period, stops the robot on an overrun).
+tick_budget_s: 1.0
 # "ready" posture: both grippers pointing down in front of the robot, 0.6 m apart,
 # at (0.75, +-0.30, 0.15) m in the base frame.
 initial_q: {left_s0: -0.6037, left_s1: -0.9547, left_e0: -0.199, left_e1: 1.2688,
@@ -120,17 +123,12 @@ sources:
     tracker: {rate_hz: 30.0, latency_s: 0.05, noise_std_m: 0.005, seed: 3,
               tracking_timeout_s: 0.1}
 controllers:
-  # the tick deadline of the fail-safe is lifted (max_tick_s 1 s): the simulated result
-  # must not depend on the host's load. Experiment #3 keeps the task: relaxation off.
-  none:
-    failsafe: {max_tick_s: 1.0}
+  # experiment #3 keeps the task: relaxation off.
   pinv:
     evasion: {k_v: 0.05}
     relaxation: {enabled: false}
-    failsafe: {max_tick_s: 1.0}
   hqp:
     evasion: {k_v: 0.05}
     relaxation: {enabled: false}
-    failsafe: {max_tick_s: 1.0}
 metrics:
   self_distance: true

@@ -11,10 +11,13 @@
 # gamma = 2.75 m^2/s by the rule of sec. 4.1: eq. 2 with a human-robot distance of 1 m, the
 # ISO 10218 TCP speed 0.25 m/s and the human walking speed 2.5 m/s gives gamma >= 2.75.
 name: exp4_task_relaxation
-description: A human forearm intrudes onto the left arm and retracts; m < 1 then back to 1; the task recovers through ruckig.
+description: A human forearm intrudes onto the left arm and retracts; m < 1, then 1; ruckig recovery.
 robot: baxter
 duration_s: 13.0
 period_s: 0.004
+# the fail-safe's compute-time limit per tick is lifted to 1 s: a simulated result must not
+# depend on the host's load (the default, the period, stops the robot on an overrun).
+tick_budget_s: 1.0
 # "ready" posture: both grippers pointing down in front of the robot, 0.6 m apart,
 # at (0.75, +-0.30, 0.15) m in the base frame.
 initial_q: {left_s0: -0.6037, left_s1: -0.9547, left_e0: -0.199, left_e1: 1.2688,
@@ -64,22 +67,17 @@ sources:
     tracker: {rate_hz: 30.0, latency_s: 0.05, noise_std_m: 0.005, seed: 4,
               tracking_timeout_s: 0.1}
 controllers:
-  # the tick deadline of the fail-safe is lifted (max_tick_s 1 s): the simulated result
-  # must not depend on the host's load. SF (human boxes only) on the left arm, robot
-  # frozen: 29 with the human's arm at rest, 65-69 with the forearm across the left arm
-  # (18.8-24 on the right arm throughout). delta 42, eps 0.2: m = 1 below SF 33.6, m = 0
-  # above 50.4 (figs. 9-10), so only the intrusion relaxes the left arm's task.
-  none:
-    failsafe: {max_tick_s: 1.0}
+  # SF (human boxes only) on the left arm, robot frozen: 29 with the human's arm at rest,
+  # 65-69 with the forearm across the left arm (18.8-24 on the right arm throughout).
+  # delta 42, eps 0.2: m = 1 below SF 33.6, m = 0 above 50.4 (figs. 9-10), so only the
+  # intrusion relaxes the left arm's task (tests/reproduce/test_human_tasks.py checks it).
   pinv:
     evasion: {k_v: 0.05, sf_sources: human}
     relaxation: {delta: 42.0, eps: 0.2}
     recovery: {enabled: true}
-    failsafe: {max_tick_s: 1.0}
   hqp:
     evasion: {k_v: 0.05, sf_sources: human}
     relaxation: {delta: 42.0, eps: 0.2}
     recovery: {enabled: true}
-    failsafe: {max_tick_s: 1.0}
 metrics:
   self_distance: true
