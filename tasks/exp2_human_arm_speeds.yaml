@@ -56,12 +56,15 @@ controllers:
   # the right arm's SF is 2.2 with the box at its start and 15 at its goal; m = 1 below
   # SF 2.7 and m = 0 above 3.3 (delta 3.0, eps 0.1), i.e. the task is fully relaxed once the
   # box is within about 0.5 m of the wrist (earlier with the kinetostatic field, whose
-  # value drops with the approach velocity).
+  # value drops with the approach velocity). The task is not resumed within a run, so the
+  # on-line trajectory generator (recovery, fig. 12) is off: the reference is the held pose.
   pinv:
     evasion: {k_v: 0.05, sf_sources: human}
     relaxation: {delta: 3.0, eps: 0.1}
+    recovery: {enabled: false}
   hqp:
     evasion: {k_v: 0.05, sf_sources: human}
     relaxation: {delta: 3.0, eps: 0.1}
+    recovery: {enabled: false}
 metrics:
   self_distance: false
