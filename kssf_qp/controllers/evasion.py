@@ -20,9 +20,20 @@ and twist (``SourceState`` for external sources, ``kin.link_poses/link_v_o/link_
 for link sources). Static (eq. 7) or kinetostatic (eq. 6) per source: ``SourceState.kinetic``
 for external sources, ``EvasionConfig.self_kinetic`` for link sources.
 
-CSF <= 0 (gamma below the bound of eq. 2) would flip eq. 11; the value is floored at
-``csf_floor`` so the displacement keeps the gradient direction with the largest allowed
-magnitude ``1 / csf_floor``; such pairs are counted in ``EvasionResult.n_floored``.
+CSF <= 0 (gamma below the bound of eq. 2) would flip eq. 11. Two mechanisms prevent it:
+
+* *velocity admissibility* (eq. 2): before the field is evaluated, the relative velocity
+  of each pair is scaled down, keeping its direction, to at most
+  ``gamma / (|r - m1| + R)`` (R: the source's bounding radius about its centroid m1), so
+  that ``gamma >= |r_s - r| |v|`` holds for every surface point r_s and the field stays
+  positive. The field is then that of the fastest relative motion eq. 2 admits: a
+  faster approach is as dangerous as the fastest one the chosen gamma can represent.
+  Without this, a fast joint motion makes CSF -> 0, |dp0| = 1/CSF explodes and the
+  velocity it commands feeds back into v (a runaway seen on Baxter with plain J^+).
+  Pairs scaled are counted in ``EvasionResult.n_saturated``.
+* a floor: the value is floored at ``csf_floor`` so the displacement keeps the gradient
+  direction with the largest allowed magnitude ``1 / csf_floor``; such pairs are counted
+  in ``EvasionResult.n_floored``.
 
 The pair index arrays (which control point, which source, which field row) and the
 scatter matrices are built once per layout (robot + the tuple of external fields and
@@ -65,6 +76,7 @@ class EvasionResult(NamedTuple):
     csf: np.ndarray
     finite: bool
     n_floored: int
+    n_saturated: int = 0
 
 
 @dataclass
@@ -78,6 +90,21 @@ class _Layout:
     scatter: np.ndarray  # (P, K) 0/1: pair -> control point sum
     arm_of_cp: np.ndarray  # (A, P) 0/1
     arm_index: np.ndarray  # (P,) int: arm of each control point
+    m1: np.ndarray  # (K, 3) centroid of each pair's source, its body frame [m]
+    v_adm: np.ndarray  # (K,) gamma of each pair's source [m^2/s]
+    radius: np.ndarray  # (K,) bounding radius of each pair's source about m1 [m]
+
+    def admissible(self, r: np.ndarray, v: np.ndarray) -> int:
+        """Scale each row of ``v`` (K, 3) in place to eq. 2's admissible speed
+        ``gamma / (|r - m1| + R)``; returns how many rows were scaled."""
+        speed = np.sqrt(np.einsum("ki,ki->k", v, v))
+        dist = np.sqrt(np.einsum("ki,ki->k", r - self.m1, r - self.m1)) + self.radius
+        limit = self.v_adm / dist
+        over = speed > limit
+        n = int(np.count_nonzero(over))
+        if n:
+            v[over] *= (limit[over] / speed[over])[:, None]
+        return n
 
 
 def _make_bank(fields: list[Any]) -> Any:
@@ -133,9 +160,13 @@ class Evasion:
             arm_of_cp[arm_index[point.arm], c] = 1.0
             arm_idx[c] = arm_index[point.arm]
         bank = self.bank_factory(fields) if fields else None
+        src_f = [fields[i] for i in srcs]
+        m1 = np.array([np.asarray(f.m1, dtype=float) for f in src_f]).reshape(K, 3)
+        gam = np.array([float(f.gamma) for f in src_f])
+        rad = np.array([float(f.bounding_radius) for f in src_f])
         return _Layout(key, bank, cp.astype(np.int64), np.asarray(srcs, dtype=np.int64),
                        np.asarray(kin_flags), np.asarray(human, dtype=bool), scatter, arm_of_cp,
-                       arm_idx)
+                       arm_idx, m1, gam, rad)
 
     def layout(self, sources: list[Any]) -> _Layout:
         key = tuple((id(s.field), bool(s.kinetic), s.kind) for s in sources)
@@ -185,6 +216,7 @@ class Evasion:
         _kern.pairs_local(self.L, link[0], link[1], link[2], ext[0], ext[1], ext[2],
                           kin.cp_positions, kin.cp_velocities, lay.cp, lay.src, lay.kinetic,
                           r, v)
+        n_sat = lay.admissible(r, v)
         ev = lay.bank.evaluate(lay.src, r, v)
         A = len(self.arms)
         dp0_pairs = np.empty((K, 3))
@@ -202,7 +234,8 @@ class Evasion:
         sf_arm = sf_h if self.cfg.sf_sources == "human" else sf_all
         finite = bool(np.isfinite(qdot0.sum() + sf_arm.sum()))
         sf = {a: float(sf_arm[i]) for i, a in enumerate(self.arms)}
-        return EvasionResult(dp0, sf, qdot0, dp0_pairs, ev.value, finite, int(n_floored))
+        return EvasionResult(dp0, sf, qdot0, dp0_pairs, ev.value, finite, int(n_floored),
+                             n_sat)
 
     def _compute_numpy(self, kin, lay: _Layout, link, ext) -> EvasionResult:
         T_all = np.concatenate((link[0], ext[0]))
@@ -213,6 +246,7 @@ class Evasion:
         r = np.einsum("kji,kj->ki", R, d_w)  # eq. 3
         v_w = kin.cp_velocities[lay.cp] - vo_all[lay.src] - np.cross(om_all[lay.src], d_w)
         v = np.einsum("kji,kj->ki", R, v_w) * lay.kinetic[:, None]  # eq. 4 (0: static)
+        n_sat = lay.admissible(r, v)  # eq. 2
         ev = lay.bank.evaluate(lay.src, r, v)
         csf = np.asarray(ev.value, dtype=float)
         g = np.asarray(ev.gradient, dtype=float)
@@ -232,4 +266,4 @@ class Evasion:
         qdot0 = self.cfg.k_v * np.einsum("pij,pi->j", kin.cp_jacobians, dp0)
         finite = bool(np.isfinite(qdot0).all() and np.isfinite(sf_arm).all())
         sf = {a: float(sf_arm[i]) for i, a in enumerate(self.arms)}
-        return EvasionResult(dp0, sf, qdot0, dp0_pairs, csf, finite, n_floored)
+        return EvasionResult(dp0, sf, qdot0, dp0_pairs, csf, finite, n_floored, n_sat)

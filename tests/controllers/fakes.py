@@ -198,6 +198,8 @@ class PointField:
     def __init__(self, points: np.ndarray, gamma: float):
         self.points = np.asarray(points, float)
         self.gamma = float(gamma)
+        self.m1 = self.points.mean(axis=0)
+        self.bounding_radius = float(np.max(np.linalg.norm(self.points - self.m1, axis=1)))
 
     def value_grad(self, r: np.ndarray, v: np.ndarray):
         d = self.points[None, :, :] - r[:, None, :]  # (K, N, 3)

@@ -48,6 +48,10 @@ def _naive(robot, kin, sources, cfg, human_only=False):
             rw, vw = kin.cp_positions[c], kin.cp_velocities[c]
             r = R.T @ (rw - p)
             v = R.T @ (vw - vo - np.cross(om, rw - p)) if kinetic else np.zeros(3)
+            # eq. 2 admissibility: |v| <= gamma / (|r - m1| + R)
+            v_max = f.gamma / (np.linalg.norm(r - f.m1) + f.bounding_radius)
+            if np.linalg.norm(v) > v_max:
+                v = v * (v_max / np.linalg.norm(v))
             val, grad = f.value_grad(r[None], v[None])
             d = R @ grad[0] / (val[0] * np.linalg.norm(grad[0]))
             dp0[c] += d
@@ -70,8 +74,30 @@ def test_matches_per_pair_loop(use_numba):
             for a in sf:
                 np.testing.assert_allclose(res.sf[a], sf[a], rtol=1e-10)
             assert res.finite and res.n_floored == 0
+            if not kinetic:
+                assert res.n_saturated == 0
             # 7 cps x 7 links x 2 arms + 14 cps x 3 sources
             assert res.dp0_pairs.shape == (98 + 42, 3)
+
+
+def test_fast_relative_motion_is_saturated_to_eq2_and_field_stays_positive():
+    """A control point rushing at a source: v is scaled to gamma / (|r - m1| + R)."""
+    robot, kin, _, _, _ = _setup(0)
+    robot.self_collision = {"left": [], "right": []}
+    T = np.eye(4)
+    T[:3, 3] = kin.cp_positions[3] + [0.15, 0.0, 0.0]
+    src = box_source("fast", T, size=(0.2, 0.2, 0.2), gamma=2.0, v_o=(-40.0, 0, 0),
+                     kinetic=True)
+    ev = Evasion(robot, EvasionConfig(k_v=1.0), bank_factory=FakeBank)
+    res = ev.compute(kin, [src])
+    assert res.n_saturated > 0
+    assert np.all(res.csf > 0), res.csf.min()
+    assert res.n_floored == 0 and res.finite
+    # without saturation the same pair has a negative field (eq. 2 violated)
+    f = src.field
+    r = kin.cp_positions[3] - T[:3, 3]
+    val, _ = f.value_grad(r[None], (kin.cp_velocities[3] - src.v_o)[None])
+    assert val[0] < 0
 
 
 def test_static_field_closed_form():
