@@ -362,7 +362,8 @@ class HqpConfig:
     (0, 1]: fraction of the remaining distance to the limit allowed per period;
     ``velocity_scale`` in (0, 1]: fraction of ``robot.qdot_max`` used as the bound;
     ``regularization`` >= 0: ``lam |qdot|^2`` added to every level (keeps Hessians PD);
-    ``eps_abs`` solver tolerance; ``max_iter`` iteration cap.
+    ``eps_abs`` solver tolerance; ``max_iter`` iteration cap; ``shortcut``: skip the
+    solver when a level's unconstrained minimiser is feasible (exact; see ``hqp.py``).
     """
 
     period_s: float = 0.004
@@ -375,6 +376,7 @@ class HqpConfig:
     regularization: float = 1e-9
     eps_abs: float = 1e-7
     max_iter: int = 200
+    shortcut: bool = True
     evasion: EvasionConfig = field(default_factory=EvasionConfig)
     relaxation: RelaxationConfig = field(default_factory=RelaxationConfig)
     recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
@@ -387,7 +389,8 @@ class HqpConfig:
         d = _mapping(d, path)
         _check_keys(d, {"type", "period_s", "ee_gain", "levels", "backend", "position_margin",
                         "position_gain", "velocity_scale", "regularization", "eps_abs",
-                        "max_iter", "evasion", "relaxation", "recovery", "failsafe"}, path)
+                        "max_iter", "shortcut", "evasion", "relaxation", "recovery",
+                        "failsafe"}, path)
         backend = d.get("backend", "proxsuite")
         names = available_backends()
         if backend not in names:
@@ -414,6 +417,7 @@ class HqpConfig:
             regularization=_nonnegative(d, "regularization", path, 1e-9),
             eps_abs=_positive(d, "eps_abs", path, 1e-7),
             max_iter=max_iter,
+            shortcut=_boolean(d, "shortcut", path, True),
             evasion=EvasionConfig.from_config(d.get("evasion"), _join(path, "evasion")),
             relaxation=RelaxationConfig.from_config(d.get("relaxation"),
                                                     _join(path, "relaxation")),

@@ -44,7 +44,17 @@ With joint-space repulsion on level 2, limits inactive and full-rank J,
 evasion-only pass is solved only on ticks where some arm has m < 1.
 
 QP objects are created once per level with fixed sizes and reused (``backends/``):
-``update`` + warm start.
+``update`` + warm start. Two numerical safeguards, both documented trade-offs:
+
+* shortcut (``HqpConfig.shortcut``, default on): when a level's Hessian is well
+  conditioned and its unconstrained minimiser satisfies the level's constraints, that
+  minimiser is the QP solution (KKT with zero multipliers) and the solver is skipped;
+* levels k >= 2 see their inequality rows widened by 1e-7 rad/s (the final clip into
+  the box removes it): at a box vertex the exact set is degenerate and ProxQP stalls.
+  If a level k >= 2 still fails, it keeps the higher levels' solution (``z = 0``:
+  feasible, optimal for every higher level; counted in ``HqpController.degraded_levels``)
+  instead of stopping the robot. A failure of level 1 -- no command satisfying the
+  hard limits was found -- is a protective stop.
 """
 
 from __future__ import annotations
@@ -87,8 +97,12 @@ class Cascade:
     """A fixed list of task levels with their persistent level solvers (null-space form)."""
 
     def __init__(self, levels: list[list[Task]], n: int, backend: str,
-                 settings: SolverSettings, regularization: float):
+                 settings: SolverSettings, regularization: float, shortcut: bool = True,
+                 relax: float = 1e-7):
         levels = [lv for lv in levels if lv]
+        self.shortcut = shortcut
+        self.relax = relax
+        self.degraded = 0
         self.n = n
         self.lam = regularization
         self.levels: list[list[Task]] = []
@@ -107,10 +121,29 @@ class Cascade:
             d = max(d - sum(t.n_rows for t in lv), 0)
         self._lamI = regularization * np.eye(n)
 
+    def _shortcut(self, H: np.ndarray, g: np.ndarray, C: np.ndarray | None,
+                  lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
+        """The unconstrained minimiser ``-H^{-1} g`` if H is well conditioned (Cholesky)
+        and the minimiser satisfies ``lo <= C x <= hi`` (C = I if None): then it *is* the
+        QP's solution (KKT with zero multipliers) and the solver is not called."""
+        try:
+            L = np.linalg.cholesky(H)
+        except np.linalg.LinAlgError:
+            return None
+        d = np.diag(L)
+        if d.min() <= 1e-6 * d.max():
+            return None
+        x = -np.linalg.solve(H, g)
+        y = x if C is None else C @ x
+        if np.all(y >= lo - 1e-12) and np.all(y <= hi + 1e-12):
+            return x
+        return None
+
     def solve(self, ctx: TickContext, lb: np.ndarray, ub: np.ndarray) -> CascadeResult:
         x = None
         N = None  # (n, d) null-space basis of all higher rows
         xs = []
+        self.degraded = 0
         for k, lv in enumerate(self.levels):
             H = self._lamI.copy()
             g = np.zeros(self.n)
@@ -122,17 +155,27 @@ class Cascade:
                 g -= Aw @ b
                 A_rows.append(A)
             if k == 0:
-                res = self.solvers[0].solve(H, g, None, None, None, lb, ub)
-                if not res.ok:
-                    return CascadeResult(None, xs, f"solver: level 1 {res.status}")
-                x = np.clip(res.x, lb, ub)
+                x0 = self._shortcut(H, g, None, lb, ub) if self.shortcut else None
+                if x0 is None:
+                    res = self.solvers[0].solve(H, g, None, None, None, lb, ub)
+                    if not res.ok:
+                        return CascadeResult(None, xs, f"solver: level 1 {res.status}")
+                    x0 = res.x
+                x = np.clip(x0, lb, ub)
             else:
                 Hz = N.T @ H @ N
                 gz = N.T @ (H @ x + g)
-                res = self.solvers[k].solve(Hz, gz, N, lb - x, ub - x, None, None)
-                if not res.ok:
-                    return CascadeResult(None, xs, f"solver: level {k + 1} {res.status}")
-                x = np.clip(x + N @ res.x, lb, ub)
+                lo, hi = lb - x, ub - x
+                z = self._shortcut(Hz, gz, N, lo, hi) if self.shortcut else None
+                if z is None:
+                    res = self.solvers[k].solve(Hz, gz, N, lo - self.relax, hi + self.relax,
+                                                None, None)
+                    if res.ok:
+                        z = res.x
+                    else:  # keep the higher levels' solution: feasible, optimal for them
+                        z = np.zeros(N.shape[1])
+                        self.degraded += 1
+                x = np.clip(x + N @ z, lb, ub)
             xs.append(x)
             if k + 1 < len(self.levels):
                 A_k = np.concatenate(A_rows, axis=0) if len(A_rows) > 1 else A_rows[0]
@@ -168,12 +211,15 @@ class HqpController:
         levels = [[t for j, spec in enumerate(lv) for t in self._build_tasks(spec, i, j)]
                   for i, lv in enumerate(cfg.levels)]
         self.ee_tasks = [t for lv in levels for t in lv if isinstance(t, EEPoseTask)]
-        self.cascade = Cascade(levels, n, cfg.backend, settings, cfg.regularization)
+        self.cascade = Cascade(levels, n, cfg.backend, settings, cfg.regularization,
+                               cfg.shortcut)
         no_ee = [[t for t in lv if not isinstance(t, EEPoseTask)] for lv in levels]
-        self.evasion_cascade = (Cascade(no_ee, n, cfg.backend, settings, cfg.regularization)
+        self.evasion_cascade = (Cascade(no_ee, n, cfg.backend, settings, cfg.regularization,
+                                        cfg.shortcut)
                                 if self.ee_tasks and any(no_ee) else None)
         self._qdot_prev = np.zeros(n)
         self.last_cascade: CascadeResult | None = None
+        self.degraded_levels = 0  # lower-level solves that fell back to z = 0 since reset
 
     def _build_tasks(self, spec: TaskSpec, i: int, j: int) -> list[Task]:
         path = f"levels[{i}][{j}]"
@@ -205,6 +251,7 @@ class HqpController:
         self.failsafe.reset()
         self.refs.reset()
         self._qdot_prev = np.zeros(self.n)
+        self.degraded_levels = 0
 
     def _stop(self, inp: ControlInput, reason: str, t0: float, **kw) -> ControlOutput:
         self._qdot_prev = np.zeros(self.n)
@@ -237,8 +284,10 @@ class HqpController:
             e = self.evasion_cascade.solve(ctx, box.lower, box.upper)
             if e.qdot is None:
                 return self._stop(inp, f"evasion-only {e.reason}", t0, m=m, sf=ev.sf, dp0=ev.dp0)
+            self.degraded_levels += self.evasion_cascade.degraded
             ctx.ee_blend = {a: kin.ee_jacobian(a) @ e.qdot for a in self.arms}
         res = self.cascade.solve(ctx, box.lower, box.upper)
+        self.degraded_levels += self.cascade.degraded
         self.last_cascade = res
         if res.qdot is None:
             return self._stop(inp, res.reason or "solver", t0, m=m, sf=ev.sf, dp0=ev.dp0)

@@ -98,6 +98,10 @@ def test_nonfinite_field_gives_stop_not_nan():
     src = _human(0.0)
 
     class NanField:
+        m1 = np.zeros(3)
+        gamma = 3.0
+        bounding_radius = 0.2
+
         def value_grad(self, r, v):
             return np.full(len(r), np.nan), np.full((len(r), 3), np.nan)
 

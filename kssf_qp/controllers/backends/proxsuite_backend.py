@@ -27,7 +27,7 @@ class ProxsuiteLevelSolver:
         s.eps_abs = settings.eps_abs
         s.eps_rel = 0.0
         s.max_iter = settings.max_iter
-        s.max_iter_in = settings.max_iter  # the inner loop too, else a cap is no cap
+        s.max_iter_in = 50  # cap the inner loop too, else a cap is no cap
         s.verbose = False
         # every level QP of the cascade is feasible by construction (the previous level's
         # solution satisfies all its constraints); ProxQP's infeasibility test reports
