@@ -12,6 +12,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from kssf_qp.errors import ConfigError, KssfError
 from kssf_qp.scenario.task import TaskSpec, build_trajectory, load_task
@@ -30,7 +31,9 @@ def build_robot(spec: TaskSpec):
     overrides = {"link_sources": {"gamma": spec.field.gamma,
                                   "weighting": spec.field.weighting}}
     if not spec.self_collision:
-        overrides["self_collision"] = {"acting": {}}
+        # the override is deep-merged: name every arm with an empty list of acting arms
+        arms = (yaml.safe_load(spec.robot_yaml.read_text()) or {}).get("arms") or {}
+        overrides["self_collision"] = {"acting": {arm: [] for arm in arms}}
     return RobotModel.from_yaml(spec.robot_yaml, overrides)
 
 

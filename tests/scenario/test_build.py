@@ -1,0 +1,24 @@
+"""What the builder makes of task options."""
+
+from dataclasses import replace
+from pathlib import Path
+
+from kssf_qp.scenario import build_simulation, load_task
+from kssf_qp.scenario.build import build_robot
+
+TASKS = Path(__file__).resolve().parents[2] / "tasks"
+
+
+def test_self_collision_switch_reaches_the_robot():
+    spec = load_task(TASKS / "exp1_self_collision.yaml")
+    on = build_robot(spec).self_collision
+    assert on["left"] and on["right"]
+    off = build_robot(replace(spec, self_collision=False)).self_collision
+    assert off == {"left": [], "right": []}
+
+
+def test_tick_budget_reaches_the_fail_safe():
+    spec = load_task(TASKS / "panda_reach.yaml")
+    assert spec.tick_budget_s == spec.period_s          # default: the control period
+    sim = build_simulation(spec, "hqp", ground_truth=False, tick_budget_s=0.5)
+    assert sim.controller.failsafe.max_tick_s == 0.5
