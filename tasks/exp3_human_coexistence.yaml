@@ -124,7 +124,7 @@ sources:
       accel_fraction: 0.25
     # a Kinect-like tracker: 30 Hz frames, 50 ms latency, 5 mm keypoint noise (seeded)
     tracker: {rate_hz: 30.0, latency_s: 0.05, noise_std_m: 0.005, seed: 3,
-              tracking_timeout_s: 0.1}
+              tracking_timeout_s: 0.1, running_before_start: true}   # already on before t = 0
 controllers:
   # experiment #3 keeps the task: relaxation off.
   pinv:

@@ -13,8 +13,11 @@ first-order approximation elsewhere (the planned ``phi`` stays bounded-velocity 
 way; only the mapping to ``omega`` is approximate).
 
 Current state of motion (fig. 11): while the arm is relaxed (m < 1) it is the *actual*
-end-effector pose and twist from forward kinematics; otherwise the generator's own
-previous output (so the reference is continuous: no jump when m returns to 1). The new
+end-effector pose from forward kinematics, with the generator's own previous velocity
+and acceleration (clipped to the limits); otherwise the generator's own previous output
+(so the reference is continuous: no jump when m returns to 1). The measured twist is
+deliberately not fed back: the EE task returns it amplified by ``m (1 + K_e dt)`` (> 1
+for m close to 1), and re-seeding with it made the reference speed grow geometrically. The new
 state of motion is the reference ``(T_ref, twist_ref)`` the EE task tracks. Once the
 reference has reached a still target (ruckig ``Finished``), the target is used directly.
 """
@@ -51,8 +54,9 @@ class ArmRecovery:
         lin, ang = 3 * [0.0], 3 * [0.0]
         self._vmax = np.array(3 * [cfg.max_linear_velocity] + 3 * [cfg.max_angular_velocity])
         self._in.max_velocity = list(self._vmax)
-        self._in.max_acceleration = ([cfg.max_linear_acceleration] * 3
-                                     + [cfg.max_angular_acceleration] * 3)
+        self._amax = np.array([cfg.max_linear_acceleration] * 3
+                              + [cfg.max_angular_acceleration] * 3)
+        self._in.max_acceleration = list(self._amax)
         self._in.max_jerk = [cfg.max_linear_jerk] * 3 + [cfg.max_angular_jerk] * 3
         self._in.target_acceleration = lin + ang
         self.reset()
@@ -71,10 +75,14 @@ class ArmRecovery:
         if (not relaxed and self._finished_on is not None and still
                 and np.array_equal(self._finished_on, T_d)):
             return Reference(T_d, twist_d, True)
-        if relaxed or self._p is None:
+        if self._p is None:
             p, R = T_actual[:3, 3].copy(), T_actual[:3, :3].copy()
-            v = np.asarray(twist_actual, dtype=float).copy()
+            v = np.clip(np.asarray(twist_actual, dtype=float), -self._vmax, self._vmax)
             a = np.zeros(6)
+        elif relaxed:
+            p, R = T_actual[:3, 3].copy(), T_actual[:3, :3].copy()
+            v = np.clip(self._v, -self._vmax, self._vmax)
+            a = np.clip(self._a, -self._amax, self._amax)
         else:
             p, R, v, a = self._p, self._R, self._v, self._a
         R_d = T_d[:3, :3]
@@ -88,7 +96,7 @@ class ArmRecovery:
         inp.target_velocity = [*tv, 0.0, 0.0, 0.0]
         try:
             res = self._otg.update(inp, self._out)
-        except RuckigError:
+        except (RuckigError, ValueError):  # ruckig 0.19 raises ValueError for Result(-101)
             res = Result.Error
         if res not in (Result.Working, Result.Finished):
             T = np.eye(4)

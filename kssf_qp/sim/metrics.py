@@ -16,8 +16,9 @@ made-up number.
 ``tick_us_median/p99/max``     wall time of one control tick [us]: kinematics, sources, field,
                                controller (not the simulator's integration or ground truth)
 ``deadline_misses``            ticks whose compute time exceeded the control period
-``relaxation_min_m``           smallest relaxation scalar m over arms and ticks
-``relaxed_time_s``             time with m < 1 on any arm [s]
+``relaxation_min_m``           smallest relaxation scalar m over arms and ticks (ticks with a
+                               protective stop left out)
+``relaxed_time_s``             time with m < 1 on any arm [s] (same ticks)
 ``protective_stops``           ticks on which the fail-safe commanded qdot = 0
 ``nonfinite_commands``         ticks on which the controller returned a non-finite qdot
 ``ticks``, ``duration_s``      number of ticks and simulated time [s]
@@ -74,7 +75,8 @@ def compute_metrics(run: dict, *, q_min, q_max, qdot_max, period_s: float,
     vel_viol = (np.abs(qdot) > np.asarray(qdot_max) * (1 + LIMIT_TOL)).any(axis=1)
     pos_err = np.asarray(run["ee_pos_err"], dtype=float)
     rot_err = np.asarray(run["ee_rot_err"], dtype=float)
-    m = np.asarray(run["m"], dtype=float)
+    # m of a protectively stopped tick is not the relaxation's: leave those ticks out
+    m = np.asarray(run["m"], dtype=float)[~np.asarray(run["stopped"], dtype=bool)]
     metrics = {
         "min_distance_human_m": _nanmin_or_none(run["d_human"]),
         "min_distance_obstacle_m": _nanmin_or_none(run["d_obstacle"]),

@@ -73,11 +73,6 @@ def test_exp3_keeps_the_task_and_the_human_field_static():
     assert sources and all(s.kind == "human" and not s.state(1.0).kinetic for s in sources)
 
 
-@pytest.mark.xfail(strict=True, raises=(AssertionError, ValueError), reason=(
-    "controllers/recovery.py: while m < 1 the generator is re-seeded every tick with the "
-    "actual EE twist, and the EE task returns it amplified by m (1 + K_e dt) > 1 for "
-    "m > 0.96: the reference speed runs away (pinv: ruckig -101 -> bare ValueError at "
-    "t = 3.28 s; hqp: left EE 0.8 m off its target, back only at t = 10.4 s)"))
 @pytest.mark.parametrize("controller", ["pinv", "hqp"])
 def test_exp4_closed_loop_relaxes_gives_way_locally_and_recovers(controller):
     """Fig. 19: m(left) < 1 during the intrusion, 1 after; the EE gives way but does not

@@ -57,3 +57,14 @@ def test_distances_relaxation_timing_and_stops():
     assert m["tick_us_median"] == 100.0
     assert m["protective_stops"] == 1
     assert abs(m["ee_position_error_rms_m"] - 0.01 / np.sqrt(2)) < 1e-12
+
+
+def test_stopped_ticks_do_not_count_as_relaxed():
+    run = _run()
+    run["stopped"][:5] = True
+    run["m"][:5] = 0.0          # what a controller may report while stopped
+    run["m"][50] = 0.5
+    m = compute_metrics(run, has_relaxation=True, **LIM)
+    assert m["relaxation_min_m"] == 0.5
+    assert abs(m["relaxed_time_s"] - 0.004) < 1e-12
+    assert m["protective_stops"] == 5

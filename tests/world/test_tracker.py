@@ -144,3 +144,15 @@ def test_settings_and_fault_validation():
         "h.tracker",
     )
     assert s.rate_hz == 60 and s.faults[0].kind == "freeze"
+
+
+def test_running_before_start_has_frames_at_t0():
+    """A tracker switched on before the run delivers valid data from the first tick."""
+    m = LinearMotion()
+    s = TrackerSettings(rate_hz=30.0, latency_s=0.05, noise_std_m=0.002,
+                        running_before_start=True)
+    rd = Tracker(m, s).read(0.0)
+    assert rd.valid and rd.latest.index < 0 and rd.previous.index == rd.latest.index - 1
+    assert rd.latest.t_arrival <= 0.0
+    cold = Tracker(m, TrackerSettings(rate_hz=30.0, latency_s=0.05)).read(0.0)
+    assert cold.latest is None and not cold.valid

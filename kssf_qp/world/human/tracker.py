@@ -1,9 +1,12 @@
 """A skeletal-tracker model: what a controller receives instead of the true keypoints.
 
 The tracker (the paper's Kinect, sec. 4.3) captures frame k at ``t_k = k / rate_hz``
-(k = 0, 1, ...), adds zero-mean gaussian noise of standard deviation ``noise_std_m`` [m]
-per coordinate (seeded by ``(seed, k)``, so the same frame always gets the same noise) and
-delivers it ``latency_s`` later, at ``t_k + latency_s``.
+(k = 0, 1, ...; with ``running_before_start`` also k < 0: the tracker was
+already running before the run began and saw the motion's pose at t <= 0, so the first
+ticks have data instead of a latency-long protective stop), adds zero-mean gaussian
+noise of standard deviation ``noise_std_m`` [m] per coordinate (seeded by ``(seed, k)``,
+so the same frame always gets the same noise) and delivers it ``latency_s`` later, at
+``t_k + latency_s``.
 
 Exact semantics of :meth:`Tracker.read` at control time t:
 
@@ -69,7 +72,8 @@ class TrackerFault:
 class TrackerSettings:
     """Tracker parameters: ``rate_hz`` [Hz] > 0, ``latency_s`` [s] >= 0, ``noise_std_m``
     [m] >= 0, ``seed`` int, ``tracking_timeout_s`` [s] > 0, ``faults``, ``history_s`` [s]
-    (how far back a valid frame is searched, >= tracking_timeout_s)."""
+    (how far back a valid frame is searched, >= tracking_timeout_s),
+    ``running_before_start``: frames k < 0 exist (captured before the run began)."""
 
     rate_hz: float = 30.0
     latency_s: float = 0.0
@@ -78,6 +82,7 @@ class TrackerSettings:
     tracking_timeout_s: float = 0.1
     faults: tuple[TrackerFault, ...] = ()
     history_s: float = 2.0
+    running_before_start: bool = False
 
     def __post_init__(self) -> None:
         as_float(self.rate_hz, "rate_hz", positive=True)
@@ -88,6 +93,9 @@ class TrackerSettings:
         if self.seed < 0:
             raise ConfigError("seed", f"must be >= 0, got {self.seed}")
         timeout = as_float(self.tracking_timeout_s, "tracking_timeout_s", positive=True)
+        if not isinstance(self.running_before_start, bool):
+            raise ConfigError("running_before_start",
+                              f"must be true or false, got {self.running_before_start!r}")
         if as_float(self.history_s, "history_s", positive=True) < timeout:
             raise ConfigError("history_s", f"must be >= tracking_timeout_s ({timeout})")
         for i, f in enumerate(self.faults):
@@ -97,10 +105,10 @@ class TrackerSettings:
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any] | None, path: str) -> TrackerSettings:
         """From ``{rate_hz: 30, latency_s: 0, noise_std_m: 0, seed: 0,
-        tracking_timeout_s: 0.1, history_s: 2, faults: [{kind: nan|freeze, t_start: s,
-        t_end: s, keypoints: [names]}]}`` (all optional)."""
+        tracking_timeout_s: 0.1, history_s: 2, running_before_start: false, faults: [{kind:
+        nan|freeze, t_start: s, t_end: s, keypoints: [names]}]}`` (all optional)."""
         keys = ("rate_hz", "latency_s", "noise_std_m", "seed", "tracking_timeout_s",
-                "history_s", "faults")  # fmt: skip
+                "history_s", "running_before_start", "faults")  # fmt: skip
         cfg = check_keys(cfg if cfg is not None else {}, path, keys)
         faults_cfg = cfg.get("faults", [])
         if not isinstance(faults_cfg, Sequence) or isinstance(faults_cfg, str):
@@ -175,7 +183,8 @@ class Tracker:
         tc = k / s.rate_hz
         kp = np.array(self.motion.positions(tc), dtype=float)
         if s.noise_std_m > 0.0:
-            kp += np.random.default_rng([s.seed, k]).normal(0.0, s.noise_std_m, kp.shape)
+            key = [s.seed, k] if k >= 0 else [s.seed, 1, -k]  # frames before the start
+            kp += np.random.default_rng(key).normal(0.0, s.noise_std_m, kp.shape)
         for f in s.faults:
             if f.kind == "nan" and f.covers(tc):
                 rows = [keypoint_index(n) for n in f.keypoints] or list(range(N_KEYPOINTS))
@@ -191,7 +200,9 @@ class Tracker:
         t = as_float(t, "t")
         s = self.settings
         k = self.newest_index(t)
-        k_min = max(0, int(np.floor((t - s.latency_s - s.history_s) * s.rate_hz)))
+        k_min = int(np.floor((t - s.latency_s - s.history_s) * s.rate_hz))
+        if not s.running_before_start:
+            k_min = max(0, k_min)
         found: list[TrackedFrame] = []
         while k >= k_min and len(found) < 2:
             if self.delivered(k):
