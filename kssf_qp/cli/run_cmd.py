@@ -36,17 +36,22 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="write the metrics as JSON")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("compare", help="run several controllers on a task, side by side",
-                       description="Run a task with several controllers and tabulate metrics.")
-    p.add_argument("task", type=Path, help="task YAML file")
+    p = sub.add_parser("compare", help="run several controllers on tasks, side by side",
+                       description="Run one or more tasks with several controllers and "
+                                   "tabulate their metrics.")
+    p.add_argument("task", type=Path, nargs="+", help="task YAML file(s)")
     p.add_argument("--controllers", default="none,pinv,hqp",
                    help="comma-separated controller names (default: none,pinv,hqp)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="override the task's duration [s]")
     p.add_argument("--json", type=Path, default=None, metavar="FILE",
-                   help='write {"task": ..., "controllers": {NAME: {metric: value}}}')
+                   help='write {"task": ..., "controllers": {NAME: {metric: value}}} '
+                        '(several tasks: {"tasks": [that, ...]})')
+    p.add_argument("--markdown", type=Path, default=None, metavar="FILE",
+                   help="write the tables as Markdown (for the README)")
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
-                   help="write each run and the overlay plots into DIR")
+                   help="write each run and the overlay plots into DIR (DIR/TASK/CTRL "
+                        "with several tasks)")
     _budget_arg(p)
     p.set_defaults(func=cmd_compare)
 
@@ -105,10 +110,8 @@ def _write_run(sim, result, out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     result.save(out / "run.npz")
     (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2))
-    try:
-        from kssf_qp.plots import plot_run
-    except ImportError:  # the plotting layer is optional at this point of the build
-        return []
+    from kssf_qp.plots import plot_run
+
     return plot_run(load_run(out / "run.npz"), out)
 
 
@@ -146,35 +149,61 @@ def cmd_run(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    spec = load_task(args.task)
     names = [n.strip() for n in args.controllers.split(",") if n.strip()]
     for n in names:
         if n not in CONTROLLER_NAMES:
             raise ConfigError("--controllers", f"unknown controller {n!r}; known: "
                                                f"{', '.join(CONTROLLER_NAMES)}")
     duration = _duration(args.duration)
+    specs = [load_task(t) for t in args.task]      # validate every file before running
+    several = len(specs) > 1
+    results = []
+    for spec in specs:
+        out = None
+        if args.out:
+            out = args.out / spec.name if several else args.out
+        results.append({"task": spec.name,
+                        "controllers": _compare_one(spec, names, duration, out, args)})
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"tasks": results} if several else results[0],
+                                        indent=2))
+        print(f"wrote {args.json}")
+    if args.markdown:
+        args.markdown.parent.mkdir(parents=True, exist_ok=True)
+        args.markdown.write_text("\n".join(markdown_table(r["task"], r["controllers"])
+                                           for r in results))
+        print(f"wrote {args.markdown}")
+    return 0
+
+
+def _compare_one(spec, names, duration, out, args) -> dict:
     metrics, runs = {}, {}
     for n in names:
         sim, result = run_one(spec, n, duration, tick_budget_s=args.tick_budget_s)
         metrics[n] = result.metrics
-        if args.out:
-            _write_run(sim, result, args.out / n)
-            runs[n] = args.out / n / "run.npz"
+        if out:
+            _write_run(sim, result, out / n)
+            runs[n] = out / n / "run.npz"
     print_table(spec.name, metrics)
-    if args.out and runs:
-        try:
-            from kssf_qp.plots import plot_compare
-            from kssf_qp.sim.simulator import load_run
-        except ImportError:
-            pass
-        else:
-            for p in plot_compare({n: load_run(f) for n, f in runs.items()}, args.out):
-                print(f"wrote {p}")
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"task": spec.name, "controllers": metrics}, indent=2))
-        print(f"wrote {args.json}")
-    return 0
+    if out and runs:
+        from kssf_qp.plots import plot_compare
+        from kssf_qp.sim.simulator import load_run
+
+        for p in plot_compare({n: load_run(f) for n, f in runs.items()}, out):
+            print(f"wrote {p}")
+    return metrics
+
+
+def markdown_table(task: str, metrics: dict[str, dict]) -> str:
+    """The metrics of one task as a Markdown table (one column per controller)."""
+    names = list(metrics)
+    lines = [f"**{task}**", "", "| metric | " + " | ".join(names) + " |",
+             "|---|" + "---:|" * len(names)]
+    for key in METRIC_NAMES:
+        lines.append(f"| `{key}` | " + " | ".join(_fmt(metrics[n].get(key)) for n in names)
+                     + " |")
+    return "\n".join(lines) + "\n"
 
 
 def _fmt(v) -> str:
