@@ -13,7 +13,10 @@ Each row runs a closed loop (``q += qdot dt``) of ``n_ticks`` ticks after ``warm
 ticks and reports the median, 99th percentile and max of the per-tick wall time [us].
 OpenBLAS is switched to one thread first (``controllers/blas_threads.py``).
 The JSON is ``{"cases": [{"case", "controller", "backend", "median_us", "p99_us",
-"max_us", ...}], "pink": {...} | null}``. If ``pin-pink`` is importable, a pink
+"max_us", "shortcut", ...}], "pink": {...} | null}``; every hqp backend is timed twice,
+with the exact unconstrained shortcut (default, ``shortcut: true``; the solver is only
+called on ticks where a constraint is active) and with every level sent to the solver
+(``shortcut: false``). If ``pin-pink`` is importable, a pink
 ``solve_ik`` step for the Panda frame + posture tasks is timed in the same process
 (row ``controller: "pink"``) and the ratio to ``hqp`` is printed.
 """
@@ -66,12 +69,13 @@ def _box_sources(case: str):
     return []
 
 
-def _controller(name: str, case: str, robot, backend: str | None):
+def _controller(name: str, case: str, robot, backend: str | None, shortcut: bool = True):
     from kssf_qp.controllers.factory import build_controller
 
     params: dict = {}
     if name == "hqp":
         params["backend"] = backend
+        params["shortcut"] = shortcut
         if case == "panda_free":
             params["levels"] = [[{"type": "ee_pose"}], [{"type": "posture", "weight": 1.0}]]
     if name in ("pinv", "hqp"):
@@ -108,8 +112,8 @@ def _time_loop(robot, ctrl, sources, q0, n_ticks: int, warmup: int) -> np.ndarra
     return out_us, stops
 
 
-def _row(case, controller, backend, us, stops):
-    return {"case": case, "controller": controller, "backend": backend,
+def _row(case, controller, backend, us, stops, shortcut=None):
+    return {"case": case, "controller": controller, "backend": backend, "shortcut": shortcut,
             "median_us": round(float(np.median(us)), 1),
             "p99_us": round(float(np.percentile(us, 99)), 1),
             "max_us": round(float(np.max(us)), 1),
@@ -165,15 +169,18 @@ def run_tick_bench(json_path: str | Path | None = None, *, n_ticks: int = 2000,
         robot = robots[rname]
         sources = _box_sources(case)
         q0 = np.asarray(robot.q_neutral, dtype=float)
-        combos = [("none", "-"), ("pinv", "-")] + [("hqp", b) for b in backends]
-        for controller, backend in combos:
-            ctrl = _controller(controller, case, robot, None if backend == "-" else backend)
+        combos = [("none", "-", None), ("pinv", "-", None)]
+        combos += [("hqp", b, sc) for b in backends for sc in (True, False)]
+        for controller, backend, sc in combos:
+            ctrl = _controller(controller, case, robot, None if backend == "-" else backend,
+                               True if sc is None else sc)
             n = n_ticks if backend in ("-", "proxsuite") else max(200, n_ticks // 5)
             us, stops = _time_loop(robot, ctrl, sources, q0, n, warmup)
-            row = _row(case, controller, backend, us, stops)
+            row = _row(case, controller, backend, us, stops, sc)
             rows.append(row)
             if verbose:
-                print(f"{case:12s} {controller:5s} {backend:18s} median {row['median_us']:8.1f} us"
+                label = backend + ("" if sc is None else (" +shortcut" if sc else " solver"))
+                print(f"{case:12s} {controller:5s} {label:28s} median {row['median_us']:8.1f} us"
                       f"  p99 {row['p99_us']:8.1f} us  max {row['max_us']:8.1f} us"
                       f"  stops {stops}")
     result: dict = {"period_s": PERIOD_S, "targets_us": TARGETS_US, "blas_single_thread": single,
@@ -182,7 +189,8 @@ def run_tick_bench(json_path: str | Path | None = None, *, n_ticks: int = 2000,
         pink_row = _pink_row(robots["panda"], n_ticks)
         if pink_row is not None:
             result["pink"] = pink_row
-            hqp = next(r for r in rows if r["case"] == "panda_free" and r["controller"] == "hqp")
+            hqp = next(r for r in rows if r["case"] == "panda_free" and r["controller"] == "hqp"
+                       and r["backend"] == "proxsuite")
             ratio = pink_row["median_us"] / hqp["median_us"]
             if verbose:
                 print(f"pink solve_ik median {pink_row['median_us']} us = {ratio:.2f} x hqp")
