@@ -8,6 +8,10 @@ description: Right EE approaches the left arm three times; left EE holds; self-c
 robot: baxter
 duration_s: 14.0
 period_s: 0.004
+# the fail-safe's compute-time limit per tick is lifted to 1 s so that a simulated result
+# does not depend on the host's load (the default, the period, stops the robot on an
+# overrun); overruns are still counted in deadline_misses.
+tick_budget_s: 1.0
 # "ready" posture: both grippers pointing down in front of the robot, 0.6 m apart,
 # at (0.75, +-0.30, 0.15) m in the base frame.
 initial_q: {left_s0: -0.6037, left_s1: -0.9547, left_e0: -0.199, left_e1: 1.2688,
@@ -23,11 +27,11 @@ targets:
   left: hold
   right:
     waypoints:            # offsets from the start pose [m], world axes
-      - {t: 2.0, offset: [0.00, 0.38, 0.00]}
+      - {t: 2.0, offset: [0.00, 0.34, 0.00]}
       - {t: 4.0, offset: [0.00, 0.00, 0.00]}
-      - {t: 6.0, offset: [-0.10, 0.36, 0.15]}
+      - {t: 6.0, offset: [-0.10, 0.32, 0.15]}
       - {t: 8.0, offset: [0.00, 0.00, 0.00]}
-      - {t: 10.0, offset: [0.05, 0.40, -0.05]}
+      - {t: 10.0, offset: [-0.05, 0.34, -0.05]}
       - {t: 12.0, offset: [0.00, 0.00, 0.00]}
 controllers:
   pinv:

@@ -6,6 +6,10 @@ description: Panda holds its hand pose while a box sweeps past its elbow and bac
 robot: panda
 duration_s: 8.0
 period_s: 0.004
+# the fail-safe's compute-time limit per tick is lifted to 1 s so that a simulated result
+# does not depend on the host's load (the default, the period, stops the robot on an
+# overrun); overruns are still counted in deadline_misses.
+tick_budget_s: 1.0
 field:
   gamma: 2.75            # eq. 2 with 1 m, 0.25 m/s and 2.5 m/s (sec. 4.1)
   weighting: triangle

@@ -12,14 +12,19 @@ rotation DOFs use ``dphi/dt = omega_ref - omega_d``, exact at ``phi = 0`` and a
 first-order approximation elsewhere (the planned ``phi`` stays bounded-velocity either
 way; only the mapping to ``omega`` is approximate).
 
-Current state of motion (fig. 11): while the arm is relaxed (m < 1) it is the *actual*
-end-effector pose from forward kinematics, with the generator's own previous velocity
-and acceleration (clipped to the limits); otherwise the generator's own previous output
-(so the reference is continuous: no jump when m returns to 1). The measured twist is
-deliberately not fed back: the EE task returns it amplified by ``m (1 + K_e dt)`` (> 1
-for m close to 1), and re-seeding with it made the reference speed grow geometrically. The new
-state of motion is the reference ``(T_ref, twist_ref)`` the EE task tracks. Once the
-reference has reached a still target (ruckig ``Finished``), the target is used directly.
+The generator serves the *recovery* (sec. 4.1: "real-time task recovery, i.e. when task
+consistency occurs after task relaxation"): while the task is consistent (m = 1 and no
+recovery under way) the reference is the target itself. From the first tick (the arm
+starts wherever it is) and from the first relaxed tick on,
+the current state of motion (fig. 11) is, while the arm is relaxed (m < 1), the *actual*
+end-effector pose from forward kinematics with the generator's own previous velocity and
+acceleration (clipped to the limits); once m is back to 1, the generator's own previous
+output (so the reference is continuous: no jump when m returns to 1). When the generator
+reaches the target state (ruckig ``Finished``) the recovery ends and the target is used
+directly again. The measured twist is deliberately not fed back: the EE task returns it
+amplified by ``m (1 + K_e dt)`` (> 1 for m close to 1), and re-seeding with it made the
+reference speed grow geometrically. The new state of motion is the reference
+``(T_ref, twist_ref)`` the EE task tracks.
 """
 
 from __future__ import annotations
@@ -66,20 +71,27 @@ class ArmRecovery:
         self._R: np.ndarray | None = None  # reference rotation (3, 3)
         self._v = np.zeros(6)  # reference twist [v; omega]
         self._a = np.zeros(6)  # reference acceleration (ruckig coordinates)
-        self._finished_on: np.ndarray | None = None  # still target already reached
+        self.recovering = False  # between a relaxation and the generator reaching the target
+
+    def _follow(self, T_d: np.ndarray, twist_d: np.ndarray) -> Reference:
+        """Task consistent: the reference is the target itself."""
+        self._p, self._R = T_d[:3, 3].copy(), T_d[:3, :3].copy()
+        self._v = np.clip(np.asarray(twist_d, dtype=float), -self._vmax, self._vmax)
+        self._a = np.zeros(6)
+        return Reference(T_d, twist_d, True)
 
     def step(self, T_actual: np.ndarray, twist_actual: np.ndarray, T_d: np.ndarray,
              twist_d: np.ndarray, relaxed: bool) -> Reference:
         """Advance one period; see the module docstring for the current/target states."""
-        still = not np.any(twist_d)
-        if (not relaxed and self._finished_on is not None and still
-                and np.array_equal(self._finished_on, T_d)):
-            return Reference(T_d, twist_d, True)
-        if self._p is None:
+        if self._p is None:  # first tick: approach the target from where the arm is
+            self.recovering = True
             p, R = T_actual[:3, 3].copy(), T_actual[:3, :3].copy()
             v = np.clip(np.asarray(twist_actual, dtype=float), -self._vmax, self._vmax)
             a = np.zeros(6)
+        elif not relaxed and not self.recovering:
+            return self._follow(T_d, twist_d)
         elif relaxed:
+            self.recovering = True
             p, R = T_actual[:3, 3].copy(), T_actual[:3, :3].copy()
             v = np.clip(self._v, -self._vmax, self._vmax)
             a = np.clip(self._a, -self._amax, self._amax)
@@ -110,9 +122,9 @@ class ArmRecovery:
         self._p = pos[:3]
         self._R = pin.exp3(pos[3:]) @ R_d
         self._v = np.concatenate((vel[:3], vel[3:] + twist_d[3:]))
-        self._finished_on = T_d.copy() if (res == Result.Finished and still) else None
+        if res == Result.Finished and not relaxed:  # caught up: the task is consistent again
+            self.recovering = False
+            return self._follow(T_d, twist_d)
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = self._R, self._p
-        if self._finished_on is not None:
-            return Reference(T_d, twist_d, True)
         return Reference(T, self._v.copy(), True)
