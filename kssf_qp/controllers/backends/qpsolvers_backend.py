@@ -35,7 +35,7 @@ class QpsolversLevelSolver:
         self.settings = settings
         if solver == "osqp":
             self._kw = {"eps_abs": settings.eps_abs, "eps_rel": 0.0,
-                        "max_iter": max(settings.max_iter, 20000), "polishing": True,
+                        "max_iter": max(settings.max_iter, 20000), "polishing": False,
                         "raise_error": False}
         elif solver == "proxqp":
             self._kw = {"eps_abs": settings.eps_abs, "eps_rel": 0.0}
