@@ -72,11 +72,11 @@ controllers:
   # delta 42, eps 0.2: m = 1 below SF 33.6, m = 0 above 50.4 (figs. 9-10), so only the
   # intrusion relaxes the left arm's task (tests/reproduce/test_human_tasks.py checks it).
   pinv:
-    evasion: {k_v: 0.05, sf_sources: human}
+    evasion: {k_v: 0.2, sf_sources: human}
     relaxation: {delta: 42.0, eps: 0.2}
     recovery: {enabled: true}
   hqp:
-    evasion: {k_v: 0.05, sf_sources: human}
+    evasion: {k_v: 0.2, sf_sources: human}
     relaxation: {delta: 42.0, eps: 0.2}
     recovery: {enabled: true}
 metrics:
