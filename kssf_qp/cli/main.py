@@ -12,7 +12,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+
+# The control loop's linear algebra is on matrices of a few dozen rows: BLAS worker
+# threads only add latency (see kssf_qp/controllers/blas_threads.py). Set before numpy loads.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from kssf_qp.errors import KssfError
 
