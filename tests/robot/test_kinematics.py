@@ -166,3 +166,42 @@ def test_unknown_arm_is_rejected(baxter):
     kin = baxter.kinematics(baxter.q_neutral)
     with pytest.raises(KssfError, match="arms: left, right"):
         kin.ee_pose("middle")
+
+
+def _all_outputs(kin, robot):
+    out = [kin.cp_positions, kin.cp_jacobians, kin.cp_velocities, kin.link_poses,
+           kin.link_v_o, kin.link_omega]  # fmt: skip
+    for arm in robot.arms:
+        out += [kin.ee_pose(arm.name), kin.ee_jacobian(arm.name), kin.ee_velocity(arm.name)]
+    return out
+
+
+def test_fast_paths_agree_with_the_numpy_reference(robot):
+    """numba kernel + bulk oMi view == numpy formulas + joint-by-joint reads."""
+    from kssf_qp.robot.kinematics import KinematicsPlan
+
+    fast = KinematicsPlan(robot)
+    slow = KinematicsPlan(robot, use_numba=False, bulk_read=False)
+    assert fast._oMi is not None, "bulk view of data.oMi was not set up"
+    for q, qdot in _states(robot, 8, k=4):
+        kf, ks = fast.compute(q, qdot), slow.compute(q, qdot)
+        for i, (a, b) in enumerate(zip(_all_outputs(kf, robot), _all_outputs(ks, robot),
+                                       strict=True)):  # fmt: skip
+            err = np.abs(a - b).max()
+            assert err < 1e-12, f"output {i}, q={q.tolist()} qdot={qdot.tolist()}: {err:g}"
+
+
+def test_snapshot_survives_later_states_with_bulk_reads(baxter):
+    """Arrays of one state do not alias Pinocchio's buffers (which the next state reuses)."""
+    rng = np.random.default_rng(9)
+    q1, q2 = baxter.random_q(rng), baxter.random_q(rng)
+    qd = rng.uniform(-baxter.qdot_max, baxter.qdot_max)
+    k1 = baxter.kinematics(q1, qd)
+    ref = [a.copy() for a in _all_outputs(k1, baxter)]
+    baxter.kinematics(q2, -qd)
+    for i, (a, b) in enumerate(zip(_all_outputs(k1, baxter), ref, strict=True)):
+        np.testing.assert_array_equal(a, b, err_msg=f"output {i} changed")
+    qin = q1.copy()
+    k3 = baxter.kinematics(qin)
+    qin[0] += 1.0
+    assert k3.q[0] == q1[0] and not np.shares_memory(k3.q, qin)
