@@ -185,3 +185,31 @@ def test_unknown_keypoint_lists_valid_names():
         keypoint_index("left_hand", "x.keypoints.left_hand")
     assert info.value.path == "x.keypoints.left_hand"
     assert ", ".join(KEYPOINT_NAMES) in str(info.value)
+
+
+def test_box_kernel_agrees_with_the_numpy_reference():
+    """box_poses / box_poses_batch (numba) == box_poses_numpy, also on degenerate frames."""
+    body = HumanBody()
+    rng = np.random.default_rng(21)
+    frames = [_perturbed_skeleton(rng, body, random_pose(rng)) for _ in range(6)]
+    kp = body.neutral_keypoints()
+    kp[KEYPOINT_INDEX["wrist_left"]] = kp[KEYPOINT_INDEX["elbow_left"]]  # zero bone
+    frames.append(kp)
+    kp = body.neutral_keypoints()
+    kp[KEYPOINT_INDEX["hand_right"], 2] = np.nan  # one non-finite coordinate
+    frames.append(kp)
+    kp = body.neutral_keypoints()
+    kp[KEYPOINT_INDEX["head"]] = 2 * kp[KEYPOINT_INDEX["neck"]] - kp[KEYPOINT_INDEX["head"]]
+    frames.append(kp)  # head straight down: the c = -1 branch of the shortest arc
+    kp = body.neutral_keypoints()
+    kp[KEYPOINT_INDEX["shoulder_left"]] = kp[KEYPOINT_INDEX["neck"]]
+    kp[KEYPOINT_INDEX["shoulder_right"]] = kp[KEYPOINT_INDEX["neck"]]
+    frames.append(kp)  # shoulders on the spine: torso undefined
+    batch = body.box_poses_batch(np.stack(frames))
+    for f, kp in enumerate(frames):
+        ref = body.box_poses_numpy(kp)
+        one = body.box_poses(kp)
+        for got in (one, type(one)(batch.T[f], batch.ok[f])):
+            np.testing.assert_array_equal(got.ok, ref.ok, err_msg=f"frame {f}")
+            err = np.abs(got.T - ref.T).max()
+            assert err < 1e-13, f"frame {f}: max |T - T_ref| = {err:g}, kp={kp.tolist()}"

@@ -51,6 +51,7 @@ neutral skeleton sit at +-width/2.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -60,6 +61,13 @@ import numpy as np
 from kssf_qp.errors import ConfigError
 from kssf_qp.world._checks import as_float, as_pose, as_vec3, check_keys, join, readonly
 from kssf_qp.world.human.skeleton import KEYPOINT_INDEX, N_KEYPOINTS
+
+try:
+    if os.environ.get("KSSF_QP_NO_NUMBA") == "1":
+        raise ImportError("numba disabled by KSSF_QP_NO_NUMBA=1")
+    import numba
+except ImportError:  # pragma: no cover - numba is a dependency
+    numba = None
 
 PART_NAMES: tuple[str, ...] = (
     "head",
@@ -225,9 +233,31 @@ class HumanBody:
         """World poses of the eight boxes from (K,3) keypoints [m] (module docstring).
 
         Degenerate or non-finite parts get ``ok`` False and an identity rotation; their
-        origin is the midpoint, with non-finite coordinates replaced by 0. Vectorised over
-        the parts (about 50 us).
+        origin is the midpoint, with non-finite coordinates replaced by 0. One numba pass
+        (a few us; :meth:`box_poses_numpy` is the numpy reference, used without numba).
         """
+        kp = np.asarray(keypoints, dtype=float)
+        if kp.shape != (N_KEYPOINTS, 3):
+            raise ConfigError("keypoints", f"must have shape ({N_KEYPOINTS}, 3), got {kp.shape}")
+        if _box_kernel is None:
+            return self.box_poses_numpy(kp)
+        T, ok = _box_kernel(kp[None], _PROX, _DIST, _D0, _R0, _TORSO)
+        return BoxPoses(T[0], ok[0])
+
+    def box_poses_batch(self, keypoints: np.ndarray) -> BoxPoses:
+        """:meth:`box_poses` of F frames at once: (F,K,3) -> ``T`` (F,8,4,4), ``ok`` (F,8)."""
+        kp = np.asarray(keypoints, dtype=float)
+        if kp.ndim != 3 or kp.shape[1:] != (N_KEYPOINTS, 3):
+            raise ConfigError(
+                "keypoints", f"must have shape (F, {N_KEYPOINTS}, 3), got {kp.shape}"
+            )
+        if _box_kernel is None:
+            out = [self.box_poses_numpy(k) for k in kp]
+            return BoxPoses(np.stack([o.T for o in out]), np.stack([o.ok for o in out]))
+        return BoxPoses(*_box_kernel(np.ascontiguousarray(kp), _PROX, _DIST, _D0, _R0, _TORSO))
+
+    def box_poses_numpy(self, keypoints: np.ndarray) -> BoxPoses:
+        """:meth:`box_poses` in vectorised numpy (the reference of the numba kernel)."""
         kp = np.asarray(keypoints, dtype=float)
         if kp.shape != (N_KEYPOINTS, 3):
             raise ConfigError("keypoints", f"must have shape ({N_KEYPOINTS}, 3), got {kp.shape}")
@@ -304,3 +334,99 @@ def shortest_arcs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     for i in np.flatnonzero(~regular):
         R[i] = shortest_arc(a[i], b[i])
     return R
+
+
+#: keypoint rows of the torso reference: pelvis, neck, shoulder_left, shoulder_right
+_TORSO = np.array(
+    [KEYPOINT_INDEX[k] for k in ("pelvis", "neck", "shoulder_left", "shoulder_right")],
+    dtype=np.int64,
+)
+
+if numba is not None:
+
+    @numba.njit(cache=True, nogil=True)
+    def _arc(a, b, out):  # pragma: no cover - compiled
+        """:func:`shortest_arc` of unit (3,) vectors into out (3,3)."""
+        k0 = a[1] * b[2] - a[2] * b[1]
+        k1 = a[2] * b[0] - a[0] * b[2]
+        k2 = a[0] * b[1] - a[1] * b[0]
+        c = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+        if c > -1.0 + 1e-9:
+            K = np.array([[0.0, -k2, k1], [k2, 0.0, -k0], [-k1, k0, 0.0]])
+            den = 1.0 + c
+            for i in range(3):
+                for j in range(3):
+                    kk = K[i, 0] * K[0, j] + K[i, 1] * K[1, j] + K[i, 2] * K[2, j]
+                    out[i, j] = ((1.0 if i == j else 0.0) + K[i, j]) + kk / den
+            return
+        ex = np.array([1.0, 0.0, 0.0])
+        axis = ex - a[0] * a
+        if np.sqrt(axis @ axis) < 1e-6:
+            axis = np.array([0.0, 1.0, 0.0]) - a[1] * a
+        axis = axis / np.sqrt(axis @ axis)
+        for i in range(3):
+            for j in range(3):
+                out[i, j] = 2.0 * axis[i] * axis[j] - (1.0 if i == j else 0.0)
+
+    @numba.njit(cache=True, nogil=True)
+    def _mm3(A, B, out):  # pragma: no cover - compiled
+        """out[:3, :3] = A @ B for (3,3) A, B."""
+        for i in range(3):
+            for j in range(3):
+                out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+
+    @numba.njit(cache=True, nogil=True)
+    def _box_kernel(kp, prox, dist, D0, R0, torso):  # pragma: no cover - compiled
+        """Box poses of F frames kp (F,K,3) -> T (F,B,4,4), ok (F,B) (box_poses_numpy)."""
+        F, B = kp.shape[0], prox.shape[0]
+        T = np.zeros((F, B, 4, 4))
+        okv = np.zeros((F, B), dtype=np.bool_)
+        A = np.empty((3, 3))
+        RA = np.empty((3, 3))
+        d = np.empty(3)
+        for f in range(F):
+            x = kp[f]
+            # torso reference R_t (columns x_t, y_t, z_t)
+            z = x[torso[1]] - x[torso[0]]
+            y = x[torso[2]] - x[torso[3]]
+            nz = np.sqrt(z @ z)
+            R_t = np.eye(3)
+            torso_ok = np.isfinite(nz) and nz > 1e-3 and np.all(np.isfinite(y))
+            if torso_ok:
+                z = z / nz
+                y = y - (y @ z) * z
+                ny = np.sqrt(y @ y)
+                if ny < 1e-3:
+                    torso_ok = False
+                else:
+                    y = y / ny
+                    xt = np.array(
+                        [y[1] * z[2] - y[2] * z[1], y[2] * z[0] - y[0] * z[2],
+                         y[0] * z[1] - y[1] * z[0]]
+                    )  # fmt: skip
+                    for i in range(3):
+                        R_t[i, 0], R_t[i, 1], R_t[i, 2] = xt[i], y[i], z[i]
+            for p in range(B):
+                a, b = x[prox[p]], x[dist[p]]
+                bone = b - a
+                n = np.sqrt(bone @ bone)
+                ok = np.isfinite(n) and n > 1e-3 and torso_ok
+                okv[f, p] = ok
+                Tp = T[f, p]
+                if ok:
+                    u = bone / n
+                    for j in range(3):  # d = R_t^T u
+                        d[j] = u[0] * R_t[0, j] + u[1] * R_t[1, j] + u[2] * R_t[2, j]
+                    _arc(D0[p], d, A)
+                    _mm3(R_t, A, RA)
+                    _mm3(RA, R0[p], Tp)
+                else:
+                    Tp[0, 0] = Tp[1, 1] = Tp[2, 2] = 1.0
+                for i in range(3):
+                    m = 0.5 * (a[i] + b[i])
+                    Tp[i, 3] = m if np.isfinite(m) else 0.0
+                Tp[3, 3] = 1.0
+        return T, okv
+
+else:  # pragma: no cover - numba is a dependency
+    _box_kernel = None
