@@ -59,6 +59,7 @@ QP objects are created once per level with fixed sizes and reused (``backends/``
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Any, NamedTuple
 
@@ -83,6 +84,13 @@ from kssf_qp.controllers.tasks import (
 )
 from kssf_qp.errors import ConfigError
 
+try:
+    if os.environ.get("KSSF_QP_NO_NUMBA") == "1":
+        raise ImportError("numba disabled by KSSF_QP_NO_NUMBA=1")
+    from kssf_qp.controllers import _cascade_kernels as _ck
+except ImportError:  # pragma: no cover - numba is a dependency
+    _ck = None
+
 
 class CascadeResult(NamedTuple):
     """``qdot`` (n,) the lowest solved level's solution (None on failure);
@@ -93,12 +101,32 @@ class CascadeResult(NamedTuple):
     reason: str | None
 
 
+class _LevelBuffers(NamedTuple):
+    """Work arrays of one level (numba path): general-task rows ``A`` (r, n), ``b``, ``w``
+    (r,); ``A = I`` tasks' targets ``Ib`` and weights ``Iw`` (m, n); objective ``H``
+    (n, n), ``g`` (n,); null-space QP ``Hz`` (d, d), ``gz`` (d,); shortcut solution ``z``."""
+
+    A: np.ndarray
+    b: np.ndarray
+    w: np.ndarray
+    Ib: np.ndarray
+    Iw: np.ndarray
+    H: np.ndarray
+    g: np.ndarray
+    Hz: np.ndarray
+    gz: np.ndarray
+    z: np.ndarray
+
+
 class Cascade:
-    """A fixed list of task levels with their persistent level solvers (null-space form)."""
+    """A fixed list of task levels with their persistent level solvers (null-space form).
+
+    ``use_numba`` (default: when numba imports and ``KSSF_QP_NO_NUMBA`` is not 1) runs the
+    per-level algebra in ``_cascade_kernels.py``; False selects the numpy reference."""
 
     def __init__(self, levels: list[list[Task]], n: int, backend: str,
                  settings: SolverSettings, regularization: float, shortcut: bool = True,
-                 relax: float = 1e-7):
+                 relax: float = 1e-7, use_numba: bool | None = None):
         levels = [lv for lv in levels if lv]
         self.shortcut = shortcut
         self.relax = relax
@@ -120,6 +148,23 @@ class Cascade:
                 self.solvers.append(make_level_solver(backend, d, n, False, settings))
             d = max(d - sum(t.n_rows for t in lv), 0)
         self._lamI = regularization * np.eye(n)
+        self.use_numba = _ck is not None if use_numba is None else (use_numba and _ck is not None)
+        self._bufs = [self._level_buffers(k, lv) for k, lv in enumerate(self.levels)]
+        self._ident = [[bool(getattr(t, "identity_jacobian", False)) for t in lv]
+                       for lv in self.levels]
+        self._noC = np.zeros((0, n))
+        self._noN = np.zeros((n, 0))
+
+    def _level_buffers(self, k: int, lv: list[Task]) -> _LevelBuffers:
+        """Fixed-size work arrays of level k (own, writable, C-contiguous float64 so each
+        kernel sees one type signature)."""
+        n, d = self.n, self.dims[k]
+        gen = [t for t in lv if not getattr(t, "identity_jacobian", False)]
+        r = sum(t.n_rows for t in gen)
+        m = len(lv) - len(gen)
+        return _LevelBuffers(np.zeros((r, n)), np.zeros(r), np.zeros(r), np.zeros((m, n)),
+                             np.zeros((m, n)), np.zeros((n, n)), np.zeros(n),
+                             np.zeros((d, d)), np.zeros(d), np.zeros(d))
 
     def _shortcut(self, H: np.ndarray, g: np.ndarray, C: np.ndarray | None,
                   lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
@@ -140,6 +185,67 @@ class Cascade:
         return None
 
     def solve(self, ctx: TickContext, lb: np.ndarray, ub: np.ndarray) -> CascadeResult:
+        """Solve the cascade for the tick ``ctx`` and the box ``lb <= qdot <= ub`` (n,)."""
+        if self.use_numba:
+            return self._solve_numba(ctx, lb, ub)
+        return self._solve_numpy(ctx, lb, ub)
+
+    def _solve_numba(self, ctx: TickContext, lb: np.ndarray, ub: np.ndarray) -> CascadeResult:
+        """:meth:`_solve_numpy` with the per-level algebra in ``_cascade_kernels``."""
+        x = None
+        N = self._noN
+        xs = []
+        self.degraded = 0
+        last = len(self.levels) - 1
+        for k, lv in enumerate(self.levels):
+            bf = self._bufs[k]
+            off = 0
+            m = 0
+            for t, ident in zip(lv, self._ident[k], strict=True):
+                A, b, w = t.rows(ctx)
+                if ident:
+                    bf.Ib[m] = b
+                    bf.Iw[m] = w
+                    m += 1
+                else:
+                    r = t.n_rows
+                    bf.A[off:off + r] = A
+                    bf.b[off:off + r] = b
+                    bf.w[off:off + r] = w
+                    off += r
+            H, g = bf.H, bf.g
+            _ck.level_objective(self.lam, bf.A, bf.b, bf.w, bf.Ib, bf.Iw, H, g)
+            if k == 0:
+                if self.shortcut and _ck.shortcut(H, g, self._noC, lb, ub, bf.z):
+                    x0 = bf.z
+                else:
+                    res = self.solvers[0].solve(H, g, None, None, None, lb, ub)
+                    if not res.ok:
+                        return CascadeResult(None, xs, f"solver: level 1 {res.status}")
+                    x0 = res.x
+                x = np.minimum(np.maximum(x0, lb), ub)
+            else:
+                Hz, gz = bf.Hz, bf.gz
+                _ck.project(H, g, x, N, Hz, gz)
+                lo, hi = lb - x, ub - x
+                if self.shortcut and _ck.shortcut(Hz, gz, N, lo, hi, bf.z):
+                    z = bf.z
+                else:
+                    res = self.solvers[k].solve(Hz, gz, N, lo - self.relax, hi + self.relax,
+                                                None, None)
+                    if res.ok:
+                        z = res.x
+                    else:  # keep the higher levels' solution: feasible, optimal for them
+                        z = np.zeros(N.shape[1])
+                        self.degraded += 1
+                x = np.minimum(np.maximum(x + N @ z, lb), ub)
+            xs.append(x)
+            if k < last:  # a next level exists, so this one has no A = I task
+                N = _ck.null_update(bf.A, N, self.dims[k + 1])
+        return CascadeResult(x, xs, None)
+
+    def _solve_numpy(self, ctx: TickContext, lb: np.ndarray, ub: np.ndarray) -> CascadeResult:
+        """The readable reference implementation (``KSSF_QP_NO_NUMBA=1``)."""
         x = None
         N = None  # (n, d) null-space basis of all higher rows
         xs = []

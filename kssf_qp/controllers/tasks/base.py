@@ -54,6 +54,9 @@ class Task:
     name: str = "task"
     n_rows: int = 0
     weight: float = 1.0
+    #: True when ``A`` is always the identity (n, n): the cascade then adds ``diag(w)``
+    #: instead of forming ``A^T diag(w) A``
+    identity_jacobian: bool = False
 
     def rows(self, ctx: TickContext) -> TaskRows:  # pragma: no cover - interface
         raise NotImplementedError

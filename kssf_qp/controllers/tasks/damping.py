@@ -10,6 +10,8 @@ from kssf_qp.controllers.tasks.base import Task, TaskRows, TickContext
 class DampingTask(Task):
     """Minimum joint velocity, ``w |qdot|^2``."""
 
+    identity_jacobian = True
+
     def __init__(self, n: int, weight: float = 1.0):
         self.n_rows = int(n)
         self.weight = float(weight)

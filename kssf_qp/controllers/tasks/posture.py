@@ -13,6 +13,8 @@ from kssf_qp.controllers.tasks.base import Task, TaskRows, TickContext
 class PostureTask(Task):
     """Pull every joint toward ``q_target`` (n,) with gain ``gain`` [1/s]."""
 
+    identity_jacobian = True
+
     def __init__(self, q_target: np.ndarray, gain: float = 1.0, weight: float = 1.0):
         self.q_target = np.asarray(q_target, dtype=float)
         self.n_rows = self.q_target.shape[0]
