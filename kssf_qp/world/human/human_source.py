@@ -63,6 +63,8 @@ from kssf_qp.world.rotation import log_so3
 from kssf_qp.world.source import BoxGeometry, SourceState
 
 _OMEGA_H = 1e-4  # [s] half-step of the ideal tracker's central difference
+_PROX = np.array([KEYPOINT_INDEX[p.proximal] for p in PARTS], dtype=np.int64)
+_DIST = np.array([KEYPOINT_INDEX[p.distal] for p in PARTS], dtype=np.int64)
 HUMAN_KEYS = ("type", "name", "body", "placement", "motion", "tracker", "kinetic")
 HUMAN_MOTION_KEYS = {
     "static": (),
@@ -120,6 +122,8 @@ class HumanSource:
         self._true_t: float | None = None
         self._true_cache: list[TrueBox] = []
         self._cache_states: list[SourceState] = []
+        self._bp_t: float | None = None
+        self._bp: BoxPoses | None = None
 
     # ---- ground truth -------------------------------------------------------------
     def true_boxes(self, t: float) -> list[TrueBox]:
@@ -128,7 +132,7 @@ class HumanSource:
         t = as_float(t, "t")
         if self._true_t == t:
             return self._true_cache
-        bp = self.body.box_poses(self.motion.positions(t))
+        bp = self._true_poses(t)
         self._true_t = t
         self._true_cache = [
             TrueBox(n, readonly(bp.T[i]), self.body.size(p))
@@ -136,19 +140,32 @@ class HumanSource:
         ]
         return self._true_cache
 
+    def _true_poses(self, t: float) -> BoxPoses:
+        """Box poses of the true keypoints at ``t`` (memoised for the last t: the ideal
+        tracker's states and the ground truth of one tick share them)."""
+        if self._bp_t != t:
+            self._bp = self.body.box_poses(self.motion.positions(t))
+            self._bp_t = t
+        return self._bp
+
     def true_states(self, t: float) -> list[SourceState]:
-        """Ground-truth states at ``t`` [s] (the ideal tracker; module docstring)."""
+        """Ground-truth states at ``t`` [s] (the ideal tracker; module docstring).
+
+        The box poses at t and t -+ 0.1 ms come from one batched pass over the three
+        keypoint sets."""
         t = as_float(t, "t")
-        kp = self.motion.positions(t)
-        kv = self.motion.velocities(t)
-        bp = self.body.box_poses(kp)
-        bm = self.body.box_poses(self.motion.positions(t - _OMEGA_H))
-        bq = self.body.box_poses(self.motion.positions(t + _OMEGA_H))
+        m = self.motion
+        kv = m.velocities(t)
+        batch = self.body.box_poses_batch(
+            np.stack((m.positions(t), m.positions(t - _OMEGA_H), m.positions(t + _OMEGA_H)))
+        )
+        T, ok = batch.T, batch.ok
+        self._bp, self._bp_t = BoxPoses(T[0], ok[0]), t
+        v_o = 0.5 * (kv[_PROX] + kv[_DIST])  # (8,3) mean of the two keypoint velocities
         out = []
-        for i, part in enumerate(PARTS):
-            v_o = 0.5 * (kv[KEYPOINT_INDEX[part.proximal]] + kv[KEYPOINT_INDEX[part.distal]])
-            omega = log_so3(bq.T[i, :3, :3] @ bm.T[i, :3, :3].T) / (2.0 * _OMEGA_H)
-            out.append(self._state(i, bp.T[i], v_o, omega, bool(bp.ok[i])))
+        for i in range(len(PARTS)):
+            omega = log_so3(T[2, i, :3, :3] @ T[1, i, :3, :3].T) / (2.0 * _OMEGA_H)
+            out.append(self._state(i, T[0, i], v_o[i], omega, bool(ok[0, i])))
         return out
 
     def true_keypoints(self, t: float) -> np.ndarray:
