@@ -18,6 +18,7 @@ with ``a = v_peak / t_acc``. ``t_flat = 0`` is the triangular case.
 
 from __future__ import annotations
 
+import bisect
 import functools
 import math
 from dataclasses import dataclass
@@ -200,3 +201,35 @@ def _unit_profile(duration: float, accel_fraction: float) -> TrapezoidProfile:
 
 def _out(a: np.ndarray) -> float | np.ndarray:
     return float(a) if a.ndim == 0 else a
+
+
+class WaypointTimeline:
+    """:func:`waypoint_phase` of one fixed ``times`` array, for the per-tick hot path.
+
+    Same phases bit for bit: the times are held as Python floats and each segment's unit
+    profile is built once, so :meth:`phase` does one bisection and a few float operations.
+    ``times`` must come from :func:`check_times`; ``accel_fraction`` in (0, 0.5].
+    """
+
+    __slots__ = ("_first", "_last", "_m", "_profiles", "_times")
+
+    def __init__(self, times: np.ndarray, accel_fraction: float = 0.25):
+        self._times = [float(x) for x in times]
+        self._m = len(self._times)
+        self._first, self._last = self._times[0], self._times[-1]
+        af = float(accel_fraction)
+        self._profiles = [
+            _unit_profile(float(times[i + 1] - times[i]), af) for i in range(self._m - 1)
+        ]
+
+    def phase(self, t: float) -> WaypointPhase:
+        """The phase at time ``t`` [s] (as :func:`waypoint_phase`)."""
+        m = self._m
+        if m == 1 or t <= self._first:
+            return WaypointPhase(0, 0.0, 0.0)
+        if t >= self._last:
+            return WaypointPhase(m - 2, 1.0, 0.0)
+        i = bisect.bisect_right(self._times, t) - 1
+        prof = self._profiles[i]
+        tau = float(t) - self._times[i]
+        return WaypointPhase(i, prof._position_scalar(tau), prof._velocity_scalar(tau))

@@ -142,3 +142,23 @@ def test_csv_errors_are_config_errors(tmp_path, mutate, text):
 def test_csv_missing_file(tmp_path):
     with pytest.raises(ConfigError, match="no such keypoint CSV"):
         KeypointRecording.from_csv(tmp_path / "nope.csv")
+
+
+def test_batched_script_equals_the_per_keypoint_paths():
+    """positions/velocities (all scripted keypoints in one pass, phases memoised per t) equal
+    the initial pose with each keypoint's own PointWaypoints plus the translation."""
+    m = _script()[1]
+    rng = np.random.default_rng(41)
+    for t in np.r_[rng.uniform(-1.0, 12.0, 150), 0.0]:
+        p_ref = m.initial.copy()
+        v_ref = np.zeros_like(p_ref)
+        for k, path in m._paths.items():
+            p_ref[k], v_ref[k] = path.position(t), path.velocity(t)
+        if m._translation is not None:
+            p_ref += m._translation.position(t)
+            v_ref += m._translation.velocity(t)
+        v = m.velocities(t)  # velocities first: the memo must not depend on call order
+        p = m.positions(t)
+        assert np.array_equal(p, p_ref) and np.array_equal(v, v_ref), f"t={t}"
+        p[0] += 1.0  # callers own the returned arrays
+        assert np.array_equal(m.positions(t), p_ref), f"t={t}: memo was mutated"

@@ -121,3 +121,16 @@ def test_waypoint_phase_holds_and_is_continuous():
     before, after = waypoint_phase(times, 2.0 - 1e-9), waypoint_phase(times, 2.0 + 1e-9)
     assert before.s == pytest.approx(1.0, abs=1e-8) and after.s == pytest.approx(0.0, abs=1e-8)
     assert abs(before.s_dot) < 1e-6 and abs(after.s_dot) < 1e-6
+
+
+def test_timeline_phase_is_waypoint_phase_bit_for_bit():
+    from kssf_qp.world.trapezoid import WaypointTimeline
+
+    rng = np.random.default_rng(31)
+    for m in (1, 2, 5):
+        times = np.cumsum(rng.uniform(0.1, 2.0, size=m)) - 0.5
+        af = float(rng.uniform(0.05, 0.5))
+        tl = WaypointTimeline(times, af)
+        for t in np.r_[rng.uniform(times[0] - 1, times[-1] + 1, 200), times]:
+            got, ref = tl.phase(float(t)), waypoint_phase(times, float(t), af)
+            assert got == ref, f"times={times.tolist()} af={af} t={t}: {got} != {ref}"

@@ -32,7 +32,7 @@ import numpy as np
 from kssf_qp.errors import ConfigError
 from kssf_qp.world._checks import as_array, as_float, as_pose, as_vec3, join, readonly
 from kssf_qp.world.human.skeleton import KEYPOINT_NAMES, N_KEYPOINTS, keypoint_index
-from kssf_qp.world.trapezoid import check_times, waypoint_phase
+from kssf_qp.world.trapezoid import WaypointTimeline, check_times
 
 
 @runtime_checkable
@@ -58,21 +58,27 @@ class PointWaypoints:
         self.accel_fraction = as_float(accel_fraction, "accel_fraction", positive=True)
         if self.accel_fraction > 0.5:
             raise ConfigError("accel_fraction", f"must be in (0, 0.5], got {self.accel_fraction}")
+        self.timeline = WaypointTimeline(self.times, self.accel_fraction)
+        #: segment table: start points (S,3) and increments (S,3), S = max(M - 1, 1)
+        if len(self.times) == 1:
+            self.seg_p0, self.seg_d = readonly(self.points.copy()), readonly(np.zeros((1, 3)))
+        else:
+            self.seg_p0 = readonly(self.points[:-1].copy())
+            self.seg_d = readonly(self.points[1:] - self.points[:-1])
 
     def position(self, t: float) -> np.ndarray:
         """Position (3,) [m] at ``t`` [s]."""
-        ph = waypoint_phase(self.times, t, self.accel_fraction)
+        ph = self.timeline.phase(t)
         if len(self.times) == 1:
             return self.points[0].copy()
-        p0, p1 = self.points[ph.index], self.points[ph.index + 1]
-        return p0 + ph.s * (p1 - p0)
+        return self.seg_p0[ph.index] + ph.s * self.seg_d[ph.index]
 
     def velocity(self, t: float) -> np.ndarray:
         """Velocity (3,) [m/s] at ``t`` [s] (exact derivative of :meth:`position`)."""
-        ph = waypoint_phase(self.times, t, self.accel_fraction)
+        ph = self.timeline.phase(t)
         if len(self.times) == 1:
             return np.zeros(3)
-        return ph.s_dot * (self.points[ph.index + 1] - self.points[ph.index])
+        return ph.s_dot * self.seg_d[ph.index]
 
 
 def _pairs(seq: Any, where: str) -> tuple[list[float], list[Any]]:
@@ -123,21 +129,48 @@ class KeypointScript:
             if times[0] > 0.0:
                 times, pts = [0.0, *times], [np.zeros(3), *pts]
             self._translation = PointWaypoints(times, pts, accel_fraction, "translation")
+        # all scripted keypoints at once: rows, and the paths' segment tables stacked
+        paths = list(self._paths.values())
+        self._rows = np.array(list(self._paths), dtype=np.int64)
+        self._offsets = np.cumsum([0] + [len(q.seg_p0) for q in paths])[:-1].tolist()
+        self._seg_p0 = np.concatenate([q.seg_p0 for q in paths] or [np.zeros((0, 3))])
+        self._seg_d = np.concatenate([q.seg_d for q in paths] or [np.zeros((0, 3))])
+        self._phase_t: float | None = None
+        self._phase = (np.zeros(0, dtype=np.int64), np.zeros((0, 1)), np.zeros((0, 1)))
+
+    def _phases(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Segment rows (S,), fractions s (S,1) and rates s_dot (S,1) of the scripted
+        keypoints at ``t`` (memoised for the last t: positions and velocities share it)."""
+        if self._phase_t != t:
+            tab = np.array(
+                [
+                    (o + ph.index, ph.s, ph.s_dot)
+                    for o, ph in zip(
+                        self._offsets, (q.timeline.phase(t) for q in self._paths.values()),
+                        strict=True,
+                    )
+                ]
+            ).reshape(-1, 3)  # fmt: skip
+            idx = tab[:, 0].astype(np.int64)
+            self._phase, self._phase_t = (idx, tab[:, 1:2], tab[:, 2:3]), t
+        return self._phase
 
     def positions(self, t: float) -> np.ndarray:
-        """True keypoints (K,3) [m] at ``t`` [s]."""
+        """True keypoints (K,3) [m] at ``t`` [s]: ``p_i + s (p_{i+1} - p_i)`` per keypoint."""
         kp = self.initial.copy()
-        for k, path in self._paths.items():
-            kp[k] = path.position(t)
+        if len(self._rows):
+            idx, s, _ = self._phases(t)
+            kp[self._rows] = self._seg_p0[idx] + s * self._seg_d[idx]
         if self._translation is not None:
             kp += self._translation.position(t)
         return kp
 
     def velocities(self, t: float) -> np.ndarray:
-        """True keypoint velocities (K,3) [m/s] at ``t`` [s]."""
+        """True keypoint velocities (K,3) [m/s] at ``t`` [s]: ``s_dot (p_{i+1} - p_i)``."""
         v = np.zeros((N_KEYPOINTS, 3))
-        for k, path in self._paths.items():
-            v[k] = path.velocity(t)
+        if len(self._rows):
+            idx, _, sd = self._phases(t)
+            v[self._rows] = sd * self._seg_d[idx]
         if self._translation is not None:
             v += self._translation.velocity(t)
         return v
