@@ -63,15 +63,31 @@ class BoxSource:
         self.kinetic = as_bool(kinetic, "kinetic")
         self.field = SafetyField.box(self.size, self.gamma, self.weighting)
         self._geometry = BoxGeometry("box", self.size)
+        # memo of the last instant asked (state and true_pose of one tick share it); a
+        # motion that hands back the same sample (at rest) keeps the same state object
+        self._t: float | None = None
+        self._sample = None
+        self._state: SourceState | None = None
+
+    def _at(self, t: float) -> SourceState:
+        t = as_float(t, "t")
+        if t != self._t:
+            s = self.motion.sample(t)
+            if s is not self._sample:
+                self._state = SourceState(
+                    self.name, self.kind, self.field, s.T_wl, s.v_o, s.omega, self.kinetic
+                )
+                self._sample = s
+            self._t = t
+        return self._state
 
     def state(self, t: float) -> SourceState:
         """Pose, twist and field at ``t`` [s] (always valid: the motion is known exactly)."""
-        s = self.motion.sample(as_float(t, "t"))
-        return SourceState(self.name, self.kind, self.field, s.T_wl, s.v_o, s.omega, self.kinetic)
+        return self._at(t)
 
     def true_pose(self, t: float) -> np.ndarray:
         """The true world pose ``T_wl`` (4,4) at ``t`` [s] (same as ``state(t).T_wl``)."""
-        return self.motion.sample(as_float(t, "t")).T_wl
+        return self._at(t).T_wl
 
     def geometry(self) -> BoxGeometry:
         """``("box", size)``: the box centred on the body-frame origin."""

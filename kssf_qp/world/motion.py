@@ -39,7 +39,7 @@ from kssf_qp.world._checks import (
     rewrap,
 )
 from kssf_qp.world.rotation import exp_so3, log_so3
-from kssf_qp.world.trapezoid import TrapezoidProfile, check_times, waypoint_phase
+from kssf_qp.world.trapezoid import TrapezoidProfile, WaypointTimeline, check_times
 
 _ZERO3 = readonly(np.zeros(3))
 
@@ -139,6 +139,9 @@ class LinearTrapezoid:
         self.direction = readonly(u)
         self.profile = TrapezoidProfile.from_limits(dist, v_max, a_max)
         self.p_goal = readonly(p0 + u * dist)
+        # at rest before the start and after arrival: the same sample every time
+        self._rest_start = MotionSample(self.T_start, _ZERO3, _ZERO3)
+        self._rest_goal = self._sample_moving(self.profile.duration)
 
     @property
     def t_end(self) -> float:
@@ -146,11 +149,20 @@ class LinearTrapezoid:
         return self.t_start + self.profile.duration
 
     def sample(self, t: float) -> MotionSample:
-        tau = t - self.t_start
-        s = self.profile.position(tau)
-        sd = self.profile.velocity(tau)
-        p = self.T_start[:3, 3] + self.direction * s
-        return MotionSample(_pose(self.T_start[:3, :3], p), readonly(self.direction * sd), _ZERO3)
+        tau = float(t) - self.t_start
+        if tau <= 0.0:
+            return self._rest_start
+        if tau >= self.profile.duration:
+            return self._rest_goal
+        return self._sample_moving(tau)
+
+    def _sample_moving(self, tau: float) -> MotionSample:
+        prof = self.profile
+        s = prof._position_scalar(tau)
+        sd = prof._velocity_scalar(tau)
+        T = self.T_start.copy()
+        T[:3, 3] += self.direction * s
+        return MotionSample(readonly(T), readonly(self.direction * sd), _ZERO3)
 
 
 class Waypoints:
@@ -185,18 +197,31 @@ class Waypoints:
                 )
             phis.append(phi)
         self._phis = np.array(phis).reshape(-1, 3)
+        self._timeline = WaypointTimeline(self.times, self.accel_fraction)
+        #: per segment: position increment (S,3) and world rotation axis R_i phi_i (S,3)
+        self._dp = self.poses[1:, :3, 3] - self.poses[:-1, :3, 3]
+        self._Rphi = np.einsum("sij,sj->si", self.poses[:-1, :3, :3], self._phis)
+        self._hold_first = MotionSample(self.poses[0], _ZERO3, _ZERO3)
+        self._hold_last = (
+            self._sample_segment(len(self.times) - 2, 1.0, 0.0)
+            if len(self.times) > 1
+            else self._hold_first
+        )
 
     def sample(self, t: float) -> MotionSample:
-        ph = waypoint_phase(self.times, t, self.accel_fraction)
-        if len(self.times) == 1:
-            return MotionSample(self.poses[0], _ZERO3, _ZERO3)
-        Ti, Tj, phi = self.poses[ph.index], self.poses[ph.index + 1], self._phis[ph.index]
-        R = Ti[:3, :3] @ exp_so3(ph.s * phi)
-        dp = Tj[:3, 3] - Ti[:3, 3]
+        if len(self.times) == 1 or t <= self.times[0]:
+            return self._hold_first
+        if t >= self.times[-1]:
+            return self._hold_last
+        ph = self._timeline.phase(t)
+        return self._sample_segment(ph.index, ph.s, ph.s_dot)
+
+    def _sample_segment(self, i: int, s: float, s_dot: float) -> MotionSample:
+        Ti = self.poses[i]
+        R = Ti[:3, :3] @ exp_so3(s * self._phis[i])
+        dp = self._dp[i]
         return MotionSample(
-            _pose(R, Ti[:3, 3] + ph.s * dp),
-            readonly(ph.s_dot * dp),
-            readonly(ph.s_dot * (Ti[:3, :3] @ phi)),
+            _pose(R, Ti[:3, 3] + s * dp), readonly(s_dot * dp), readonly(s_dot * self._Rphi[i])
         )
 
 

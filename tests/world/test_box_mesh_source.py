@@ -171,3 +171,23 @@ def test_pose_convention_matches_a_field_built_in_the_world():
     r_w = rng.uniform(-1, 1, (20, 3))
     local = to_local(st.T_wl, st.v_o, st.omega, r_w, np.zeros((20, 3)))
     np.testing.assert_allclose(st.field.value(local.r), world.value(r_w), rtol=1e-10)
+
+
+def test_box_state_memo_never_serves_another_instant():
+    """state/true_pose are memoised per t; alternating instants still give each its own
+    sample, equal to the motion's, and read-only."""
+    rng = np.random.default_rng(51)
+    T0 = random_pose(rng)
+    m = LinearTrapezoid(T0, v_max=0.4, a_max=1.0, t_start=0.2, p_goal=T0[:3, 3] + [0.3, -0.1, 0.2])
+    box = BoxSource("b", "obstacle", [0.1, 0.2, 0.3], m, 2.0)
+    ts = rng.uniform(-0.5, m.t_end + 0.5, 60)
+    for t in np.r_[ts, ts[::-1], ts[:5], ts[:5]]:
+        t = float(t)
+        s, ref = box.state(t), m.sample(t)
+        np.testing.assert_array_equal(s.T_wl, ref.T_wl, err_msg=f"t={t}")
+        np.testing.assert_array_equal(s.v_o, ref.v_o, err_msg=f"t={t}")
+        np.testing.assert_array_equal(box.true_pose(t), ref.T_wl, err_msg=f"t={t}")
+        for a in (s.T_wl, s.v_o, s.omega):
+            with pytest.raises(ValueError):
+                a[...] = 0.0
+    assert box.state(m.t_end + 1.0) is box.state(m.t_end + 2.0)  # at rest: one state object
