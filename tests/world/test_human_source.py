@@ -238,3 +238,21 @@ def test_keypoints_for_viz():
     assert h.tracked_keypoints(0.05) is None
     np.testing.assert_allclose(h.tracked_keypoints(1.0), m.positions(27 / 30))
     np.testing.assert_allclose(h.true_keypoints(1.0), m.positions(1.0))
+
+
+def test_tracked_states_memo_matches_a_fresh_evaluation():
+    """States reused while the tracker reading is unchanged equal a from-scratch evaluation
+    at every tick (forward ticks, a dropout, jumps back in time)."""
+    m = RigidSway()
+    s = TrackerSettings(noise_std_m=0.005, seed=4,
+                        faults=(TrackerFault("nan", 0.6, 0.75, ("elbow_right",)),))  # fmt: skip
+    h = HumanSource(m, 2.0, tracker=s)
+    rng = np.random.default_rng(61)
+    ts = np.r_[np.arange(0.0, 1.2, 0.004), rng.uniform(0.0, 1.2, 40)]
+    for t in ts:
+        got = h.states(float(t))
+        fresh = HumanSource(m, 2.0, tracker=s).states(float(t))
+        for a, b in zip(got, fresh, strict=True):
+            assert a.valid == b.valid, f"{a.name} t={t}"
+            for x, y in ((a.T_wl, b.T_wl), (a.v_o, b.v_o), (a.omega, b.omega)):
+                np.testing.assert_array_equal(x, y, err_msg=f"{a.name} t={t}")

@@ -123,6 +123,8 @@ class HumanSource:
         self._true_cache: list[TrueBox] = []
         self._cache_states: list[SourceState] = []
         self._bp_t: float | None = None
+        self._trk_key: tuple | None = None
+        self._trk_states: list[SourceState] = []
         self._bp: BoxPoses | None = None
 
     # ---- ground truth -------------------------------------------------------------
@@ -201,22 +203,41 @@ class HumanSource:
         return self._frame_boxes[k]
 
     def _tracked_states(self, t: float) -> list[SourceState]:
+        """States from the tracker reading at ``t``. They depend on t only through the
+        reading (newest / previous valid frame, validity), so the states of one reading
+        are built once and handed out until it changes (a 30 Hz tracker spans several
+        control ticks)."""
         rd = self.tracker.read(t)
+        key = (
+            None if rd.latest is None else rd.latest.index,
+            None if rd.previous is None else rd.previous.index,
+            rd.valid,
+        )
+        if key == self._trk_key:
+            return self._trk_states
         zero = np.zeros(3)
         if rd.latest is None:
-            return [
-                self._state(i, self._initial.T[i], zero, zero, False) for i in range(len(PARTS))
-            ]
+            out = [self._state(i, self._initial.T[i], zero, zero, False) for i in range(len(PARTS))]
+            self._trk_key, self._trk_states = key, out
+            return out
         cur = self._boxes_of_frame(rd.latest.index)
         prev = self._boxes_of_frame(rd.previous.index) if rd.previous is not None else None
+        n = len(PARTS)
+        if prev is not None:
+            dt = rd.latest.t_capture - rd.previous.t_capture
+            both = cur.ok & prev.ok
+            v_all = (cur.T[:, :3, 3] - prev.T[:, :3, 3]) / dt  # (8,3) backward differences
+            R_rel = cur.T[:, :3, :3] @ prev.T[:, :3, :3].transpose(0, 2, 1)  # R_k R_j^T
+        else:
+            both = np.zeros(n, dtype=bool)
         out = []
-        for i in range(len(PARTS)):
+        for i in range(n):
             v_o, omega = zero, zero
-            if prev is not None and cur.ok[i] and prev.ok[i]:
-                dt = rd.latest.t_capture - rd.previous.t_capture
-                v_o = (cur.T[i, :3, 3] - prev.T[i, :3, 3]) / dt
-                omega = log_so3(cur.T[i, :3, :3] @ prev.T[i, :3, :3].T) / dt
+            if both[i]:
+                v_o = v_all[i]
+                omega = log_so3(R_rel[i]) / dt
             out.append(self._state(i, cur.T[i], v_o, omega, bool(rd.valid and cur.ok[i])))
+        self._trk_key, self._trk_states = key, out
         return out
 
     def _state(self, i: int, T: np.ndarray, v_o: Any, omega: Any, valid: bool) -> SourceState:
