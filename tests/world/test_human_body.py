@@ -213,3 +213,34 @@ def test_box_kernel_agrees_with_the_numpy_reference():
             np.testing.assert_array_equal(got.ok, ref.ok, err_msg=f"frame {f}")
             err = np.abs(got.T - ref.T).max()
             assert err < 1e-13, f"frame {f}: max |T - T_ref| = {err:g}, kp={kp.tolist()}"
+
+
+def test_box_angular_velocities_match_central_differences():
+    """omega of each box vs log(R(kp + h kv) R(kp - h kv)^T) / 2h, random limbs and poses."""
+    from kssf_qp.world.rotation import log_so3
+
+    body = HumanBody()
+    rng = np.random.default_rng(71)
+    h = 1e-6
+    for trial in range(8):
+        kp = _perturbed_skeleton(rng, body, random_pose(rng))
+        kv = rng.normal(0.0, 0.8, kp.shape)
+        w = body.box_angular_velocities(kp, kv)
+        Tp, Tm = body.box_poses(kp + h * kv).T, body.box_poses(kp - h * kv).T
+        w_fd = np.array([log_so3(Tp[i, :3, :3] @ Tm[i, :3, :3].T) / (2 * h) for i in range(8)])
+        err = np.abs(w - w_fd).max()
+        assert err < 1e-6, f"trial {trial}: max |omega - FD| = {err:g}, kp={kp.tolist()}"
+    # a rigid rotation of the whole skeleton: every box spins at that rate
+    kp = _perturbed_skeleton(rng, body)
+    w0 = np.array([0.3, -1.1, 0.7])
+    kv = np.cross(w0, kp - kp.mean(axis=0))
+    np.testing.assert_allclose(body.box_angular_velocities(kp, kv), np.tile(w0, (8, 1)), atol=1e-12)
+    # degenerate parts report zero, never NaN
+    kp = body.neutral_keypoints()
+    kp[KEYPOINT_INDEX["wrist_left"]] = kp[KEYPOINT_INDEX["elbow_left"]]
+    w = body.box_angular_velocities(kp, rng.normal(size=kp.shape))
+    assert np.all(np.isfinite(w)) and not w[PART_NAMES.index("forearm_left")].any()
+    kp[KEYPOINT_INDEX["neck"]] = np.nan
+    assert not body.box_angular_velocities(kp, np.ones_like(kp)).any()
+    with pytest.raises(ConfigError, match="velocities"):
+        body.box_angular_velocities(body.neutral_keypoints(), np.zeros((3, 3)))

@@ -275,6 +275,23 @@ class HumanBody:
         T[:, :3, 3] = np.where(np.isfinite(mid), mid, 0.0)
         return BoxPoses(T, ok)
 
+    def box_angular_velocities(self, keypoints: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+        """Exact world angular velocities (8,3) [rad/s] of the boxes of :meth:`box_poses`
+        for keypoints (K,3) [m] moving at ``velocities`` (K,3) [m/s].
+
+        Differentiates ``R = R_t A(d0 -> d) R0`` (module docstring), ``d = R_t^T u``:
+        ``dR = dR_t A R0 + R_t dA R0`` with the derivatives of the normalisations
+        (``d(v/|v|) = (dv - e (e . dv)) / |v|``), of ``x_t = y_t x z_t`` and of the shortest
+        arc ``A = I + K + K^2 / (1 + c)``; ``omega = vee(dR R^T)``. Zero for parts that are not
+        ``ok`` (and on the antiparallel branch of the arc, whose rotation is constant).
+        """
+        kp = np.asarray(keypoints, dtype=float)
+        kv = np.asarray(velocities, dtype=float)
+        for name, a in (("keypoints", kp), ("velocities", kv)):
+            if a.shape != (N_KEYPOINTS, 3):
+                raise ConfigError(name, f"must have shape ({N_KEYPOINTS}, 3), got {a.shape}")
+        return _box_rates(kp, kv, _PROX, _DIST, _D0, _R0, _TORSO)
+
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any] | None, path: str) -> HumanBody:
         """From ``{stature_m: 1.75, sizes: {part: [x, y, z] m}}`` (both optional)."""
@@ -430,3 +447,109 @@ if numba is not None:
 
 else:  # pragma: no cover - numba is a dependency
     _box_kernel = None
+
+
+def _cross3(a, b):
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+def _skew3(k):
+    return np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+
+
+def _mm(A, B):
+    """A @ B for (3,3) matrices (explicit loops: no BLAS call inside numba)."""
+    C = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            C[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+    return C
+
+
+def _mtv(A, v):
+    """A^T v for a (3,3) matrix and a (3,) vector."""
+    return np.array(
+        [
+            A[0, 0] * v[0] + A[1, 0] * v[1] + A[2, 0] * v[2],
+            A[0, 1] * v[0] + A[1, 1] * v[1] + A[2, 1] * v[2],
+            A[0, 2] * v[0] + A[1, 2] * v[1] + A[2, 2] * v[2],
+        ]
+    )
+
+
+def _box_rates_py(kp, kv, prox, dist, D0, R0, torso):
+    """Angular velocities (B,3) of the boxes (HumanBody.box_angular_velocities)."""
+    B = prox.shape[0]
+    out = np.zeros((B, 3))
+    zt = kp[torso[1]] - kp[torso[0]]
+    zd = kv[torso[1]] - kv[torso[0]]
+    yt = kp[torso[2]] - kp[torso[3]]
+    yd = kv[torso[2]] - kv[torso[3]]
+    nz = np.sqrt(zt @ zt)
+    if not (np.isfinite(nz) and nz > 1e-3 and np.all(np.isfinite(yt))):
+        return out
+    z = zt / nz
+    dz = (zd - z * (z @ zd)) / nz
+    yz = yt @ z
+    y1 = yt - yz * z
+    dy1 = yd - ((yd @ z) + (yt @ dz)) * z - yz * dz
+    ny = np.sqrt(y1 @ y1)
+    if ny < 1e-3:
+        return out
+    y = y1 / ny
+    dy = (dy1 - y * (y @ dy1)) / ny
+    x = _cross3(y, z)
+    dx = _cross3(dy, z) + _cross3(y, dz)
+    R_t = np.empty((3, 3))
+    dR_t = np.empty((3, 3))
+    for i in range(3):
+        R_t[i, 0], R_t[i, 1], R_t[i, 2] = x[i], y[i], z[i]
+        dR_t[i, 0], dR_t[i, 1], dR_t[i, 2] = dx[i], dy[i], dz[i]
+    for p in range(B):
+        bone = kp[dist[p]] - kp[prox[p]]
+        dbone = kv[dist[p]] - kv[prox[p]]
+        n = np.sqrt(bone @ bone)
+        if not (np.isfinite(n) and n > 1e-3):
+            continue
+        u = bone / n
+        du = (dbone - u * (u @ dbone)) / n
+        d = _mtv(R_t, u)
+        dd = _mtv(dR_t, u) + _mtv(R_t, du)
+        a = D0[p]
+        c = a @ d
+        if not c > -1.0 + 1e-9:
+            # antiparallel branch: A depends on d0 only, so dA = 0
+            ex = np.array([1.0, 0.0, 0.0])
+            axis = ex - a[0] * a
+            if np.sqrt(axis @ axis) < 1e-6:
+                axis = np.array([0.0, 1.0, 0.0]) - a[1] * a
+            axis = axis / np.sqrt(axis @ axis)
+            A = 2.0 * np.outer(axis, axis) - np.eye(3)
+            dA = np.zeros((3, 3))
+        else:
+            K = _skew3(_cross3(a, d))
+            dK = _skew3(_cross3(a, dd))
+            dc = a @ dd
+            den = 1.0 + c
+            KK = _mm(K, K)
+            A = np.eye(3) + K + KK / den
+            dA = dK + (_mm(dK, K) + _mm(K, dK)) / den - KK * (dc / (den * den))
+        R = _mm(_mm(R_t, A), R0[p])
+        dR = _mm(_mm(dR_t, A) + _mm(R_t, dA), R0[p])
+        W = _mm(dR, R.T)
+        out[p, 0] = 0.5 * (W[2, 1] - W[1, 2])
+        out[p, 1] = 0.5 * (W[0, 2] - W[2, 0])
+        out[p, 2] = 0.5 * (W[1, 0] - W[0, 1])
+    return out
+
+
+if numba is not None:
+    _cross3 = numba.njit(cache=True, nogil=True)(_cross3)
+    _skew3 = numba.njit(cache=True, nogil=True)(_skew3)
+    _mm = numba.njit(cache=True, nogil=True)(_mm)
+    _mtv = numba.njit(cache=True, nogil=True)(_mtv)
+    _box_rates = numba.njit(cache=True, nogil=True)(_box_rates_py)
+else:  # pragma: no cover - numba is a dependency
+    _box_rates = _box_rates_py

@@ -20,8 +20,9 @@ What the controller gets (``state(t)``), with a tracker:
   t = 0) with zero twist and ``valid`` False; poses are never NaN.
 
 With ``tracker=None`` (ideal tracking) the state is the ground truth: box poses from the
-true keypoints at t, ``v_o`` exact (mean of the two keypoint velocities), ``omega`` by a
-central difference of the true rotations over +-0.1 ms.
+true keypoints at t, ``v_o`` exact (mean of the two keypoint velocities), ``omega`` exact
+(the time derivative of the box-frame rule along the true keypoint velocities,
+:meth:`~kssf_qp.world.human.body.HumanBody.box_angular_velocities`).
 
 The ground truth for coal distances and viz is :meth:`HumanSource.true_boxes` (and each
 part source's ``true_pose``). The default ``kinetic`` is False: the paper uses only the
@@ -62,7 +63,6 @@ from kssf_qp.world.human.tracker import Tracker, TrackerSettings
 from kssf_qp.world.rotation import log_so3
 from kssf_qp.world.source import BoxGeometry, SourceState
 
-_OMEGA_H = 1e-4  # [s] half-step of the ideal tracker's central difference
 _PROX = np.array([KEYPOINT_INDEX[p.proximal] for p in PARTS], dtype=np.int64)
 _DIST = np.array([KEYPOINT_INDEX[p.distal] for p in PARTS], dtype=np.int64)
 HUMAN_KEYS = ("type", "name", "body", "placement", "motion", "tracker", "kinetic")
@@ -126,6 +126,7 @@ class HumanSource:
         self._trk_key: tuple | None = None
         self._trk_states: list[SourceState] = []
         self._bp: BoxPoses | None = None
+        self._true_kp: np.ndarray | None = None
 
     # ---- ground truth -------------------------------------------------------------
     def true_boxes(self, t: float) -> list[TrueBox]:
@@ -146,29 +147,24 @@ class HumanSource:
         """Box poses of the true keypoints at ``t`` (memoised for the last t: the ideal
         tracker's states and the ground truth of one tick share them)."""
         if self._bp_t != t:
-            self._bp = self.body.box_poses(self.motion.positions(t))
+            self._true_kp = self.motion.positions(t)
+            self._bp = self.body.box_poses(self._true_kp)
             self._bp_t = t
         return self._bp
 
     def true_states(self, t: float) -> list[SourceState]:
-        """Ground-truth states at ``t`` [s] (the ideal tracker; module docstring).
-
-        The box poses at t and t -+ 0.1 ms come from one batched pass over the three
-        keypoint sets."""
+        """Ground-truth states at ``t`` [s] (the ideal tracker; module docstring): poses from
+        the true keypoints, ``v_o`` the mean of the two keypoint velocities and ``omega``
+        the exact angular velocity (:meth:`HumanBody.box_angular_velocities`)."""
         t = as_float(t, "t")
-        m = self.motion
-        kv = m.velocities(t)
-        batch = self.body.box_poses_batch(
-            np.stack((m.positions(t), m.positions(t - _OMEGA_H), m.positions(t + _OMEGA_H)))
-        )
-        T, ok = batch.T, batch.ok
-        self._bp, self._bp_t = BoxPoses(T[0], ok[0]), t
-        v_o = 0.5 * (kv[_PROX] + kv[_DIST])  # (8,3) mean of the two keypoint velocities
-        out = []
-        for i in range(len(PARTS)):
-            omega = log_so3(T[2, i, :3, :3] @ T[1, i, :3, :3].T) / (2.0 * _OMEGA_H)
-            out.append(self._state(i, T[0, i], v_o[i], omega, bool(ok[0, i])))
-        return out
+        kv = self.motion.velocities(t)
+        bp = self._true_poses(t)
+        kp = self._true_kp
+        omega = self.body.box_angular_velocities(kp, kv)  # (8,3)
+        v_o = 0.5 * (kv[_PROX] + kv[_DIST])  # (8,3)
+        return [
+            self._state(i, bp.T[i], v_o[i], omega[i], bool(bp.ok[i])) for i in range(len(PARTS))
+        ]
 
     def true_keypoints(self, t: float) -> np.ndarray:
         """Ground-truth keypoints (K,3) [m] at ``t`` [s] (for viz)."""
