@@ -83,13 +83,13 @@ def cmd_validate(args) -> int:
           + (", ".join(f"{s.name} ({s.kind})" for s in sim.sources) or "none"))
     print(f"  controllers {', '.join(spec.controllers) or '(defaults)'}; "
           f"default {spec.default_controller}")
-    if sim.ground_truth is not None:
-        excluded = getattr(sim.ground_truth.checker, "excluded_pairs", [])
-        if excluded:
-            print(f"  self-distance excludes {len(excluded)} link pairs (adjacent or "
-                  "touching at the neutral pose):")
-            for a, b in excluded:
-                print(f"    {a} -- {b}")
+    if sim.ground_truth is not None and sim.ground_truth.self_distance:
+        excluded = list(sim.ground_truth.checker.excluded_pairs)
+        print(f"  self-distance: {len(sim.ground_truth.checker.self_pairs)} arm-arm geometry "
+              f"pairs measured, {len(excluded)} link pairs excluded (adjacent, touching at "
+              "the neutral pose, or listed in the robot YAML)" + (":" if excluded else ""))
+        for a, b in excluded:
+            print(f"    {a} -- {b}")
     return 0
 
 
