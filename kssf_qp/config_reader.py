@@ -31,6 +31,17 @@ def mapping(value: Any, path: str) -> Mapping[str, Any]:
     return value
 
 
+def _lookup(cfg: Mapping[str, Any], key: str, path: str, default: Any):
+    """``(key path, value, found)``: the value at ``key``, or ``default`` (found False);
+    a missing key without a default is a ConfigError."""
+    p = join(path, key)
+    if key in cfg:
+        return p, cfg[key], True
+    if default is _MISSING:
+        raise ConfigError(p, "is required")
+    return p, default, False
+
+
 def check_keys(
     cfg: Mapping[str, Any],
     path: str,
@@ -61,12 +72,9 @@ def get_float(
     le: float | None = None,
 ) -> float:
     """A finite real number, optionally bounded."""
-    p = join(path, key)
-    if key not in cfg:
-        if default is _MISSING:
-            raise ConfigError(p, "is required")
-        return default
-    value = cfg[key]
+    p, value, found = _lookup(cfg, key, path, default)
+    if not found:
+        return value
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ConfigError(p, f"must be a number, got {value!r}")
     value = float(value)
@@ -85,12 +93,9 @@ def get_float(
 
 def get_int(cfg: Mapping[str, Any], key: str, path: str, default: Any = _MISSING,
             *, ge: int | None = None) -> int:
-    p = join(path, key)
-    if key not in cfg:
-        if default is _MISSING:
-            raise ConfigError(p, "is required")
-        return default
-    value = cfg[key]
+    p, value, found = _lookup(cfg, key, path, default)
+    if not found:
+        return value
     if isinstance(value, bool) or not isinstance(value, int):
         raise ConfigError(p, f"must be an integer, got {value!r}")
     if ge is not None and value < ge:
@@ -99,12 +104,9 @@ def get_int(cfg: Mapping[str, Any], key: str, path: str, default: Any = _MISSING
 
 
 def get_bool(cfg: Mapping[str, Any], key: str, path: str, default: Any = _MISSING) -> bool:
-    p = join(path, key)
-    if key not in cfg:
-        if default is _MISSING:
-            raise ConfigError(p, "is required")
-        return default
-    value = cfg[key]
+    p, value, found = _lookup(cfg, key, path, default)
+    if not found:
+        return value
     if not isinstance(value, bool):
         raise ConfigError(p, f"must be true or false, got {value!r}")
     return value
@@ -112,12 +114,9 @@ def get_bool(cfg: Mapping[str, Any], key: str, path: str, default: Any = _MISSIN
 
 def get_str(cfg: Mapping[str, Any], key: str, path: str, default: Any = _MISSING,
             *, choices: Sequence[str] | None = None) -> str:
-    p = join(path, key)
-    if key not in cfg:
-        if default is _MISSING:
-            raise ConfigError(p, "is required")
-        return default
-    value = cfg[key]
+    p, value, found = _lookup(cfg, key, path, default)
+    if not found:
+        return value
     if not isinstance(value, str):
         raise ConfigError(p, f"must be a string, got {value!r}")
     if choices is not None and value not in choices:
@@ -128,12 +127,10 @@ def get_str(cfg: Mapping[str, Any], key: str, path: str, default: Any = _MISSING
 def get_vector(cfg: Mapping[str, Any], key: str, path: str, length: int,
                default: Any = _MISSING) -> np.ndarray:
     """A list of ``length`` finite numbers, as a float array."""
-    p = join(path, key)
-    if key not in cfg:
-        if default is _MISSING:
-            raise ConfigError(p, "is required")
-        return None if default is None else np.asarray(default, dtype=float)
-    return vector(cfg[key], p, length)
+    p, value, found = _lookup(cfg, key, path, default)
+    if not found:
+        return None if value is None else np.asarray(value, dtype=float)
+    return vector(value, p, length)
 
 
 def vector(value: Any, path: str, length: int) -> np.ndarray:
@@ -146,12 +143,9 @@ def vector(value: Any, path: str, length: int) -> np.ndarray:
 
 
 def get_list(cfg: Mapping[str, Any], key: str, path: str, default: Any = _MISSING) -> list:
-    p = join(path, key)
-    if key not in cfg:
-        if default is _MISSING:
-            raise ConfigError(p, "is required")
-        return default
-    value = cfg[key]
+    p, value, found = _lookup(cfg, key, path, default)
+    if not found:
+        return value
     if not isinstance(value, list):
         raise ConfigError(p, f"must be a list, got {type(value).__name__}")
     return value
