@@ -108,6 +108,23 @@ class FailSafe:
             return f"tick overrun {elapsed_s * 1e6:.0f} us > {self.max_tick_s * 1e6:.0f} us"
         return None
 
+    def finish(self, t: float, qdot: np.ndarray, elapsed_before_s: float, t0: float,
+               arms: list[str], *, m: dict[str, float], sf: dict[str, float],
+               dp0: np.ndarray | None, ee_ref: dict[str, np.ndarray]) -> ControlOutput:
+        """The tick's output: ``qdot`` if it is finite and the tick (``elapsed_before_s``
+        spent before the controller, plus the controller's time since ``t0``) stayed within
+        its budget, else a protective stop. Shared by every controller."""
+        reason = self.check_command(qdot)
+        if reason is None:
+            reason = self.check_time(elapsed_before_s + time.perf_counter() - t0)
+        if reason is not None:
+            return self.stop(t, reason, len(qdot), arms, t0, m=m, sf=sf, dp0=dp0)
+        return ControlOutput(
+            qdot=qdot, m=m, sf=sf, dp0=dp0, stopped=False, reason=None,
+            protective_stops=self.protective_stops, ee_ref=ee_ref,
+            solve_time_s=time.perf_counter() - t0,
+        )
+
     def record_stop(self, t: float, reason: str) -> None:
         self.protective_stops += 1
         self.reasons[reason.split(" ")[0]] += 1

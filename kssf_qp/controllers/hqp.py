@@ -398,14 +398,7 @@ class HqpController:
         if res.qdot is None:
             return self._stop(inp, res.reason or "solver", t0, m=m, sf=ev.sf, dp0=ev.dp0)
         qdot = np.clip(res.qdot, box.lower, box.upper)
-        reason = self.failsafe.check_command(qdot)
-        if reason is None:
-            reason = self.failsafe.check_time(inp.tick_elapsed_s + time.perf_counter() - t0)
-        if reason is not None:
-            return self._stop(inp, reason, t0, m=m, sf=ev.sf, dp0=ev.dp0)
-        self._qdot_prev = qdot
-        return ControlOutput(
-            qdot=qdot, m=m, sf=ev.sf, dp0=ev.dp0, stopped=False, reason=None,
-            protective_stops=self.failsafe.protective_stops, ee_ref=refs.pose,
-            solve_time_s=time.perf_counter() - t0,
-        )
+        out = self.failsafe.finish(inp.t, qdot, inp.tick_elapsed_s, t0, self.arms, m=m,
+                                   sf=ev.sf, dp0=ev.dp0, ee_ref=refs.pose)
+        self._qdot_prev = out.qdot
+        return out

@@ -75,14 +75,6 @@ class NoneController:
         if not (np.isfinite(J).all() and np.isfinite(v).all()):
             return self._stop(inp.t, "non-finite kinematics", t0)
         qdot = right_pinv(J, self.cfg.damping) @ v
-        reason = self.failsafe.check_command(qdot)
-        if reason is None:
-            reason = self.failsafe.check_time(inp.tick_elapsed_s + time.perf_counter() - t0)
-        if reason is not None:
-            return self._stop(inp.t, reason, t0)
-        return ControlOutput(
-            qdot=qdot, m={a: 1.0 for a in self.arms}, sf={a: 0.0 for a in self.arms},
-            dp0=None, stopped=False, reason=None,
-            protective_stops=self.failsafe.protective_stops, ee_ref=refs,
-            solve_time_s=time.perf_counter() - t0,
-        )
+        return self.failsafe.finish(inp.t, qdot, inp.tick_elapsed_s, t0, self.arms,
+                                    m={a: 1.0 for a in self.arms},
+                                    sf={a: 0.0 for a in self.arms}, dp0=None, ee_ref=refs)

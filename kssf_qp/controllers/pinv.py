@@ -93,14 +93,7 @@ class PinvController:
             return self._stop(inp, "non-finite kinematics", t0, m=m, sf=ev.sf, dp0=ev.dp0)
         Jp = right_pinv(J, self.cfg.damping)
         qdot = Jp @ (mrow * v) + ev.qdot0 - Jp @ (mrow * (J @ ev.qdot0))  # eq. 13 with M
-        reason = self.failsafe.check_command(qdot)
-        if reason is None:
-            reason = self.failsafe.check_time(inp.tick_elapsed_s + time.perf_counter() - t0)
-        if reason is not None:
-            return self._stop(inp, reason, t0, m=m, sf=ev.sf, dp0=ev.dp0)
-        self._qdot_prev = qdot
-        return ControlOutput(
-            qdot=qdot, m=m, sf=ev.sf, dp0=ev.dp0, stopped=False, reason=None,
-            protective_stops=self.failsafe.protective_stops, ee_ref=refs.pose,
-            solve_time_s=time.perf_counter() - t0,
-        )
+        out = self.failsafe.finish(inp.t, qdot, inp.tick_elapsed_s, t0, self.arms, m=m,
+                                   sf=ev.sf, dp0=ev.dp0, ee_ref=refs.pose)
+        self._qdot_prev = out.qdot
+        return out
