@@ -16,9 +16,7 @@ import numpy as np
 from kssf_qp.errors import ConfigError
 from kssf_qp.field import SafetyField
 from kssf_qp.world._checks import (
-    SOURCE_KINDS,
     WEIGHTINGS,
-    as_bool,
     as_float,
     as_str,
     check_keys,
@@ -26,27 +24,21 @@ from kssf_qp.world._checks import (
     rewrap,
 )
 from kssf_qp.world.motion import Motion, Static, motion_from_config
-from kssf_qp.world.source import MeshGeometry, SourceState
+from kssf_qp.world.rigid_source import RigidSource
+from kssf_qp.world.source import MeshGeometry
 
 #: Keys of a mesh source's YAML mapping.
 MESH_KEYS = ("type", "name", "kind", "file", "scale", "motion", "kinetic")
 
 
-class MeshSource:
-    """Mesh source ``name`` of ``kind`` with a prebuilt ``field`` (a ``SafetyField``)."""
+class MeshSource(RigidSource):
+    """Mesh source ``name`` of ``kind`` with a prebuilt ``field`` (a ``SafetyField``).
+    State and true pose: :class:`RigidSource`."""
 
     def __init__(
         self, name: str, kind: str, field: SafetyField, motion: Motion, kinetic: bool = True
     ):
-        self.name = as_str(name, "name")
-        self.kind = as_str(kind, "kind", SOURCE_KINDS)
-        if not isinstance(field, SafetyField):
-            raise ConfigError("field", f"must be a kssf_qp.field.SafetyField, got {field!r}")
-        if not isinstance(motion, Motion):
-            raise ConfigError("motion", f"must be a Motion with sample(t), got {motion!r}")
-        self.field = field
-        self.motion = motion
-        self.kinetic = as_bool(kinetic, "kinetic")
+        super().__init__(name, kind, field, motion, kinetic)
         self._geometry = MeshGeometry("mesh", field.vertices, field.faces)
 
     @classmethod
@@ -68,15 +60,6 @@ class MeshSource:
         weighting = as_str(weighting, "weighting", WEIGHTINGS)
         field = SafetyField.from_file(str(file), gamma, scale=scale, weighting=weighting)
         return cls(name, kind, field, motion, kinetic)
-
-    def state(self, t: float) -> SourceState:
-        """Pose, twist and field at ``t`` [s] (always valid: the motion is known exactly)."""
-        s = self.motion.sample(as_float(t, "t"))
-        return SourceState(self.name, self.kind, self.field, s.T_wl, s.v_o, s.omega, self.kinetic)
-
-    def true_pose(self, t: float) -> np.ndarray:
-        """The true world pose ``T_wl`` (4,4) at ``t`` [s]."""
-        return self.motion.sample(as_float(t, "t")).T_wl
 
     def geometry(self) -> MeshGeometry:
         """``("mesh", vertices (V,3) m, faces (F,3))``: the mesh kept by the field."""
