@@ -159,7 +159,7 @@ class Simulation:
                 T_we = kin.ee_pose(arm)
                 rec["ee_pos"][k, i] = T_we[:3, 3]
                 if arm in self.targets:
-                    T_d = self.targets[arm](t).pose
+                    T_d = desired[arm].pose
                     rec["ee_pos_des"][k, i] = T_d[:3, 3]
                     rec["ee_pos_err"][k, i] = np.linalg.norm(T_d[:3, 3] - T_we[:3, 3])
                     rec["ee_rot_err"][k, i] = np.linalg.norm(
