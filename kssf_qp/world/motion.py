@@ -21,6 +21,7 @@ Kinds (and their YAML ``type``):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
@@ -38,10 +39,12 @@ from kssf_qp.world._checks import (
     readonly,
     rewrap,
 )
-from kssf_qp.world.rotation import exp_so3, log_so3
+from kssf_qp.world._pose_rows import PoseRows, pack
+from kssf_qp.world.rotation import log_so3
 from kssf_qp.world.trapezoid import TrapezoidProfile, WaypointTimeline, check_times
 
 _ZERO3 = readonly(np.zeros(3))
+_tuple_new = tuple.__new__  # MotionSample((T, v, w)) without the NamedTuple __new__ call
 
 
 class MotionSample(NamedTuple):
@@ -57,13 +60,6 @@ class Motion(Protocol):
     """A rigid motion: ``sample(t)`` gives the pose and exact twist at ``t`` [s]."""
 
     def sample(self, t: float) -> MotionSample: ...
-
-
-def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = p
-    return readonly(T)
 
 
 class Static:
@@ -89,11 +85,16 @@ class ConstantTwist:
         self.v = readonly(as_vec3(v, "v"))
         self.omega = readonly(as_vec3(omega, "omega"))
         self.t0 = as_float(t0, "t0")
+        # R(t) = exp(|omega| dt [k]x) R0 (Rodrigues), p(t) = p0 + v dt: affine in
+        # sin, 1 - cos of |omega| dt and dt (kssf_qp.world._pose_rows)
+        P, self._rate = pack(self.T0, self.omega, self.v, self.v, self.omega, left=True)
+        self._P = P[None]
+        self._rows = PoseRows()
 
     def sample(self, t: float) -> MotionSample:
-        dt = t - self.t0
-        R = exp_so3(self.omega * dt) @ self.T0[:3, :3]
-        return MotionSample(_pose(R, self.T0[:3, 3] + self.v * dt), self.v, self.omega)
+        dt = float(t) - self.t0
+        T = self._rows.pose(self._P, 0, self._rate * dt, dt)
+        return _tuple_new(MotionSample, (T, self.v, self.omega))
 
 
 class LinearTrapezoid:
@@ -139,6 +140,10 @@ class LinearTrapezoid:
         self.direction = readonly(u)
         self.profile = TrapezoidProfile.from_limits(dist, v_max, a_max)
         self.p_goal = readonly(p0 + u * dist)
+        # T = T_start + s(tau) [0, u; 0, 0], v_o = s_dot(tau) u (kssf_qp.world._pose_rows)
+        self._P = pack(self.T_start, _ZERO3, u, u, _ZERO3, left=True)[0][None]
+        self._duration = self.profile.duration
+        self._rows = PoseRows()
         # at rest before the start and after arrival: the same sample every time
         self._rest_start = MotionSample(self.T_start, _ZERO3, _ZERO3)
         self._rest_goal = self._sample_moving(self.profile.duration)
@@ -152,17 +157,14 @@ class LinearTrapezoid:
         tau = float(t) - self.t_start
         if tau <= 0.0:
             return self._rest_start
-        if tau >= self.profile.duration:
+        if tau >= self._duration:
             return self._rest_goal
         return self._sample_moving(tau)
 
     def _sample_moving(self, tau: float) -> MotionSample:
-        prof = self.profile
-        s = prof._position_scalar(tau)
-        sd = prof._velocity_scalar(tau)
-        T = self.T_start.copy()
-        T[:3, 3] += self.direction * s
-        return MotionSample(readonly(T), readonly(self.direction * sd), _ZERO3)
+        s, sd = self.profile.scalars(tau)
+        T, v_o, _ = self._rows.pose_twist(self._P, 0, 0.0, s, sd)
+        return _tuple_new(MotionSample, (T, v_o, _ZERO3))
 
 
 class Waypoints:
@@ -201,6 +203,18 @@ class Waypoints:
         #: per segment: position increment (S,3) and world rotation axis R_i phi_i (S,3)
         self._dp = self.poses[1:, :3, 3] - self.poses[:-1, :3, 3]
         self._Rphi = np.einsum("sij,sj->si", self.poses[:-1, :3, :3], self._phis)
+        # per segment: T = T_i exp(s |phi_i| [k_i]x) with the origin at p_i + s dp_i, affine
+        # in sin, 1 - cos of s |phi_i| and s; [v_o; omega] = s_dot [dp_i; R_i phi_i]
+        S = len(self.times) - 1
+        self._P = np.zeros((max(S, 1), 5, 4, 4))
+        self._theta: list[float] = []
+        for i in range(S):
+            self._P[i], th = pack(self.poses[i], self._phis[i], self._dp[i], self._dp[i],
+                                  self._Rphi[i], left=False)  # fmt: skip
+            self._theta.append(th)
+        self._rows = PoseRows()
+        self._t_first = float(self.times[0]) if S else math.inf
+        self._t_last = float(self.times[-1])
         self._hold_first = MotionSample(self.poses[0], _ZERO3, _ZERO3)
         self._hold_last = (
             self._sample_segment(len(self.times) - 2, 1.0, 0.0)
@@ -209,19 +223,16 @@ class Waypoints:
         )
 
     def sample(self, t: float) -> MotionSample:
-        if len(self.times) == 1 or t <= self.times[0]:
+        if t <= self._t_first:  # one waypoint only: _t_first = inf, always held
             return self._hold_first
-        if t >= self.times[-1]:
+        if t >= self._t_last:
             return self._hold_last
-        ph = self._timeline.phase(t)
-        return self._sample_segment(ph.index, ph.s, ph.s_dot)
+        i, s, s_dot = self._timeline.phase(t)
+        return self._sample_segment(i, s, s_dot)
 
     def _sample_segment(self, i: int, s: float, s_dot: float) -> MotionSample:
-        Ti = self.poses[i]
-        R = Ti[:3, :3] @ exp_so3(s * self._phis[i])
-        dp = self._dp[i]
-        return MotionSample(
-            _pose(R, Ti[:3, 3] + s * dp), readonly(s_dot * dp), readonly(s_dot * self._Rphi[i])
+        return _tuple_new(
+            MotionSample, self._rows.pose_twist(self._P, i, s * self._theta[i], s, s_dot)
         )
 
 

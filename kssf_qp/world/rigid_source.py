@@ -10,13 +10,17 @@ state object).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from kssf_qp.errors import ConfigError
 from kssf_qp.field import SafetyField
 from kssf_qp.world._checks import SOURCE_KINDS, as_bool, as_float, as_str
 from kssf_qp.world.motion import Motion
-from kssf_qp.world.source import SourceState
+from kssf_qp.world.source import SourceState, state_factory
+
+_isfinite = math.isfinite
 
 
 class RigidSource:
@@ -34,26 +38,26 @@ class RigidSource:
         self.field = field
         self.motion = motion
         self.kinetic = as_bool(kinetic, "kinetic")
+        self._make_state = state_factory(self.name, self.kind, self.field, self.kinetic)
         self._t: float | None = None
         self._sample = None
         self._state: SourceState | None = None
 
-    def _at(self, t: float) -> SourceState:
-        t = as_float(t, "t")
+    def state(self, t: float) -> SourceState:
+        """Pose, twist and field at ``t`` [s] (always valid: the motion is known exactly).
+
+        ``t`` must be a finite real number (ConfigError naming ``t`` otherwise); a finite
+        Python float, what the simulator passes, takes a check-free path."""
+        if t.__class__ is not float or not _isfinite(t):
+            t = as_float(t, "t")
         if t != self._t:
             s = self.motion.sample(t)
             if s is not self._sample:
-                self._state = SourceState(
-                    self.name, self.kind, self.field, s.T_wl, s.v_o, s.omega, self.kinetic
-                )
+                self._state = self._make_state(s.T_wl, s.v_o, s.omega)
                 self._sample = s
             self._t = t
         return self._state
 
-    def state(self, t: float) -> SourceState:
-        """Pose, twist and field at ``t`` [s] (always valid: the motion is known exactly)."""
-        return self._at(t)
-
     def true_pose(self, t: float) -> np.ndarray:
         """The true world pose ``T_wl`` (4,4) at ``t`` [s] (same as ``state(t).T_wl``)."""
-        return self._at(t).T_wl
+        return self.state(t).T_wl

@@ -37,6 +37,32 @@ class SourceState:
     valid: bool = True
 
 
+_new = object.__new__
+
+
+def state_factory(name: str, kind: str, field: SafetyField, kinetic: bool):
+    """A function ``make(T_wl, v_o, omega, valid=True) -> SourceState`` for one source's
+    per-tick states: ``SourceState(name, kind, field, T_wl, v_o, omega, kinetic, valid)``,
+    the same frozen object, built without the eight ``object.__setattr__`` calls of the
+    frozen dataclass ``__init__`` (most of its cost). No checks: the sources pass their own
+    validated, read-only arrays."""
+    template = {"name": name, "kind": kind, "field": field, "T_wl": None, "v_o": None,
+                "omega": None, "kinetic": kinetic, "valid": True}  # fmt: skip
+
+    def make(T_wl: np.ndarray, v_o: np.ndarray, omega: np.ndarray, valid: bool = True):
+        s = _new(SourceState)
+        d = s.__dict__
+        d.update(template)
+        d["T_wl"] = T_wl
+        d["v_o"] = v_o
+        d["omega"] = omega
+        if not valid:
+            d["valid"] = False
+        return s
+
+    return make
+
+
 class BoxGeometry(NamedTuple):
     """A box centred on the origin of its body frame; unpacks as ``("box", size)``."""
 

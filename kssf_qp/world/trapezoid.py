@@ -44,10 +44,16 @@ class TrapezoidProfile:
     t_acc: float
     t_flat: float
 
+    def __post_init__(self) -> None:
+        # hot-path constants (not fields: equality and repr stay those of the five fields)
+        object.__setattr__(self, "_T", 2.0 * self.t_acc + self.t_flat)
+        object.__setattr__(self, "_t_cruise_end", self.t_acc + self.t_flat)
+        object.__setattr__(self, "_s_acc", 0.5 * self.accel * self.t_acc * self.t_acc)
+
     @property
     def duration(self) -> float:
         """Total duration ``T = 2 t_acc + t_flat`` [s]."""
-        return 2.0 * self.t_acc + self.t_flat
+        return self._T
 
     @classmethod
     def from_limits(cls, distance: float, v_max: float, a_max: float) -> TrapezoidProfile:
@@ -118,27 +124,26 @@ class TrapezoidProfile:
         return _out(np.where((tau <= 0.0) | (tau >= T), 0.0, v))
 
     def _position_scalar(self, tau: float) -> float:
-        T = self.duration
-        if T == 0.0 or tau <= 0.0:
-            return 0.0
-        if tau >= T:
-            return self.distance
-        a, ta = self.accel, self.t_acc
-        if tau < ta:
-            return 0.5 * a * tau * tau
-        if tau < ta + self.t_flat:
-            return 0.5 * a * ta * ta + self.v_peak * (tau - ta)
-        return self.distance - 0.5 * a * (T - tau) ** 2
+        return self.scalars(tau)[0]
 
     def _velocity_scalar(self, tau: float) -> float:
-        T = self.duration
-        if T == 0.0 or tau <= 0.0 or tau >= T:
-            return 0.0
-        if tau < self.t_acc:
-            return self.accel * tau
-        if tau < self.t_acc + self.t_flat:
-            return self.v_peak
-        return self.accel * (T - tau)
+        return self.scalars(tau)[1]
+
+    def scalars(self, tau: float) -> tuple[float, float]:
+        """``(s(tau), ds/dtau)`` of a float ``tau`` [s] in one call (the per-tick path of
+        the motions; same values as :meth:`position` and :meth:`velocity`)."""
+        T = self._T
+        if T == 0.0 or tau <= 0.0:
+            return 0.0, 0.0
+        if tau >= T:
+            return self.distance, 0.0
+        a, ta = self.accel, self.t_acc
+        if tau < ta:
+            return 0.5 * a * tau * tau, a * tau
+        if tau < self._t_cruise_end:
+            return self._s_acc + self.v_peak * (tau - ta), self.v_peak
+        r = T - tau
+        return self.distance - 0.5 * a * r * r, a * r
 
     def acceleration(self, tau: float | np.ndarray) -> float | np.ndarray:
         """``d^2 s/dtau^2`` [unit/s^2]: ``+accel``, 0 or ``-accel`` by phase (0 outside)."""
@@ -190,8 +195,7 @@ def waypoint_phase(times: np.ndarray, t: float, accel_fraction: float = 0.25) ->
         return WaypointPhase(m - 2, 1.0, 0.0)
     i = int(np.searchsorted(times, t, side="right")) - 1
     prof = _unit_profile(float(times[i + 1] - times[i]), float(accel_fraction))
-    tau = float(t) - float(times[i])
-    return WaypointPhase(i, prof._position_scalar(tau), prof._velocity_scalar(tau))
+    return WaypointPhase(i, *prof.scalars(float(t) - float(times[i])))
 
 
 @functools.lru_cache(maxsize=256)
@@ -230,6 +234,8 @@ class WaypointTimeline:
         if t >= self._last:
             return WaypointPhase(m - 2, 1.0, 0.0)
         i = bisect.bisect_right(self._times, t) - 1
-        prof = self._profiles[i]
-        tau = float(t) - self._times[i]
-        return WaypointPhase(i, prof._position_scalar(tau), prof._velocity_scalar(tau))
+        s, s_dot = self._profiles[i].scalars(float(t) - self._times[i])
+        return _phase(WaypointPhase, (i, s, s_dot))
+
+
+_phase = tuple.__new__  # WaypointPhase((i, s, s_dot)) without the NamedTuple __new__ call

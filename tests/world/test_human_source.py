@@ -256,3 +256,29 @@ def test_tracked_states_memo_matches_a_fresh_evaluation():
             assert a.valid == b.valid, f"{a.name} t={t}"
             for x, y in ((a.T_wl, b.T_wl), (a.v_o, b.v_o), (a.omega, b.omega)):
                 np.testing.assert_array_equal(x, y, err_msg=f"{a.name} t={t}")
+
+
+@pytest.mark.parametrize("tracked", [True, False])
+def test_states_and_true_poses_are_read_only_and_never_change(tracked):
+    """The state arrays (views of per-frame / per-instant arrays) and the true poses are
+    read-only, and what was handed out at one tick is unchanged after many later ticks."""
+    m = RigidSway()
+    s = TrackerSettings(noise_std_m=0.005, seed=2) if tracked else None
+    h = HumanSource(m, 2.0, tracker=s)
+    ts = np.arange(0.0, 1.0, 0.004)
+    kept = [(h.states(float(t)), [p.true_pose(float(t)) for p in h.sources]) for t in ts]
+    copies = [([(np.array(x.T_wl), np.array(x.v_o), np.array(x.omega)) for x in st],
+               [np.array(T) for T in tp]) for st, tp in kept]  # fmt: skip
+    for t in ts[::-1]:
+        h.states(float(t) + 0.5)
+        h.true_boxes(float(t) + 0.5)
+    for t, (st, tp), (cst, ctp) in zip(ts, kept, copies, strict=True):
+        for x, c in zip(st, cst, strict=True):
+            for a, b in zip((x.T_wl, x.v_o, x.omega), c, strict=True):
+                np.testing.assert_array_equal(a, b, err_msg=f"{x.name} t={t}")
+                with pytest.raises(ValueError):
+                    a[...] = 0.0
+        for a, b in zip(tp, ctp, strict=True):
+            np.testing.assert_array_equal(a, b, err_msg=f"true pose t={t}")
+            with pytest.raises(ValueError):
+                a[...] = 0.0

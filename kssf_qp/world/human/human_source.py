@@ -32,6 +32,7 @@ estimation" (sec. 4.3).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -61,10 +62,13 @@ from kssf_qp.world.human.keypoint_motion import (
 from kssf_qp.world.human.skeleton import KEYPOINT_INDEX
 from kssf_qp.world.human.tracker import Tracker, TrackerSettings
 from kssf_qp.world.rotation import log_so3
-from kssf_qp.world.source import BoxGeometry, SourceState
+from kssf_qp.world.source import BoxGeometry, SourceState, state_factory
 
 _PROX = np.array([KEYPOINT_INDEX[p.proximal] for p in PARTS], dtype=np.int64)
 _DIST = np.array([KEYPOINT_INDEX[p.distal] for p in PARTS], dtype=np.int64)
+_ZERO3 = readonly(np.zeros(3))
+_isfinite = math.isfinite
+_tuple_new = tuple.__new__  # TrueBox((name, T, size)) without the NamedTuple __new__ call
 HUMAN_KEYS = ("type", "name", "body", "placement", "motion", "tracker", "kinetic")
 HUMAN_MOTION_KEYS = {
     "static": (),
@@ -115,8 +119,13 @@ class HumanSource:
                 fields[key] = SafetyField.box(self.body.size(part), self.gamma, self.weighting)
             self.fields.append(fields[key])
         self.part_names = tuple(f"{self.name}.{p}" for p in PART_NAMES)
+        self._sizes = tuple(self.body.size(p) for p in PART_NAMES)
+        self._make_state = [
+            state_factory(n, "human", f, self.kinetic)
+            for n, f in zip(self.part_names, self.fields, strict=True)
+        ]
         self.sources = [HumanPartSource(self, i) for i in range(len(PART_NAMES))]
-        self._initial = self.body.box_poses(motion.positions(0.0))
+        self._initial = self._readonly_poses(self.body.box_poses(motion.positions(0.0)))
         self._frame_boxes: dict[int, BoxPoses] = {}
         self._cache_t: float | None = None
         self._true_t: float | None = None
@@ -132,23 +141,31 @@ class HumanSource:
     def true_boxes(self, t: float) -> list[TrueBox]:
         """Ground-truth boxes at ``t`` [s] (from the true keypoints), PART_NAMES order
         (cached for the last t asked)."""
-        t = as_float(t, "t")
+        if t.__class__ is not float or not _isfinite(t):
+            t = as_float(t, "t")
         if self._true_t == t:
             return self._true_cache
-        bp = self._true_poses(t)
+        T = self._true_poses(t).T
         self._true_t = t
         self._true_cache = [
-            TrueBox(n, readonly(bp.T[i]), self.body.size(p))
-            for i, (n, p) in enumerate(zip(self.part_names, PART_NAMES, strict=True))
+            _tuple_new(TrueBox, (n, T[i], size))
+            for i, (n, size) in enumerate(zip(self.part_names, self._sizes, strict=True))
         ]
         return self._true_cache
+
+    @staticmethod
+    def _readonly_poses(bp: BoxPoses) -> BoxPoses:
+        """``bp`` with its pose array (8,4,4) read-only: the states and true boxes hand out
+        row views of it."""
+        readonly(bp.T)
+        return bp
 
     def _true_poses(self, t: float) -> BoxPoses:
         """Box poses of the true keypoints at ``t`` (memoised for the last t: the ideal
         tracker's states and the ground truth of one tick share them)."""
         if self._bp_t != t:
             self._true_kp = self.motion.positions(t)
-            self._bp = self.body.box_poses(self._true_kp)
+            self._bp = self._readonly_poses(self.body.box_poses(self._true_kp))
             self._bp_t = t
         return self._bp
 
@@ -160,11 +177,10 @@ class HumanSource:
         kv = self.motion.velocities(t)
         bp = self._true_poses(t)
         kp = self._true_kp
-        omega = self.body.box_angular_velocities(kp, kv)  # (8,3)
-        v_o = 0.5 * (kv[_PROX] + kv[_DIST])  # (8,3)
-        return [
-            self._state(i, bp.T[i], v_o[i], omega[i], bool(bp.ok[i])) for i in range(len(PARTS))
-        ]
+        omega = readonly(self.body.box_angular_velocities(kp, kv))  # (8,3)
+        v_o = readonly(0.5 * (kv[_PROX] + kv[_DIST]))  # (8,3)
+        T, ok = bp.T, bp.ok.tolist()
+        return [mk(T[i], v_o[i], omega[i], ok[i]) for i, mk in enumerate(self._make_state)]
 
     def true_keypoints(self, t: float) -> np.ndarray:
         """Ground-truth keypoints (K,3) [m] at ``t`` [s] (for viz)."""
@@ -181,7 +197,8 @@ class HumanSource:
     # ---- what the controller sees ---------------------------------------------------
     def states(self, t: float) -> list[SourceState]:
         """States of the eight boxes at ``t`` [s] as the controller sees them (cached per t)."""
-        t = as_float(t, "t")
+        if t.__class__ is not float or not _isfinite(t):
+            t = as_float(t, "t")
         if self._cache_t == t:
             return self._cache_states
         if self.tracker is None:
@@ -195,7 +212,8 @@ class HumanSource:
         if k not in self._frame_boxes:
             if len(self._frame_boxes) > 64:
                 self._frame_boxes.clear()
-            self._frame_boxes[k] = self.body.box_poses(self.tracker.frame(k).keypoints)
+            bp = self.body.box_poses(self.tracker.frame(k).keypoints)
+            self._frame_boxes[k] = self._readonly_poses(bp)
         return self._frame_boxes[k]
 
     def _tracked_states(self, t: float) -> list[SourceState]:
@@ -211,37 +229,36 @@ class HumanSource:
         )
         if key == self._trk_key:
             return self._trk_states
-        zero = np.zeros(3)
+        makers = self._make_state
         if rd.latest is None:
-            out = [self._state(i, self._initial.T[i], zero, zero, False) for i in range(len(PARTS))]
+            T0 = self._initial.T
+            out = [mk(T0[i], _ZERO3, _ZERO3, False) for i, mk in enumerate(makers)]
             self._trk_key, self._trk_states = key, out
             return out
         cur = self._boxes_of_frame(rd.latest.index)
         prev = self._boxes_of_frame(rd.previous.index) if rd.previous is not None else None
         n = len(PARTS)
+        v_all = w_all = np.zeros((n, 3))
+        both = [False] * n
         if prev is not None:
             dt = rd.latest.t_capture - rd.previous.t_capture
-            both = cur.ok & prev.ok
+            both = (cur.ok & prev.ok).tolist()
             v_all = (cur.T[:, :3, 3] - prev.T[:, :3, 3]) / dt  # (8,3) backward differences
             R_rel = cur.T[:, :3, :3] @ prev.T[:, :3, :3].transpose(0, 2, 1)  # R_k R_j^T
-        else:
-            both = np.zeros(n, dtype=bool)
-        out = []
-        for i in range(n):
-            v_o, omega = zero, zero
-            if both[i]:
-                v_o = v_all[i]
-                omega = log_so3(R_rel[i]) / dt
-            out.append(self._state(i, cur.T[i], v_o, omega, bool(rd.valid and cur.ok[i])))
+            w_all = np.zeros((n, 3))
+            for i in range(n):
+                if both[i]:
+                    w_all[i] = log_so3(R_rel[i]) / dt
+        readonly(v_all)
+        readonly(w_all)
+        T, ok, valid = cur.T, cur.ok.tolist(), rd.valid
+        out = [
+            mk(T[i], v_all[i], w_all[i], valid and ok[i]) if both[i]
+            else mk(T[i], _ZERO3, _ZERO3, valid and ok[i])
+            for i, mk in enumerate(makers)
+        ]  # fmt: skip
         self._trk_key, self._trk_states = key, out
         return out
-
-    def _state(self, i: int, T: np.ndarray, v_o: Any, omega: Any, valid: bool) -> SourceState:
-        return SourceState(
-            self.part_names[i], "human", self.fields[i], readonly(np.array(T)),
-            readonly(np.array(v_o, dtype=float)), readonly(np.array(omega, dtype=float)),
-            self.kinetic, valid,
-        )  # fmt: skip
 
     # ---- YAML -----------------------------------------------------------------------
     @classmethod

@@ -27,6 +27,7 @@ publishing; those frames are lost).
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -163,16 +164,20 @@ class Tracker:
         if not isinstance(self.settings, TrackerSettings):
             raise ConfigError("settings", f"must be TrackerSettings, got {self.settings!r}")
         self._frames: OrderedDict[int, TrackedFrame] = OrderedDict()
+        self._finite: dict[int, bool] = {}  # frame k -> all its keypoints finite
+        self._freezes = tuple(f for f in self.settings.faults if f.kind == "freeze")
 
     def newest_index(self, t: float) -> int:
         """Index of the newest frame whose arrival time is <= t (-1 before the first)."""
         s = self.settings
-        return int(np.floor((t - s.latency_s) * s.rate_hz + 1e-9))
+        return math.floor((t - s.latency_s) * s.rate_hz + 1e-9)
 
     def delivered(self, k: int) -> bool:
         """Whether frame k is delivered at all (not lost to a freeze fault)."""
+        if not self._freezes:
+            return True
         t_arr = k / self.settings.rate_hz + self.settings.latency_s
-        return not any(f.kind == "freeze" and f.covers(t_arr) for f in self.settings.faults)
+        return not any(f.covers(t_arr) for f in self._freezes)
 
     def frame(self, k: int) -> TrackedFrame:
         """Frame k: truth at ``t_k`` plus seeded noise, with nan faults applied (cached)."""
@@ -197,17 +202,24 @@ class Tracker:
 
     def read(self, t: float) -> TrackerReading:
         """The tracker's output at control time ``t`` [s] (module docstring)."""
-        t = as_float(t, "t")
+        if t.__class__ is not float or not math.isfinite(t):
+            t = as_float(t, "t")
         s = self.settings
         k = self.newest_index(t)
-        k_min = int(np.floor((t - s.latency_s - s.history_s) * s.rate_hz))
+        k_min = math.floor((t - s.latency_s - s.history_s) * s.rate_hz)
         if not s.running_before_start:
             k_min = max(0, k_min)
         found: list[TrackedFrame] = []
+        finite = self._finite
         while k >= k_min and len(found) < 2:
             if self.delivered(k):
                 fr = self.frame(k)
-                if np.all(np.isfinite(fr.keypoints)):
+                ok = finite.get(k)
+                if ok is None:
+                    if len(finite) > 4 * self._CACHE:
+                        finite.clear()
+                    ok = finite[k] = bool(np.all(np.isfinite(fr.keypoints)))
+                if ok:
                     found.append(fr)
             k -= 1
         latest = found[0] if found else None
