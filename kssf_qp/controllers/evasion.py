@@ -35,15 +35,23 @@ CSF <= 0 (gamma below the bound of eq. 2) would flip eq. 11. Two mechanisms prev
   direction with the largest allowed magnitude ``1 / csf_floor``; such pairs are counted
   in ``EvasionResult.n_floored``.
 
-The pair index arrays (which control point, which source, which field row) and the
-scatter matrices are built once per layout (robot + the tuple of external fields and
-their kinetic flags) and cached, not rebuilt per tick. The per-pair loops before and
-after the field call run in numba (``_evasion_kernels.py``); ``KSSF_QP_NO_NUMBA=1``
-selects the equivalent numpy code (kept as the readable reference, tested against it).
+The pair index arrays (which control point, which source, which field row), the scatter
+matrices and the kernel's scratch buffers are built once per layout (robot + the tuple of
+external fields, their kinetic flags and kinds) and cached, not rebuilt per tick. With
+numba and a bank that offers its compiled per-row field function (``FieldBank`` on the
+numba backend: ``row_function`` + ``params``), a tick is one compiled call
+(``_evasion_kernels.evasion_tick``: eqs. 3-4, 2, 6, 11 and the sums above). Otherwise
+(``KSSF_QP_NO_NUMBA=1``, ``use_numba=False``, or a ``bank_factory`` whose bank has no
+compiled row function) the numpy reference ``_compute_numpy`` runs: the readable version,
+with one ``bank.evaluate`` call, that the kernel is tested against.
+
+Every :class:`EvasionResult` owns its arrays (fresh per call, or size 0): a result kept
+across ticks is not overwritten by later calls.
 """
 
 from __future__ import annotations
 
+import operator
 import os
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -66,7 +74,8 @@ class EvasionResult(NamedTuple):
 
     ``dp0`` (P, 3) per control point, world; ``sf`` arm -> SF; ``qdot0`` (n,) [rad/s];
     ``dp0_pairs`` (K, 3) per pair (world); ``csf`` (K,) field values per pair;
-    ``finite``: all numbers finite; ``n_floored``: pairs whose CSF was floored.
+    ``finite``: all numbers finite; ``n_floored``: pairs whose CSF was floored;
+    ``n_saturated``: pairs whose relative velocity was scaled to eq. 2's admissible speed.
     """
 
     dp0: np.ndarray
@@ -93,6 +102,10 @@ class _Layout:
     m1: np.ndarray  # (K, 3) centroid of each pair's source, its body frame [m]
     v_adm: np.ndarray  # (K,) gamma of each pair's source [m^2/s]
     radius: np.ndarray  # (K,) bounding radius of each pair's source about m1 [m]
+    # numba kernel only (params None: the bank offers no compiled row function)
+    pairs: np.ndarray  # (K, 4) int64: cp, src, kinetic 1/0, human 1/0
+    params: np.ndarray | None  # (L + E, N_PARAMS) the bank's stacked field rows
+    sf: np.ndarray  # (A,) scratch: SF per arm (copied into the result's dict)
 
     def admissible(self, r: np.ndarray, v: np.ndarray) -> int:
         """Scale each row of ``v`` (K, 3) in place to eq. 2's admissible speed
@@ -105,6 +118,24 @@ class _Layout:
         if n:
             v[over] *= (limit[over] / speed[over])[:, None]
         return n
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+# size-0 stand-ins (immutable: nothing to write), shared by every call
+_NO_PAIRS3 = _readonly(np.zeros((0, 3)))
+_NO_PAIRS = _readonly(np.zeros(0))
+_NO_LINK = (_readonly(np.zeros((0, 4, 4))), _readonly(np.zeros((0, 3))),
+            _readonly(np.zeros((0, 3))))
+_NO_EXT = (np.zeros((0, 4, 4)), np.zeros((0, 3)), np.zeros((0, 3)))
+
+
+#: per source: what the layout depends on (the field object itself, not its id, so a
+#: key keeps its fields alive and an id cannot be reused by another field)
+_layout_key = operator.attrgetter("field", "kinetic", "kind")
 
 
 def _make_bank(fields: list[Any]) -> Any:
@@ -164,12 +195,21 @@ class Evasion:
         m1 = np.array([np.asarray(f.m1, dtype=float) for f in src_f]).reshape(K, 3)
         gam = np.array([float(f.gamma) for f in src_f])
         rad = np.array([float(f.bounding_radius) for f in src_f])
-        return _Layout(key, bank, cp.astype(np.int64), np.asarray(srcs, dtype=np.int64),
-                       np.asarray(kin_flags), np.asarray(human, dtype=bool), scatter, arm_of_cp,
-                       arm_idx, m1, gam, rad)
+        src = np.asarray(srcs, dtype=np.int64)
+        pairs = np.empty((K, 4), dtype=np.int64)
+        pairs[:, 0] = cp
+        pairs[:, 1] = src
+        pairs[:, 2] = np.asarray(kin_flags) != 0.0
+        pairs[:, 3] = human
+        params = None
+        if _kern is not None and getattr(bank, "row_function", None) is _kern.csf_row:
+            params = np.ascontiguousarray(bank.params, dtype=np.float64)
+        return _Layout(key, bank, cp.astype(np.int64), src, np.asarray(kin_flags),
+                       np.asarray(human, dtype=bool), scatter, arm_of_cp, arm_idx, m1, gam, rad,
+                       pairs, params, np.zeros(len(self.arms)))
 
     def layout(self, sources: list[Any]) -> _Layout:
-        key = tuple((id(s.field), bool(s.kinetic), s.kind) for s in sources)
+        key = tuple(map(_layout_key, sources))
         if self._layout is None or self._layout.key != key:
             self._layout = self._build_layout(key, sources)
         return self._layout
@@ -179,62 +219,48 @@ class Evasion:
         """Evasion for the kinematics ``kin`` and the (screened) external ``sources``.
 
         ``ext``: optional pre-stacked ``(T_wl (E,4,4), v_o (E,3), omega (E,3))`` of
-        ``sources``; ``use_numba`` False forces the numpy reference path.
+        ``sources``; ``use_numba`` False forces the numpy reference path (None or True:
+        the compiled kernel when the layout's bank supports it, see the module docstring).
+        Non-finite ``r``/``v`` of some pair gives zeros with ``finite=False``.
         """
         lay = self.layout(sources)
         K = lay.cp.shape[0]
         if K == 0:
-            z = np.zeros((self.P, 3))
-            return EvasionResult(z, dict(self._zero_sf), np.zeros(self.n), np.zeros((0, 3)),
-                                 np.zeros(0), True, 0)
-        E = len(sources)
+            return EvasionResult(np.zeros((self.P, 3)), dict(self._zero_sf), np.zeros(self.n),
+                                 _NO_PAIRS3, _NO_PAIRS, True, 0)
         if ext is None:
-            if E:
-                ext = (np.array([s.T_wl for s in sources], dtype=float),
-                       np.array([s.v_o for s in sources], dtype=float),
-                       np.array([s.omega for s in sources], dtype=float))
-            else:
-                ext = (np.zeros((0, 4, 4)), np.zeros((0, 3)), np.zeros((0, 3)))
-        if self.L:
-            link = (kin.link_poses, kin.link_v_o, kin.link_omega)
-        else:
-            link = (np.zeros((0, 4, 4)), np.zeros((0, 3)), np.zeros((0, 3)))
-        numba_ok = _kern is not None if use_numba is None else (use_numba and _kern is not None)
+            ext = (np.array([s.T_wl for s in sources], dtype=float),
+                   np.array([s.v_o for s in sources], dtype=float),
+                   np.array([s.omega for s in sources], dtype=float)) if sources else _NO_EXT
+        link = (kin.link_poses, kin.link_v_o, kin.link_omega) if self.L else _NO_LINK
+        if lay.params is not None and use_numba is not False:
+            return self._compute_numba(kin, lay, link, ext)
         try:
-            if numba_ok:
-                return self._compute_numba(kin, lay, link, ext)
             return self._compute_numpy(kin, lay, link, ext)
         except KssfError:  # the field rejected its input (non-finite r, v): fail safe
-            z = np.zeros((self.P, 3))
-            return EvasionResult(z, dict(self._zero_sf), np.zeros(self.n), np.zeros((K, 3)),
-                                 np.zeros(K), False, 0)
+            return self._failed(K)
+
+    def _failed(self, K: int) -> EvasionResult:
+        """Result for non-finite pair input: zeros, ``finite=False``."""
+        return EvasionResult(np.zeros((self.P, 3)), dict(self._zero_sf), np.zeros(self.n),
+                             np.zeros((K, 3)), np.zeros(K), False, 0)
 
     def _compute_numba(self, kin, lay: _Layout, link, ext) -> EvasionResult:
         K = lay.cp.shape[0]
-        r = np.empty((K, 3))
-        v = np.empty((K, 3))
-        _kern.pairs_local(self.L, link[0], link[1], link[2], ext[0], ext[1], ext[2],
-                          kin.cp_positions, kin.cp_velocities, lay.cp, lay.src, lay.kinetic,
-                          r, v)
-        n_sat = lay.admissible(r, v)
-        ev = lay.bank.evaluate(lay.src, r, v)
-        A = len(self.arms)
         dp0_pairs = np.empty((K, 3))
+        csf = np.empty(K)
         dp0 = np.empty((self.P, 3))
-        dp0_h = np.empty((self.P, 3))
-        sf_all = np.empty(A)
-        sf_h = np.empty(A)
         qdot0 = np.empty(self.n)
-        n_floored = _kern.pairs_displacement(
-            self.L, link[0], ext[0], lay.cp, lay.src, lay.human,
-            np.ascontiguousarray(ev.value, dtype=float),
-            np.ascontiguousarray(ev.gradient, dtype=float), self.cfg.csf_floor,
-            kin.cp_jacobians, self.cfg.k_v, lay.arm_index, dp0_pairs, dp0, dp0_h, sf_all, sf_h,
+        cfg = self.cfg
+        status, n_floored, n_sat = _kern.evasion_tick(
+            self.L, link[0], link[1], link[2], ext[0], ext[1], ext[2], kin.cp_positions,
+            kin.cp_velocities, kin.cp_jacobians, lay.pairs, lay.arm_index, lay.params,
+            cfg.csf_floor, cfg.k_v, cfg.sf_sources == "human", dp0_pairs, csf, dp0, lay.sf,
             qdot0)
-        sf_arm = sf_h if self.cfg.sf_sources == "human" else sf_all
-        finite = bool(np.isfinite(qdot0.sum() + sf_arm.sum()))
-        sf = {a: float(sf_arm[i]) for i, a in enumerate(self.arms)}
-        return EvasionResult(dp0, sf, qdot0, dp0_pairs, ev.value, finite, int(n_floored),
+        if status == _kern.NONFINITE_INPUT:
+            return self._failed(K)
+        sf = dict(zip(self.arms, lay.sf.tolist(), strict=True))
+        return EvasionResult(dp0, sf, qdot0, dp0_pairs, csf, status == _kern.OK, n_floored,
                              n_sat)
 
     def _compute_numpy(self, kin, lay: _Layout, link, ext) -> EvasionResult:

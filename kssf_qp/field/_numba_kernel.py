@@ -10,6 +10,9 @@ to the numpy implementation when numba is missing or ``KSSF_QP_NO_NUMBA=1`` is s
 The kernel also validates its inputs (finite ``r``/``v``, index in range; a cheap
 reduction pass before the main loop) and reports the first bad row, so the caller needs
 no separate numpy checks.
+
+:func:`csf_row` is the kernel's per-row formula as a scalar njit function, for other
+compiled loops that evaluate the field row by row (exposed as ``FieldBank.row_function``).
 """
 
 from __future__ import annotations
@@ -58,6 +61,44 @@ def check_rows(n_fields, index, r, v, status):
                 return
 
 
+@numba.njit(cache=True, nogil=True)
+def csf_row(params, j, rx, ry, rz, vx, vy, vz):
+    """CSF and dCSF/dr of the field in row ``j`` of the stacked ``params (F, N_PARAMS)``
+    (:mod:`kssf_qp.field.evaluate`: eqs. 6/8 in centred moment form, Remark 2) at the
+    body-frame point ``r = (rx, ry, rz)`` [m] with relative velocity ``v = (vx, vy, vz)``
+    [m/s] (zero: the static field, eq. 7).
+
+    Returns ``(value [m^4/s], gx, gy, gz [m^3/s])``; no checks (the caller validates
+    ``j`` and finiteness). A scalar function callable from other njit code, so a caller
+    that produces ``r``, ``v`` in its own loop can evaluate the field without building
+    the ``(K, 3)`` arrays of :func:`csf_kernel` (``FieldBank.row_function`` hands it out
+    together with ``FieldBank.params``). :func:`csf_kernel` is its batched loop.
+    """
+    ux = rx - params[j, 0]
+    uy = ry - params[j, 1]
+    uz = rz - params[j, 2]
+    cxx = params[j, 3]
+    cyy = params[j, 4]
+    czz = params[j, 5]
+    cxy = params[j, 6]
+    cxz = params[j, 7]
+    cyz = params[j, 8]
+    trc = params[j, 12]
+    gamma = params[j, 13]
+    uu = ux * ux + uy * uy + uz * uz
+    vu = vx * ux + vy * uy + vz * uz
+    cvx = cxx * vx + cxy * vy + cxz * vz
+    cvy = cxy * vx + cyy * vy + cyz * vz
+    cvz = cxz * vx + cyz * vy + czz * vz
+    vcu = cvx * ux + cvy * uy + cvz * uz
+    vk3 = vx * params[j, 9] + vy * params[j, 10] + vz * params[j, 11]
+    val = gamma * (trc + uu) - vk3 + trc * vu + 2.0 * vcu + uu * vu
+    a = 2.0 * gamma + 2.0 * vu
+    b = trc + uu
+    return (val, a * ux + b * vx + 2.0 * cvx, a * uy + b * vy + 2.0 * cvy,
+            a * uz + b * vz + 2.0 * cvz)
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def csf_kernel(params, index, r, v, want_grad, value, grad, disp, valid, bound_ok, status):
     """CSF, gradient and eq. 11 displacement, ``valid``, eq.-2 sufficient test, per row.
@@ -72,37 +113,14 @@ def csf_kernel(params, index, r, v, want_grad, value, grad, disp, valid, bound_o
     if status[0] != OK:
         return
     for k in range(index.shape[0]):
-        p = params[index[k]]
-        ux = r[k, 0] - p[0]
-        uy = r[k, 1] - p[1]
-        uz = r[k, 2] - p[2]
+        j = index[k]
         vx = v[k, 0]
         vy = v[k, 1]
         vz = v[k, 2]
-        cxx = p[3]
-        cyy = p[4]
-        czz = p[5]
-        cxy = p[6]
-        cxz = p[7]
-        cyz = p[8]
-        trc = p[12]
-        gamma = p[13]
-        uu = ux * ux + uy * uy + uz * uz
-        vu = vx * ux + vy * uy + vz * uz
-        cvx = cxx * vx + cxy * vy + cxz * vz
-        cvy = cxy * vx + cyy * vy + cyz * vz
-        cvz = cxz * vx + cyz * vy + czz * vz
-        vcu = cvx * ux + cvy * uy + cvz * uz
-        vk3 = vx * p[9] + vy * p[10] + vz * p[11]
-        val = gamma * (trc + uu) - vk3 + trc * vu + 2.0 * vcu + uu * vu
+        val, gx, gy, gz = csf_row(params, j, r[k, 0], r[k, 1], r[k, 2], vx, vy, vz)
         value[k] = val
         ok = (val > 0.0) and (val - val == 0.0)  # x - x == 0 <=> x finite
         if want_grad:
-            a = 2.0 * gamma + 2.0 * vu
-            b = trc + uu
-            gx = a * ux + b * vx + 2.0 * cvx
-            gy = a * uy + b * vy + 2.0 * cvy
-            gz = a * uz + b * vz + 2.0 * cvz
             grad[k, 0] = gx
             grad[k, 1] = gy
             grad[k, 2] = gz
@@ -113,8 +131,11 @@ def csf_kernel(params, index, r, v, want_grad, value, grad, disp, valid, bound_o
             disp[k, 1] = gy * s
             disp[k, 2] = gz * s
         valid[k] = ok
-        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-        bound_ok[k] = (math.sqrt(uu) + p[14]) * speed <= gamma
+        ux = r[k, 0] - params[j, 0]
+        uy = r[k, 1] - params[j, 1]
+        uz = r[k, 2] - params[j, 2]
+        dist = math.sqrt(ux * ux + uy * uy + uz * uz) + params[j, 14]
+        bound_ok[k] = dist * math.sqrt(vx * vx + vy * vy + vz * vz) <= params[j, 13]
 
 
 def warm_up() -> None:

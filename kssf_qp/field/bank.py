@@ -11,6 +11,11 @@ disk, which also validates inputs in the same pass), ``"numpy"`` (the reference
 implementation) or ``"auto"`` (see :mod:`kssf_qp.field.backend`). Both give the same
 numbers (tested to round-off).
 
+For a caller's own compiled loop, the numba backend also exposes the stacked rows
+(``bank.params``, read-only ``(F, N_PARAMS)``) and the njit function evaluating one row,
+``bank.row_function(params, j, rx, ry, rz, vx, vy, vz) -> (value, gx, gy, gz)`` (no input
+checks; ``None`` on the numpy backend).
+
 The result, :class:`FieldEvaluation`, tells the caller which rows are usable:
 
 * ``valid[k]``: CSF is finite and ``> 0`` (and the gradient finite, when computed). A
@@ -97,8 +102,13 @@ class FieldBank:
 
             _numba_kernel.warm_up()
             self._kernel = _numba_kernel.csf_kernel
+            #: ``csf_row(params, j, rx, ry, rz, vx, vy, vz) -> (value, gx, gy, gz)``, the
+            #: njit per-row formula (:func:`kssf_qp.field._numba_kernel.csf_row`) over
+            #: :attr:`params`, for callers' own compiled loops; ``None`` on the numpy backend.
+            self.row_function = _numba_kernel.csf_row
         else:
             self._kernel = None
+            self.row_function = None
         self.backend: str = backend
         self.fields = tuple(fields)
         self._params = np.ascontiguousarray(np.stack([f.params for f in fields]))

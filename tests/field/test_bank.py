@@ -142,3 +142,24 @@ def test_numba_can_be_disabled(monkeypatch):
     assert bank.backend == "numpy"
     with pytest.raises(FieldInputError, match="not available"):
         FieldBank([SafetyField.box([1, 1, 1], 1.0)], backend="numba")
+
+
+@pytest.mark.skipif(not numba_enabled(), reason="numba not available")
+def test_row_function_matches_evaluate_and_reference():
+    """``bank.row_function`` (the njit per-row formula) over ``bank.params``: the same
+    numbers as ``evaluate`` (bit for bit) and the numpy reference (round-off)."""
+    rng = np.random.default_rng(30)
+    fields = _fields(rng)
+    bank = FieldBank(fields, backend="numba")
+    ref = FieldBank(fields, backend="numpy")
+    assert ref.row_function is None
+    idx, r, v = _pairs(rng, 200, len(fields))
+    v[::5] = 0.0  # static rows
+    ev = bank.evaluate(idx, r, v)
+    ev_ref = ref.evaluate(idx, r, v)
+    rows = np.array([bank.row_function(bank.params, int(j), *r[k], *v[k])
+                     for k, j in enumerate(idx)])
+    np.testing.assert_array_equal(rows[:, 0], ev.value)
+    np.testing.assert_array_equal(rows[:, 1:], ev.gradient)
+    np.testing.assert_allclose(rows[:, 0], ev_ref.value, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(rows[:, 1:], ev_ref.gradient, rtol=1e-13, atol=1e-13)
