@@ -23,8 +23,12 @@ relative to their parent joint. The arrays handed out are read-only. Units: m, r
 Speed (per tick, the controller's hot path): the joint placements are read in bulk through
 one (njoints, 12) view of ``data.oMi``'s storage (rotation column-major, then translation;
 checked against the per-joint reads when the plan is built, else the plan reads joint by
-joint), and the products above run in one numba kernel (``KSSF_QP_NO_NUMBA=1`` or a missing
-numba: the same formulas in numpy, :func:`_derive_numpy`).
+joint) and ``data.J`` through one view kept by the plan. One numba kernel checks that q and
+qdot are finite and writes q, qdot and all the products above into one fresh float64 buffer
+per state (``KSSF_QP_NO_NUMBA=1`` or a missing numba: the same formulas in numpy,
+:func:`_derive_numpy`). The buffer is made read-only once and every array of
+:class:`Kinematics` is a view of it (through a 0-d structured array,
+:attr:`KinematicsPlan.layout`), so a state costs one allocation and no per-array flags.
 """
 
 from __future__ import annotations
@@ -103,90 +107,117 @@ def _derive_numpy(plan: KinematicsPlan, T_u: np.ndarray, J: np.ndarray, qdot) ->
 
 
 if numba is not None:
+    # The kernel indexes flat arrays with explicit offsets: with numba reshapes and
+    # sub-array views of them it took about twice as long (Panda, control points only).
 
-    @numba.njit(cache=True, nogil=True)
-    def _finite2(a, b):  # pragma: no cover - compiled
-        for x in a:
-            if not np.isfinite(x):
-                return False
-        for x in b:
-            if not np.isfinite(x):
-                return False
-        return True
-
-    @numba.njit(cache=True, nogil=True)
-    def _point_jacobian(J, p, mask, out):  # pragma: no cover - compiled
-        """out (3,n) = mask * (Jv + Jw x p), column by column."""
-        for k in range(J.shape[1]):
-            m = mask[k]
-            wx, wy, wz = J[3, k], J[4, k], J[5, k]
-            out[0, k] = m * (J[0, k] + (wy * p[2] - wz * p[1]))
-            out[1, k] = m * (J[1, k] + (wz * p[0] - wx * p[2]))
-            out[2, k] = m * (J[2, k] + (wx * p[1] - wy * p[0]))
-
-    @numba.njit(cache=True, nogil=True)
-    def _mul44(A, B, out):  # pragma: no cover - compiled
-        """out = A @ B for homogeneous (4,4) (last row of B (0, 0, 0, 1))."""
+    @numba.njit(cache=True, nogil=True, inline="always")
+    def _pose(raw, j, ftab, m, out, o):  # pragma: no cover - compiled
+        """out[o:o+16] = T_wj @ M (4,4, C order): T_wj from the row ``raw[j]`` = [R
+        column-major (9), t (3)], M = ftab[m:m+16] homogeneous (last row 0, 0, 0, 1)."""
         for i in range(3):
+            a0, a1, a2 = raw[j, i], raw[j, 3 + i], raw[j, 6 + i]  # row i of R
             for k in range(4):
-                out[i, k] = A[i, 0] * B[0, k] + A[i, 1] * B[1, k] + A[i, 2] * B[2, k]
-            out[i, 3] += A[i, 3]
-        out[3, 0], out[3, 1], out[3, 2], out[3, 3] = 0.0, 0.0, 0.0, 1.0
+                out[o + 4 * i + k] = a0 * ftab[m + k] + a1 * ftab[m + 4 + k] + a2 * ftab[m + 8 + k]
+            out[o + 4 * i + 3] += raw[j, 9 + i]
+        out[o + 12], out[o + 13], out[o + 14], out[o + 15] = 0.0, 0.0, 0.0, 1.0
+
+    @numba.njit(cache=True, nogil=True, inline="always")
+    def _point_jacobian(J, p0, p1, p2, ftab, m, qdot, out, o, v):  # pragma: no cover
+        """out[o:o+3n] = (3,n) mask * (Jv + Jw x p) for the point p (mask = ftab[m:m+n]);
+        out[v:v+3] = that Jacobian times qdot, unless v < 0."""
+        n = J.shape[1]
+        v0 = v1 = v2 = 0.0
+        for k in range(n):
+            mk = ftab[m + k]
+            if mk == 0.0:  # joint k does not move the point (most columns of a long robot)
+                out[o + k] = out[o + n + k] = out[o + 2 * n + k] = 0.0
+                continue
+            wx, wy, wz = J[3, k], J[4, k], J[5, k]
+            a0 = mk * (J[0, k] + (wy * p2 - wz * p1))
+            a1 = mk * (J[1, k] + (wz * p0 - wx * p2))
+            a2 = mk * (J[2, k] + (wx * p1 - wy * p0))
+            out[o + k], out[o + n + k], out[o + 2 * n + k] = a0, a1, a2
+            v0 += a0 * qdot[k]
+            v1 += a1 * qdot[k]
+            v2 += a2 * qdot[k]
+        if v >= 0:
+            out[v], out[v + 1], out[v + 2] = v0, v1, v2
 
     @numba.njit(cache=True, nogil=True)
-    def _derive_kernel(
-        raw, joints, J, qdot, cp_u, cp_off, cp_mask, ls_u, ls_M, ls_mask, ee_u, ee_M, ee_mask
-    ):  # pragma: no cover - compiled
+    def _derive_kernel(raw, J, q, qdot, itab, ftab, out):  # pragma: no cover - compiled
+        """The module docstring's formulas, written into ``out``, the flat buffer of
+        :attr:`KinematicsPlan.layout` (q, qdot, cp_p, cp_J, cp_v, ls_T, ls_v, ls_w, ee_T,
+        ee_J, each C-ordered, one after the other). ``raw`` (njoints,12) rows [R
+        column-major, t] of data.oMi, ``J`` (6,n) data.J. ``itab`` = [U, P, L, A, joints
+        (U), cp_u (P), ls_u (L), ee_u (A)], ``ftab`` = [cp_off (P,3), ls_M (L,4,4), ee_M
+        (A,4,4), cp_mask (P,n), ls_mask (L,n), ee_mask (A,n)] flattened
+        (:meth:`KinematicsPlan._tables`). Returns False, with ``out`` only partly
+        written, when q or qdot has a non-finite entry."""
         n = J.shape[1]
-        U, P, L, A = joints.shape[0], cp_u.shape[0], ls_u.shape[0], ee_u.shape[0]
-        T_u = np.zeros((U, 4, 4))
-        for u in range(U):
-            r = raw[joints[u]]
-            for i in range(3):
-                for k in range(3):
-                    T_u[u, i, k] = r[3 * k + i]
-                T_u[u, i, 3] = r[9 + i]
-            T_u[u, 3, 3] = 1.0
-        cp_p = np.empty((P, 3))
-        cp_J = np.empty((P, 3, n))
-        cp_v = np.zeros((P, 3))
-        for c in range(P):
-            T = T_u[cp_u[c]]
-            for i in range(3):
-                cp_p[c, i] = (
-                    T[i, 0] * cp_off[c, 0] + T[i, 1] * cp_off[c, 1] + T[i, 2] * cp_off[c, 2]
-                ) + T[i, 3]
-            _point_jacobian(J, cp_p[c], cp_mask[c], cp_J[c])
-            for i in range(3):
-                s = 0.0
+        for k in range(n):
+            if not (np.isfinite(q[k]) and np.isfinite(qdot[k])):
+                return False
+            out[k] = q[k]
+            out[n + k] = qdot[k]
+        U, P, L, A = itab[0], itab[1], itab[2], itab[3]
+        i_cp = 4 + U  # itab offsets (joint row of table entry x: itab[4 + itab[i_x + x]])
+        i_ls = i_cp + P
+        i_ee = i_ls + L
+        f_lsM = 3 * P  # ftab offsets (cp_off at 0)
+        f_eeM = f_lsM + 16 * L
+        f_cpm = f_eeM + 16 * A
+        f_lsm = f_cpm + P * n
+        f_eem = f_lsm + L * n
+        o_cpp = 2 * n  # out offsets
+        o_cpJ = o_cpp + 3 * P
+        o_cpv = o_cpJ + 3 * P * n
+        o_lsT = o_cpv + 3 * P
+        o_lsv = o_lsT + 16 * L
+        o_lsw = o_lsv + 3 * L
+        o_eeT = o_lsw + 3 * L
+        o_eeJ = o_eeT + 16 * A
+        for c in range(P):  # p = R off + t; J_p; v = J_p qdot
+            j = itab[4 + itab[i_cp + c]]
+            x, y, z = ftab[3 * c], ftab[3 * c + 1], ftab[3 * c + 2]
+            p0 = raw[j, 0] * x + raw[j, 3] * y + raw[j, 6] * z + raw[j, 9]
+            p1 = raw[j, 1] * x + raw[j, 4] * y + raw[j, 7] * z + raw[j, 10]
+            p2 = raw[j, 2] * x + raw[j, 5] * y + raw[j, 8] * z + raw[j, 11]
+            o = o_cpp + 3 * c
+            out[o], out[o + 1], out[o + 2] = p0, p1, p2
+            _point_jacobian(J, p0, p1, p2, ftab, f_cpm + n * c, qdot, out,
+                            o_cpJ + 3 * n * c, o_cpv + 3 * c)  # fmt: skip
+        for li in range(L):  # T_wl = T_wj M; [v0; w] = S_j J qdot; v_o = v0 + w x o
+            o = o_lsT + 16 * li
+            _pose(raw, itab[4 + itab[i_ls + li]], ftab, f_lsM + 16 * li, out, o)
+            m = f_lsm + n * li
+            V0 = V1 = V2 = V3 = V4 = V5 = 0.0
+            for k in range(n):
+                s = ftab[m + k] * qdot[k]
+                if s == 0.0:
+                    continue
+                V0 += J[0, k] * s
+                V1 += J[1, k] * s
+                V2 += J[2, k] * s
+                V3 += J[3, k] * s
+                V4 += J[4, k] * s
+                V5 += J[5, k] * s
+            x, y, z = out[o + 3], out[o + 7], out[o + 11]
+            w = o_lsw + 3 * li
+            out[w], out[w + 1], out[w + 2] = V3, V4, V5
+            v = o_lsv + 3 * li
+            out[v] = V0 + (V4 * z - V5 * y)
+            out[v + 1] = V1 + (V5 * x - V3 * z)
+            out[v + 2] = V2 + (V3 * y - V4 * x)
+        for a in range(A):  # T_we = T_wj M; [J_p at the EE origin; S_j Jw]
+            o = o_eeT + 16 * a
+            _pose(raw, itab[4 + itab[i_ee + a]], ftab, f_eeM + 16 * a, out, o)
+            m = f_eem + n * a
+            e = o_eeJ + 6 * n * a
+            _point_jacobian(J, out[o + 3], out[o + 7], out[o + 11], ftab, m, qdot, out, e, -1)
+            for r3 in range(3, 6):
                 for k in range(n):
-                    s += cp_J[c, i, k] * qdot[k]
-                cp_v[c, i] = s
-        ls_T = np.empty((L, 4, 4))
-        ls_v = np.empty((L, 3))
-        ls_w = np.empty((L, 3))
-        V = np.empty(6)
-        for li in range(L):
-            _mul44(T_u[ls_u[li]], ls_M[li], ls_T[li])
-            for r6 in range(6):
-                s = 0.0
-                for k in range(n):
-                    s += ls_mask[li, k] * (J[r6, k] * qdot[k])
-                V[r6] = s
-            o = ls_T[li, :3, 3]
-            ls_w[li, 0], ls_w[li, 1], ls_w[li, 2] = V[3], V[4], V[5]
-            ls_v[li, 0] = V[0] + (V[4] * o[2] - V[5] * o[1])
-            ls_v[li, 1] = V[1] + (V[5] * o[0] - V[3] * o[2])
-            ls_v[li, 2] = V[2] + (V[3] * o[1] - V[4] * o[0])
-        ee_T = np.empty((A, 4, 4))
-        ee_J = np.empty((A, 6, n))
-        for a in range(A):
-            _mul44(T_u[ee_u[a]], ee_M[a], ee_T[a])
-            _point_jacobian(J, ee_T[a, :3, 3], ee_mask[a], ee_J[a, :3])
-            for r3 in range(3):
-                for k in range(n):
-                    ee_J[a, 3 + r3, k] = ee_mask[a, k] * J[3 + r3, k]
-        return T_u, cp_p, cp_J, cp_v, ls_T, ls_v, ls_w, ee_T, ee_J
+                    out[e + r3 * n + k] = ftab[m + k] * J[r3, k]
+        return True
 
 else:  # pragma: no cover - numba is a dependency
     _derive_kernel = None
@@ -241,6 +272,7 @@ class KinematicsPlan:
             ls_joint.append(f.parentJoint)
             ls_M.append(f.placement.homogeneous)
         self.arm_names = [a.name for a in robot.arms]
+        self._arm_pos = {name: i for i, name in enumerate(self.arm_names)}
         ee_joint, ee_M = [], []
         for a in robot.arms:
             f = model.frames[model.getFrameId(a.ee_frame)]
@@ -279,9 +311,61 @@ class KinematicsPlan:
             if not np.array_equal(_joint_poses(self._oMi[self._joints_arr]), ref):
                 self._oMi = None  # pragma: no cover - layout differs: read joint by joint
         self._kernel = _derive_kernel if use_numba else None
+        self._itab, self._ftab = self._tables()
+        self.layout = self._layout()
+        self._size = self.layout.itemsize // 8
+        # data.J's storage never moves (fixed (6,n)): keep one view instead of asking
+        # eigenpy for a new one each call (checked here; else read data.J each call)
+        J = self.data.J
+        pin.computeJointJacobians(model, self.data, pin.randomConfiguration(model))
+        same = J.__array_interface__["data"][0] == self.data.J.__array_interface__["data"][0]
+        self._J = J if same and np.array_equal(J, self.data.J) else None
+
+    def _tables(self) -> tuple[np.ndarray, np.ndarray]:
+        """The index and float tables of :func:`_derive_kernel`, packed into two flat
+        arrays (one argument each: every array argument costs the numba dispatch ~60 ns)."""
+        U, P, L, A = len(self.joints), self.P, self.L, len(self.arm_names)
+        itab = np.concatenate(
+            [[U, P, L, A], self._joints_arr, self.cp_u, self.ls_u, self.ee_u]
+        ).astype(np.int64)
+        parts = [self.cp_off, self.ls_M, self.ee_M, self.cp_mask, self.ls_mask, self.ee_mask]
+        ftab = np.concatenate([np.ravel(a) for a in parts]).astype(float)
+        return _ro(itab), _ro(ftab)
+
+    def _layout(self) -> np.dtype:
+        """Structured dtype of one state's float64 buffer: the fields named in
+        :data:`_FIELDS`, C-ordered, one after the other (the kernel's ``out``). A 0-d array
+        of it over the buffer hands out each field as an ndarray view."""
+        n, P, L, A = self.n, self.P, self.L, len(self.arm_names)
+        shapes = {
+            "q": (n,), "qdot": (n,), "cp_p": (P, 3), "cp_J": (P, 3, n), "cp_v": (P, 3),
+            "ls_T": (L, 4, 4), "ls_v": (L, 3), "ls_w": (L, 3), "ee_T": (A, 4, 4),
+            "ee_J": (A, 6, n),
+        }  # fmt: skip
+        names, formats, offsets, off = [], [], [], 0
+        for name in _FIELDS:
+            names.append(name)
+            formats.append((np.float64, shapes[name]))
+            offsets.append(off)
+            off += 8 * int(np.prod(shapes[name]))
+        return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": off})
+
+    def _arm_index(self, arm) -> int:
+        """Position in ``robot.arms`` of ``arm`` (a name or an ``Arm``)."""
+        try:
+            return self._arm_pos[arm]
+        except (KeyError, TypeError):  # an Arm (or an unknown name)
+            pass
+        name = getattr(arm, "name", None)
+        if name in self._arm_pos:
+            return self._arm_pos[name]
+        raise KssfError(f"unknown arm {arm!r}; arms: {', '.join(self.arm_names)}")
 
     def compute(self, q, qdot=None) -> Kinematics:
-        """Kinematics of state ``q`` (n,) [rad], ``qdot`` (n,) [rad/s] (None: zero)."""
+        """Kinematics of state ``q`` (n,) [rad], ``qdot`` (n,) [rad/s] (None: zero).
+
+        Raises :class:`StateError` for a wrong shape or a non-finite entry. The result owns
+        one fresh buffer (a 0-d array of :attr:`layout`), so earlier results stay valid."""
         n = self.n
         q = np.asarray(q, dtype=float)
         if q.shape != (n,):
@@ -292,101 +376,116 @@ class KinematicsPlan:
             qdot = np.asarray(qdot, dtype=float)
             if qdot.shape != (n,):
                 raise StateError(f"qdot must have shape ({n},), got {qdot.shape}")
-        kern = self._kernel
-        if not (_finite2(q, qdot) if kern is not None else _finite_np(q, qdot)):
-            raise StateError(
-                f"non-finite state: q has {np.count_nonzero(~np.isfinite(q))} and qdot has "
-                f"{np.count_nonzero(~np.isfinite(qdot))} non-finite entries; need finite values"
-            )
-        q = q.copy()
-        qdot = qdot.copy()
-        model, data = self.model, self.data
-        pin.computeJointJacobians(model, data, q)
-        J = data.J  # (6,n) world frame at the world origin (a view: used before the next call)
-        if self._oMi is not None:
-            raw = self._oMi
-        else:
-            raw = np.zeros((model.njoints, 12))
-            for j in self.joints:
-                M = self._oMi_items[j]
-                raw[j, :9] = M.rotation.T.reshape(9)
-                raw[j, 9:] = M.translation
+        kern, raw, J = self._kernel, self._oMi, self._J
+        if kern is None and not _finite_np(q, qdot):
+            _raise_non_finite(q, qdot)
+        # a non-finite q only makes Pinocchio's scratch data NaN; the kernel rejects it
+        pin.computeJointJacobians(self.model, self.data, q)
+        if J is None:
+            J = self.data.J  # pragma: no cover - data.J's storage moved
+        if raw is None:
+            raw = self._read_joints()
+        flat = np.empty(self._size)  # this state's own storage
         if kern is not None:
-            d = _Derived(
-                *kern(
-                    raw, self._joints_arr, J, qdot, self.cp_u, self.cp_off, self.cp_mask,
-                    self.ls_u, self.ls_M, self.ls_mask, self.ee_u, self.ee_M, self.ee_mask,
-                )
-            )  # fmt: skip
+            if not kern(raw, J, q, qdot, self._itab, self._ftab, flat):
+                _raise_non_finite(q, qdot)
         else:
             d = _derive_numpy(self, _joint_poses(raw[self._joints_arr]), np.array(J), qdot)
-        return Kinematics(self, q, qdot, d)
+            w = np.ndarray((), self.layout, flat)
+            w["q"], w["qdot"] = q, qdot
+            for name, a in zip(_FIELDS[2:], d[1:], strict=True):
+                w[name] = a
+        flat.setflags(write=False)
+        # a structured 0-d view made after setflags: read-only, and its fields are ~60 ns
+        # views (np.empty((), layout) itself would cost ~80 ns per field)
+        return Kinematics(self, np.ndarray((), self.layout, flat))
+
+    def _read_joints(self) -> np.ndarray:
+        """(njoints, 12) rows ``[R column-major, t]`` of data.oMi, read joint by joint."""
+        raw = np.zeros((self.model.njoints, 12))
+        for j in self.joints:
+            M = self._oMi_items[j]
+            raw[j, :9] = M.rotation.T.reshape(9)
+            raw[j, 9:] = M.translation
+        return raw
+
+
+#: fields of a state's buffer, in memory order (``_Derived`` without T_u, after q, qdot)
+_FIELDS = ("q", "qdot", "cp_p", "cp_J", "cp_v", "ls_T", "ls_v", "ls_w", "ee_T", "ee_J")
 
 
 def _finite_np(q: np.ndarray, qdot: np.ndarray) -> bool:
     return bool(np.isfinite(q).all() and np.isfinite(qdot).all())
 
 
+def _raise_non_finite(q: np.ndarray, qdot: np.ndarray):
+    raise StateError(
+        f"non-finite state: q has {np.count_nonzero(~np.isfinite(q))} and qdot has "
+        f"{np.count_nonzero(~np.isfinite(qdot))} non-finite entries; need finite values"
+    )
+
+
 class Kinematics:
     """Everything the controller needs about one state, from one Pinocchio pass.
 
     Attributes (read-only arrays, world frame, SI units):
-    ``q`` (n,), ``qdot`` (n,);
+    ``q`` (n,) [rad], ``qdot`` (n,) [rad/s] (copies of the inputs);
     ``cp_positions`` (P,3) [m]; ``cp_jacobians`` (P,3,n) [m/rad] (linear, d cp / d q);
     ``cp_velocities`` (P,3) [m/s];
     ``link_poses`` (L,4,4) ``T_wl`` of each link source's frame; ``link_v_o`` (L,3) [m/s]
-    velocity of that frame's origin; ``link_omega`` (L,3) [rad/s].
+    velocity of that frame's origin; ``link_omega`` (L,3) [rad/s];
+    ``ee_poses`` (A,4,4) ``T_we`` and ``ee_jacobians`` (A,6,n) of the arms' end-effector
+    frames, in ``robot.arms`` order (index access for loops over arms).
     Methods: ``ee_pose(arm)`` (4,4) ``T_we``; ``ee_jacobian(arm)`` (6,n) LOCAL_WORLD_ALIGNED
-    ``[v; omega]`` of the EE frame; ``ee_velocity(arm)`` (6,).
-    Built by :meth:`KinematicsPlan.compute` from a :class:`_Derived` (its own arrays).
+    ``[v; omega]`` of the EE frame; ``ee_velocity(arm)`` (6,); ``arm`` is a name or an
+    ``Arm``.
+    Built by :meth:`KinematicsPlan.compute`: all arrays are views of one read-only buffer
+    that this object owns (no other state shares it).
     """
 
     __slots__ = (
-        "_T_u",
-        "_ee_J",
-        "_ee_T",
+        "_buf",
         "_plan",
         "cp_jacobians",
         "cp_positions",
         "cp_velocities",
+        "ee_jacobians",
+        "ee_poses",
         "link_omega",
         "link_poses",
         "link_v_o",
-        "q",
-        "qdot",
     )
 
-    def __init__(self, plan: KinematicsPlan, q: np.ndarray, qdot: np.ndarray, d: _Derived):
+    def __init__(self, plan: KinematicsPlan, buf: np.ndarray):
         self._plan = plan
-        self.q = _ro(q)
-        self.qdot = _ro(qdot)
-        self._T_u = _ro(d.T_u)
-        self.cp_positions = _ro(d.cp_p)
-        self.cp_jacobians = _ro(d.cp_J)
-        self.cp_velocities = _ro(d.cp_v)
-        self.link_poses = _ro(d.ls_T)
-        self.link_v_o = _ro(d.ls_v)
-        self.link_omega = _ro(d.ls_w)
-        self._ee_T = _ro(d.ee_T)
-        self._ee_J = _ro(d.ee_J)
+        self._buf = buf
+        self.cp_positions = buf["cp_p"]
+        self.cp_jacobians = buf["cp_J"]
+        self.cp_velocities = buf["cp_v"]
+        self.link_poses = buf["ls_T"]
+        self.link_v_o = buf["ls_v"]
+        self.link_omega = buf["ls_w"]
+        self.ee_poses = buf["ee_T"]
+        self.ee_jacobians = buf["ee_J"]
 
-    def _arm_index(self, arm) -> int:
-        names = self._plan.arm_names
-        if arm in names:
-            return names.index(arm)
-        name = getattr(arm, "name", None)
-        if name in names:
-            return names.index(name)
-        raise KssfError(f"unknown arm {arm!r}; arms: {', '.join(names)}")
+    @property
+    def q(self) -> np.ndarray:
+        """(n,) joint configuration [rad] of this state (read-only)."""
+        return self._buf["q"]
+
+    @property
+    def qdot(self) -> np.ndarray:
+        """(n,) joint velocity [rad/s] of this state (read-only)."""
+        return self._buf["qdot"]
 
     def ee_pose(self, arm) -> np.ndarray:
         """World pose ``T_we`` (4,4) of the arm's end-effector frame."""
-        return self._ee_T[self._arm_index(arm)]
+        return self.ee_poses[self._plan._arm_index(arm)]
 
     def ee_jacobian(self, arm) -> np.ndarray:
         """(6,n) Jacobian ``[v; omega]`` of the EE frame, LOCAL_WORLD_ALIGNED (world axes, at
         the EE origin); zero in the columns of joints that do not move it."""
-        return self._ee_J[self._arm_index(arm)]
+        return self.ee_jacobians[self._plan._arm_index(arm)]
 
     def ee_velocity(self, arm) -> np.ndarray:
         """(6,) twist ``[v; omega]`` [m/s, rad/s] of the EE frame (world axes)."""

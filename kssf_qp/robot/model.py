@@ -464,11 +464,12 @@ class RobotModel:
 
     def kinematics(self, q, qdot=None):
         """Run Pinocchio once for ``(q, qdot)`` and return a :class:`Kinematics`."""
-        from kssf_qp.robot.kinematics import KinematicsPlan
+        plan = self._kin_plan
+        if plan is None:  # the import stays off the per-tick path (~0.5 us per call)
+            from kssf_qp.robot.kinematics import KinematicsPlan
 
-        if self._kin_plan is None:
-            self._kin_plan = KinematicsPlan(self)
-        return self._kin_plan.compute(q, qdot)
+            plan = self._kin_plan = KinematicsPlan(self)
+        return plan.compute(q, qdot)
 
     def __repr__(self) -> str:
         return (

@@ -127,6 +127,9 @@ def test_outputs_are_read_only(baxter):
         kin.ee_pose("left"),
         kin.ee_jacobian("right"),
         kin.q,
+        kin.qdot,
+        kin.ee_poses,
+        kin.ee_jacobians,
     ]
     for a in arrays:
         with pytest.raises(ValueError):
@@ -170,7 +173,8 @@ def test_unknown_arm_is_rejected(baxter):
 
 def _all_outputs(kin, robot):
     out = [kin.cp_positions, kin.cp_jacobians, kin.cp_velocities, kin.link_poses,
-           kin.link_v_o, kin.link_omega]  # fmt: skip
+           kin.link_v_o, kin.link_omega, kin.q, kin.qdot, kin.ee_poses,
+           kin.ee_jacobians]  # fmt: skip
     for arm in robot.arms:
         out += [kin.ee_pose(arm.name), kin.ee_jacobian(arm.name), kin.ee_velocity(arm.name)]
     return out
@@ -183,6 +187,7 @@ def test_fast_paths_agree_with_the_numpy_reference(robot):
     fast = KinematicsPlan(robot)
     slow = KinematicsPlan(robot, use_numba=False, bulk_read=False)
     assert fast._oMi is not None, "bulk view of data.oMi was not set up"
+    assert fast._J is not None, "the kept view of data.J was not set up"
     for q, qdot in _states(robot, 8, k=4):
         kf, ks = fast.compute(q, qdot), slow.compute(q, qdot)
         for i, (a, b) in enumerate(zip(_all_outputs(kf, robot), _all_outputs(ks, robot),
@@ -205,3 +210,64 @@ def test_snapshot_survives_later_states_with_bulk_reads(baxter):
     k3 = baxter.kinematics(qin)
     qin[0] += 1.0
     assert k3.q[0] == q1[0] and not np.shares_memory(k3.q, qin)
+
+
+def test_output_shapes_and_dtypes(robot):
+    n, P, L, A = robot.n, len(robot.control_points), len(robot.link_sources), len(robot.arms)
+    kin = robot.kinematics(robot.q_neutral, np.ones(n))
+    shapes = {
+        "q": (n,), "qdot": (n,), "cp_positions": (P, 3), "cp_jacobians": (P, 3, n),
+        "cp_velocities": (P, 3), "link_poses": (L, 4, 4), "link_v_o": (L, 3),
+        "link_omega": (L, 3), "ee_poses": (A, 4, 4), "ee_jacobians": (A, 6, n),
+    }  # fmt: skip
+    for name, shape in shapes.items():
+        a = getattr(kin, name)
+        assert type(a) is np.ndarray and a.dtype == np.float64, name
+        assert a.shape == shape and a.flags.c_contiguous and not a.flags.writeable, name
+    assert kin.ee_velocity(robot.arms[0].name).shape == (6,)
+
+
+def test_stacked_ee_arrays_follow_robot_arms(robot):
+    rng = np.random.default_rng(10)
+    q, qdot = robot.random_q(rng), rng.uniform(-robot.qdot_max, robot.qdot_max)
+    kin = robot.kinematics(q, qdot)
+    for i, arm in enumerate(robot.arms):
+        np.testing.assert_array_equal(kin.ee_poses[i], kin.ee_pose(arm.name))
+        np.testing.assert_array_equal(kin.ee_jacobians[i], kin.ee_jacobian(arm.name))
+        np.testing.assert_array_equal(kin.ee_pose(arm), kin.ee_pose(arm.name))  # Arm objects
+        np.testing.assert_array_equal(kin.ee_velocity(arm), kin.ee_jacobians[i] @ qdot)
+    np.testing.assert_array_equal(kin.q, q)
+    np.testing.assert_array_equal(kin.qdot, qdot)
+    np.testing.assert_array_equal(robot.kinematics(q).qdot, np.zeros(robot.n))
+
+
+@pytest.mark.parametrize("use_numba", [True, False])
+def test_a_rejected_state_leaves_the_plan_usable(baxter, use_numba):
+    """Both paths reject non-finite states; the next state is computed from scratch."""
+    from kssf_qp.robot.kinematics import KinematicsPlan
+
+    plan = KinematicsPlan(baxter, use_numba=use_numba)
+    ref = KinematicsPlan(baxter, use_numba=False, bulk_read=False)
+    rng = np.random.default_rng(11)
+    q, qdot = baxter.random_q(rng), rng.uniform(-baxter.qdot_max, baxter.qdot_max)
+    for bad_q, bad_qdot in ((np.r_[q[:-1], np.nan], qdot), (q, np.r_[-np.inf, qdot[1:]])):
+        with pytest.raises(StateError, match="non-finite"):
+            plan.compute(bad_q, bad_qdot)
+        for a, b in zip(_all_outputs(plan.compute(q, qdot), baxter),
+                        _all_outputs(ref.compute(q, qdot), baxter), strict=True):  # fmt: skip
+            np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-12)
+
+
+def test_any_array_like_state_is_accepted(panda):
+    """Lists, integer arrays and strided views give the same state as float64 arrays."""
+    rng = np.random.default_rng(12)
+    q = np.round(panda.random_q(rng))
+    qdot = np.round(rng.uniform(-panda.qdot_max, panda.qdot_max))
+    ref = _all_outputs(panda.kinematics(q, qdot), panda)
+    q2, qd2 = np.zeros(2 * panda.n), np.zeros(2 * panda.n)
+    q2[::2], qd2[::2] = q, qdot
+    for args in ((q.tolist(), qdot.tolist()), (q.astype(int), qdot.astype(int)),
+                 (q2[::2], qd2[::2])):  # fmt: skip
+        for i, (a, b) in enumerate(zip(_all_outputs(panda.kinematics(*args), panda), ref,
+                                       strict=True)):  # fmt: skip
+            np.testing.assert_array_equal(a, b, err_msg=f"output {i}, {type(args[0])}")
