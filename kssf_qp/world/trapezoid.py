@@ -143,7 +143,7 @@ class TrapezoidProfile:
         if tau < self._t_cruise_end:
             return self._s_acc + self.v_peak * (tau - ta), self.v_peak
         r = T - tau
-        return self.distance - 0.5 * a * r * r, a * r
+        return self.distance - 0.5 * a * (r * r), a * r
 
     def acceleration(self, tau: float | np.ndarray) -> float | np.ndarray:
         """``d^2 s/dtau^2`` [unit/s^2]: ``+accel``, 0 or ``-accel`` by phase (0 outside)."""

@@ -134,3 +134,13 @@ def test_timeline_phase_is_waypoint_phase_bit_for_bit():
         for t in np.r_[rng.uniform(times[0] - 1, times[-1] + 1, 200), times]:
             got, ref = tl.phase(float(t)), waypoint_phase(times, float(t), af)
             assert got == ref, f"times={times.tolist()} af={af} t={t}: {got} != {ref}"
+
+
+@pytest.mark.parametrize("limits", [(0.9, 0.5, 1.0), (0.1, 0.5, 1.0), (0.0, 0.5, 1.0)])
+def test_scalar_path_equals_the_vectorised_path_bit_for_bit(limits):
+    """``scalars`` (the per-tick path) == ``position``/``velocity`` on arrays, exactly."""
+    prof = TrapezoidProfile.from_limits(*limits)
+    taus = np.r_[np.linspace(-0.2, prof.duration + 0.2, 997), prof.t_acc, prof.duration]
+    s_vec, v_vec = prof.position(taus), prof.velocity(taus)
+    for tau, s, v in zip(taus, s_vec, v_vec, strict=True):
+        assert prof.scalars(float(tau)) == (s, v), f"limits={limits} tau={tau}"
