@@ -25,6 +25,14 @@ import math
 import numba
 import numpy as np
 
+from kssf_qp.controllers.tasks.base import (
+    CODE_CART_REP,
+    CODE_DAMPING,
+    CODE_EE_POSE,
+    CODE_JOINT_REP,
+    CODE_POSTURE,
+)
+
 
 @numba.njit(cache=True, nogil=True)
 def level_objective(lam, A, b, w, Ib, Iw, H, g):
@@ -81,6 +89,18 @@ def project(H, g, x, N, Hz, gz):
 
 
 @numba.njit(cache=True, nogil=True)
+def _feasible(N, z, lo, hi, d):
+    """``lo - 1e-12 <= N[:, :d] z <= hi + 1e-12`` row by row."""
+    for i in range(N.shape[0]):
+        s = 0.0
+        for a in range(d):
+            s += N[i, a] * z[a]
+        if not (s >= lo[i] - 1e-12 and s <= hi[i] + 1e-12):
+            return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
 def shortcut(H, g, C, lo, hi, x):
     """The exact unconstrained shortcut of ``Cascade._shortcut``; writes ``x`` (d,) and
     returns True when it applies (H well conditioned, ``lo <= C x <= hi``), else False.
@@ -122,13 +142,7 @@ def shortcut(H, g, C, lo, hi, x):
             if not (x[i] >= lo[i] - 1e-12 and x[i] <= hi[i] + 1e-12):
                 return False
         return True
-    for i in range(C.shape[0]):
-        t = 0.0
-        for k in range(d):
-            t += C[i, k] * x[k]
-        if not (t >= lo[i] - 1e-12 and t <= hi[i] + 1e-12):
-            return False
-    return True
+    return _feasible(C, x, lo, hi, d)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -145,3 +159,413 @@ def null_update(A, N, d_next):
     if N.shape[1] == 0:
         return Z
     return N @ Z
+
+
+# ---------------------------------------------------------------------------------------
+# The fused cascade: task rows, level objectives, shortcuts and null-space updates of all
+# levels in one compiled call per tick (``hqp.Cascade._solve_numba``). It returns to
+# Python only where a level needs the QP solver, then is resumed with the solver's answer.
+
+#: :func:`run_levels` return codes; the level concerned is written to ``info[0]``
+DONE, NEED_SOLVE, NONFINITE = 0, 1, 2
+
+
+@numba.njit(cache=True, nogil=True)
+def pose_error6(Td, T, e):
+    """The 6-D pose error of ``pose_error.pose_error`` into ``e`` (6,): ``[p_d - p;
+    vec(Q_d Q^{-1})]`` with the scalar part >= 0 (Shepperd's method, same branches)."""
+    m00 = Td[0, 0] * T[0, 0] + Td[0, 1] * T[0, 1] + Td[0, 2] * T[0, 2]
+    m01 = Td[0, 0] * T[1, 0] + Td[0, 1] * T[1, 1] + Td[0, 2] * T[1, 2]
+    m02 = Td[0, 0] * T[2, 0] + Td[0, 1] * T[2, 1] + Td[0, 2] * T[2, 2]
+    m10 = Td[1, 0] * T[0, 0] + Td[1, 1] * T[0, 1] + Td[1, 2] * T[0, 2]
+    m11 = Td[1, 0] * T[1, 0] + Td[1, 1] * T[1, 1] + Td[1, 2] * T[1, 2]
+    m12 = Td[1, 0] * T[2, 0] + Td[1, 1] * T[2, 1] + Td[1, 2] * T[2, 2]
+    m20 = Td[2, 0] * T[0, 0] + Td[2, 1] * T[0, 1] + Td[2, 2] * T[0, 2]
+    m21 = Td[2, 0] * T[1, 0] + Td[2, 1] * T[1, 1] + Td[2, 2] * T[1, 2]
+    m22 = Td[2, 0] * T[2, 0] + Td[2, 1] * T[2, 1] + Td[2, 2] * T[2, 2]
+    tr = m00 + m11 + m22
+    if tr >= max(m00, m11, m22):
+        s = math.sqrt(max(tr + 1.0, 0.0)) * 2.0
+        w, x, y, z = 0.25 * s, (m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s
+    elif m00 >= m11 and m00 >= m22:
+        s = math.sqrt(max(1.0 + m00 - m11 - m22, 0.0)) * 2.0
+        w, x, y, z = (m21 - m12) / s, 0.25 * s, (m01 + m10) / s, (m02 + m20) / s
+    elif m11 >= m22:
+        s = math.sqrt(max(1.0 + m11 - m00 - m22, 0.0)) * 2.0
+        w, x, y, z = (m02 - m20) / s, (m01 + m10) / s, 0.25 * s, (m12 + m21) / s
+    else:
+        s = math.sqrt(max(1.0 + m22 - m00 - m11, 0.0)) * 2.0
+        w, x, y, z = (m10 - m01) / s, (m02 + m20) / s, (m12 + m21) / s, 0.25 * s
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    nq = math.sqrt(w * w + x * x + y * y + z * z)
+    for i in range(3):
+        e[i] = Td[i, 3] - T[i, 3]
+    e[3], e[4], e[5] = x / nq, y / nq, z / nq
+
+
+@numba.njit(cache=True, nogil=True)
+def box_bounds(q, v_lo, v_hi, p_lo, p_hi, k, lb, ub):
+    """``limits/``: the velocity box ``[v_lo, v_hi]`` intersected with the position box
+    ``k (p_lo - q) <= qdot <= k (p_hi - q)`` as in ``limits.box.intersect`` (never empty)
+    into ``lb``, ``ub`` (n,)."""
+    for j in range(q.shape[0]):
+        lo = min(max(v_lo[j], k * (p_lo[j] - q[j])), v_hi[j])
+        hi = max(min(v_hi[j], k * (p_hi[j] - q[j])), v_lo[j])
+        lb[j] = lo
+        ub[j] = max(hi, lo)
+
+
+@numba.njit(cache=True, nogil=True)
+def fill_rows(t_level, t_code, t_arm, t_slot, t_nrows, t_weight, t_gain, t_vec,
+              q, ee_T, ee_J, ref_T, ref_tw, m, blend, use_blend, cp_J, dp0, qdot0,
+              A, b, w, Ib, Iw):
+    """Rows of every compiled task (``t_code`` != 0) into the level buffers: general rows
+    ``A[k, slot:slot+r]``, ``b``, ``w``; ``A = I`` tasks into ``Ib[k, slot]``, ``Iw[k, slot]``.
+
+    * ee_pose (6 rows, arm a): ``A = ee_J[a]``, ``b = m_a (ref_tw + K e) + (1 - m_a)
+      blend_a`` (the blend only with ``use_blend`` and ``m_a < 1``), ``K = t_vec[:6]``,
+      ``e`` = :func:`pose_error6` (ref, actual);
+    * posture: ``b = gain (t_vec - q)``; damping: ``b = 0``; joint repulsion: ``b = qdot0``;
+    * Cartesian repulsion (3P rows): ``A = cp_J`` stacked, ``b = gain dp0``.
+    Weights ``t_weight``. Tasks of code 0 are filled by the caller."""
+    n = q.shape[0]
+    e = np.empty(6)
+    for t in range(t_code.shape[0]):
+        c = t_code[t]
+        k = t_level[t]
+        s = t_slot[t]
+        wt = t_weight[t]
+        if c == CODE_EE_POSE:
+            a = t_arm[t]
+            pose_error6(ref_T[a], ee_T[a], e)
+            mm = m[a]
+            bl = use_blend and mm < 1.0
+            for i in range(6):
+                v = ref_tw[a, i] + t_vec[t, i] * e[i]
+                if bl:
+                    v = mm * v + (1.0 - mm) * blend[a, i]
+                b[k, s + i] = v
+                w[k, s + i] = wt
+                for j in range(n):
+                    A[k, s + i, j] = ee_J[a, i, j]
+        elif c == CODE_CART_REP:
+            P = cp_J.shape[0]
+            g = t_gain[t]
+            for p in range(P):
+                for i in range(3):
+                    r = s + 3 * p + i
+                    b[k, r] = g * dp0[p, i]
+                    w[k, r] = wt
+                    for j in range(n):
+                        A[k, r, j] = cp_J[p, i, j]
+        elif c == CODE_POSTURE or c == CODE_DAMPING or c == CODE_JOINT_REP:
+            g = t_gain[t]
+            for j in range(n):
+                Iw[k, s, j] = wt
+                if c == CODE_POSTURE:
+                    Ib[k, s, j] = g * (t_vec[t, j] - q[j])
+                elif c == CODE_DAMPING:
+                    Ib[k, s, j] = 0.0
+                else:
+                    Ib[k, s, j] = qdot0[j]
+
+
+@numba.njit(cache=True, nogil=True)
+def _clip_into(v, lb, ub, out):
+    for j in range(v.shape[0]):
+        out[j] = min(max(v[j], lb[j]), ub[j])
+
+
+@numba.njit(cache=True, nogil=True)
+def _all_finite(H, g):
+    for i in range(g.shape[0]):
+        if not math.isfinite(g[i]):
+            return False
+        for j in range(g.shape[0]):
+            if not math.isfinite(H[i, j]):
+                return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def run_levels(k0, resume, z, lam, use_shortcut, relax, lev_rows, lev_ident, dims,
+               A, b, w, Ib, Iw, lb, ub, H, g, Hzf, gzf, Nf, Nprev, lo, hi, x, xs, info):
+    """Levels ``k0 ..`` of the cascade of ``hqp.Cascade`` (module docstring of ``hqp.py``).
+
+    Level k: objective (:func:`level_objective`) from ``A[k, :lev_rows[k]]`` and the
+    ``lev_ident[k]`` identity tasks, then level 1: ``x = clip(shortcut)``; level k >= 2:
+    ``Hz = N^T H N``, ``gz = N^T (H x + g)`` (:func:`project`), ``x = clip(x + N z)`` with
+    z the shortcut, else (d <= 2) the exact :func:`small_qp` on the rows widened by
+    ``relax``; ``xs[k] = x``; then ``N <- null_basis(A_k, N, dims[k + 1])`` (the
+    basis turned toward last tick's basis of the level, kept in ``Nprev[k + 1]``).
+    ``N`` lives in ``Nf[:n*d]`` as (n, d), ``Hz``/``gz`` in ``Hzf[:d*d]``/``gzf[:d]``.
+
+    Returns ``DONE``; ``NEED_SOLVE`` with ``info[0] = k`` when level k needs the solver:
+    level 1 reads ``(H, g, lb, ub)``, level k >= 2 ``(Hz, gz, N, lo, hi)`` (``lo``/``hi``
+    the rows' bounds widened by ``relax``); the caller then calls again with ``k0 = k``,
+    ``resume`` True and the solver's answer in ``z`` (zeros: keep the higher levels'
+    solution); ``NONFINITE`` with ``info[0] = k`` if level k's objective is not finite.
+    """
+    n = x.shape[0]
+    K = dims.shape[0]
+    noC = np.zeros((0, n))
+    for k in range(k0, K):
+        d = dims[k]
+        r = lev_rows[k]
+        if not (resume and k == k0):
+            level_objective(lam, A[k, :r], b[k, :r], w[k, :r], Ib[k, :lev_ident[k]],
+                            Iw[k, :lev_ident[k]], H, g)
+            if not _all_finite(H, g):
+                info[0] = k
+                return NONFINITE
+            if k == 0:
+                if use_shortcut and shortcut(H, g, noC, lb, ub, z[:n]):
+                    _clip_into(z[:n], lb, ub, x)
+                else:
+                    info[0] = 0
+                    return NEED_SOLVE
+            else:
+                N = Nf[:n * d].reshape((n, d))
+                Hz = Hzf[:d * d].reshape((d, d))
+                gz = gzf[:d]
+                project(H, g, x, N, Hz, gz)
+                for j in range(n):
+                    lo[j] = lb[j] - x[j]
+                    hi[j] = ub[j] - x[j]
+                if use_shortcut and shortcut(Hz, gz, N, lo, hi, z[:d]):
+                    _apply_step(x, N, z[:d], lb, ub)
+                else:
+                    for j in range(n):
+                        lo[j] -= relax
+                        hi[j] += relax
+                    if use_shortcut and d <= 2 and small_qp(Hz, gz, N, lo, hi, z[:d]):
+                        _apply_step(x, N, z[:d], lb, ub)
+                    else:
+                        info[0] = k
+                        return NEED_SOLVE
+        elif k == 0:
+            _clip_into(z[:n], lb, ub, x)
+        else:
+            _apply_step(x, Nf[:n * d].reshape((n, d)), z[:d], lb, ub)
+        for j in range(n):
+            xs[k, j] = x[j]
+        if k < K - 1:
+            dn = dims[k + 1]
+            prev = Nprev[k + 1, :n * dn].reshape((n, dn))
+            Nn = np.empty((n, dn))
+            if k == 0:
+                null_basis(A[k, :r], np.zeros((n, 0)), dn, prev, Nn)
+            else:
+                null_basis(A[k, :r], Nf[:n * d].reshape((n, d)), dn, prev, Nn)
+            Nf[:n * dn] = Nn.ravel()
+            Nprev[k + 1, :n * dn] = Nn.ravel()
+    return DONE
+
+
+@numba.njit(cache=True, nogil=True)
+def _apply_step(x, N, z, lb, ub):
+    """``x <- clip(x + N z, lb, ub)``."""
+    n, d = N.shape
+    for j in range(n):
+        s = x[j]
+        for i in range(d):
+            s += N[j, i] * z[i]
+        x[j] = min(max(s, lb[j]), ub[j])
+
+
+@numba.njit(cache=True, nogil=True)
+def null_basis(A, N, d_next, prev, out):
+    """An orthonormal basis (n, d_next) of ``{N z : A N z = 0}`` into ``out``, continuous
+    from tick to tick.
+
+    ``A`` (r, n), ``N`` (n, d) orthonormal (d = 0 stands for the identity, d = n),
+    ``d_next = d - r`` (the nominal dimension). Householder QR of ``M^T = (A N)^T`` (d, r)
+    gives ``Q`` (d, d) whose last ``d - r`` columns span ``null(M)`` (exactly when M has
+    full row rank; at a rank drop a subspace of it, conservative like the SVD choice of
+    :func:`null_update`). The basis is then turned toward ``prev`` (n, d_next), the last
+    tick's basis of this level: ``prev`` projected onto the new subspace and
+    re-orthonormalised (modified Gram-Schmidt), so that a slowly moving subspace gets a
+    slowly moving basis (warm starts in z stay meaningful). If the projection degenerates
+    (a column keeps < 0.5 of its length) the plain QR basis is used. The subspace is the
+    same either way, so the cascade's solution does not depend on it.
+    """
+    r = A.shape[0]
+    if N.shape[1] == 0:
+        n = A.shape[1]
+        d = n
+        Mt = np.empty((d, r))
+        for i in range(d):
+            for j in range(r):
+                Mt[i, j] = A[j, i]
+    else:
+        n, d = N.shape
+        Mt = np.empty((d, r))
+        for i in range(d):
+            for j in range(r):
+                s = 0.0
+                for k in range(n):
+                    s += A[j, k] * N[k, i]
+                Mt[i, j] = s
+    Q = np.eye(d)
+    vh = np.empty(d)
+    for j in range(min(r, d)):  # Householder reflector of column j, rows j..d-1
+        nrm = 0.0
+        for i in range(j, d):
+            nrm += Mt[i, j] * Mt[i, j]
+        nrm = math.sqrt(nrm)
+        if nrm == 0.0:
+            continue
+        alpha = -nrm if Mt[j, j] >= 0.0 else nrm
+        for i in range(j, d):
+            vh[i] = Mt[i, j]
+        vh[j] -= alpha
+        vn = 0.0
+        for i in range(j, d):
+            vn += vh[i] * vh[i]
+        if vn == 0.0:
+            continue
+        for c in range(j, r):  # Mt <- (I - 2 v v^T / v^T v) Mt
+            s = 0.0
+            for i in range(j, d):
+                s += vh[i] * Mt[i, c]
+            s *= 2.0 / vn
+            for i in range(j, d):
+                Mt[i, c] -= s * vh[i]
+        for row in range(d):  # Q <- Q (I - 2 v v^T / v^T v)
+            s = 0.0
+            for i in range(j, d):
+                s += Q[row, i] * vh[i]
+            s *= 2.0 / vn
+            for i in range(j, d):
+                Q[row, i] -= s * vh[i]
+    # new basis B = N Q[:, d - d_next:]  (n, d_next)
+    off = d - d_next
+    B = np.empty((n, d_next))
+    for i in range(n):
+        for c in range(d_next):
+            if N.shape[1] == 0:
+                B[i, c] = Q[i, off + c]
+            else:
+                s = 0.0
+                for k in range(d):
+                    s += N[i, k] * Q[k, off + c]
+                B[i, c] = s
+    # align with prev: P = B (B^T prev), then modified Gram-Schmidt
+    C = np.zeros((d_next, d_next))
+    for a in range(d_next):
+        for c in range(d_next):
+            s = 0.0
+            for i in range(n):
+                s += B[i, a] * prev[i, c]
+            C[a, c] = s
+    ok = True
+    for c in range(d_next):
+        for i in range(n):
+            s = 0.0
+            for a in range(d_next):
+                s += B[i, a] * C[a, c]
+            out[i, c] = s
+        for c2 in range(c):
+            s = 0.0
+            for i in range(n):
+                s += out[i, c2] * out[i, c]
+            for i in range(n):
+                out[i, c] -= s * out[i, c2]
+        nrm = 0.0
+        for i in range(n):
+            nrm += out[i, c] * out[i, c]
+        nrm = math.sqrt(nrm)
+        if not nrm >= 0.5:
+            ok = False
+            break
+        for i in range(n):
+            out[i, c] /= nrm
+    if not ok:
+        for i in range(n):
+            for c in range(d_next):
+                out[i, c] = B[i, c]
+
+
+@numba.njit(cache=True, nogil=True)
+def small_qp(H, g, N, lo, hi, z):
+    """Exact solution of ``min 1/2 z^T H z + g^T z  s.t.  lo <= N z <= hi`` for d = 1, 2
+    variables (H (d, d) positive definite, N (m, d)) by enumerating active sets; writes
+    ``z`` (d,) and returns True, or False (d > 2, H not positive definite, or no feasible
+    candidate -- the caller then uses the QP solver).
+
+    The minimiser of a strictly convex QP in d <= 2 dimensions is the unconstrained one,
+    the minimiser on one constraint line ``a^T z = c`` (``a`` a row of N, c its lower or
+    upper bound), or the vertex of two such lines; the feasible candidate with the
+    smallest objective is the solution (the constraint test has a 1e-12 tolerance, as
+    :func:`shortcut`).
+    """
+    d = H.shape[0]
+    m = N.shape[0]
+    if d == 1:
+        h = H[0, 0]
+        if not h > 0.0:
+            return False
+        zl, zu = -np.inf, np.inf
+        for i in range(m):
+            a = N[i, 0]
+            if a > 0.0:
+                zl, zu = max(zl, lo[i] / a), min(zu, hi[i] / a)
+            elif a < 0.0:
+                zl, zu = max(zl, hi[i] / a), min(zu, lo[i] / a)
+            elif not (lo[i] <= 1e-12 and hi[i] >= -1e-12):
+                return False
+        if zl > zu:
+            return False
+        z[0] = min(max(-g[0] / h, zl), zu)
+        return True
+    if d != 2:
+        return False
+    h00, h01, h11 = H[0, 0], 0.5 * (H[0, 1] + H[1, 0]), H[1, 1]
+    det = h00 * h11 - h01 * h01
+    if not (h00 > 0.0 and det > 1e-12 * h00 * h11):
+        return False
+    i00, i01, i11 = h11 / det, -h01 / det, h00 / det  # H^{-1}
+    u0 = -(i00 * g[0] + i01 * g[1])
+    u1 = -(i01 * g[0] + i11 * g[1])
+    c = np.empty(2)
+    c[0], c[1] = u0, u1
+    if _feasible(N, c, lo, hi, 2):  # the unconstrained minimiser
+        z[0], z[1] = u0, u1
+        return True
+    best = np.inf
+    found = False
+    for i in range(m):  # one active line a^T z = b
+        a0, a1 = N[i, 0], N[i, 1]
+        w0, w1 = i00 * a0 + i01 * a1, i01 * a0 + i11 * a1  # H^{-1} a
+        den = a0 * w0 + a1 * w1
+        if not den > 0.0:
+            continue
+        for side in range(2):
+            b = lo[i] if side == 0 else hi[i]
+            if not math.isfinite(b):
+                continue
+            lam = (b - (a0 * u0 + a1 * u1)) / den
+            c[0], c[1] = u0 + lam * w0, u1 + lam * w1
+            f = 0.5 * (h00 * c[0] * c[0] + 2.0 * h01 * c[0] * c[1] + h11 * c[1] * c[1]) \
+                + g[0] * c[0] + g[1] * c[1]
+            if f < best and _feasible(N, c, lo, hi, 2):
+                best, z[0], z[1], found = f, c[0], c[1], True
+    for i in range(m):  # two active lines: their vertex
+        for j in range(i + 1, m):
+            a0, a1, b0, b1 = N[i, 0], N[i, 1], N[j, 0], N[j, 1]
+            dd = a0 * b1 - a1 * b0
+            if abs(dd) <= 1e-12 * (abs(a0) + abs(a1)) * (abs(b0) + abs(b1)):
+                continue
+            for si in range(2):
+                ci = lo[i] if si == 0 else hi[i]
+                for sj in range(2):
+                    cj = lo[j] if sj == 0 else hi[j]
+                    if not (math.isfinite(ci) and math.isfinite(cj)):
+                        continue
+                    c[0], c[1] = (ci * b1 - a1 * cj) / dd, (a0 * cj - ci * b0) / dd
+                    f = 0.5 * (h00 * c[0] * c[0] + 2.0 * h01 * c[0] * c[1]
+                               + h11 * c[1] * c[1]) + g[0] * c[0] + g[1] * c[1]
+                    if f < best and _feasible(N, c, lo, hi, 2):
+                        best, z[0], z[1], found = f, c[0], c[1], True
+    return found

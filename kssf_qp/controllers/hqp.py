@@ -12,8 +12,10 @@ with ``qdot*_{k-1}`` the previous level's solution: each level keeps every highe
 level's task values at their optimum, so a lower level can never degrade a higher one.
 The equalities are eliminated rather than handed to the solver: ``qdot = qdot*_{k-1} +
 N_{k-1} z`` with ``N_{k-1}`` (n, d_{k-1}) an orthonormal basis of the null space of all
-higher rows (built level by level, ``N_k = N_{k-1} null(A_k N_{k-1})`` from an SVD, with
-the nominal dimension ``d_k = max(d_{k-1} - r_k, 0)``, conservative at singularities),
+higher rows (built level by level, ``N_k = N_{k-1} null(A_k N_{k-1})``, with the
+nominal dimension ``d_k = max(d_{k-1} - r_k, 0)``, conservative at singularities; the
+compiled path takes the null space from a Householder QR and turns the basis toward
+the last tick's, ``_cascade_kernels.null_basis``, the numpy path from an SVD),
 so the level QP in ``z`` has only the inequality rows ``lb - qdot* <= N z <= ub - qdot*``.
 (Exact equalities next to an active box make a degenerate feasible set on which ProxQP
 reports false infeasibility; the elimination also keeps higher levels exact to
@@ -70,10 +72,11 @@ from kssf_qp.controllers.base import ControlInput, ControlOutput, input_q
 from kssf_qp.controllers.config import HqpConfig, TaskSpec
 from kssf_qp.controllers.evasion import Evasion
 from kssf_qp.controllers.failsafe import FailSafe
-from kssf_qp.controllers.limits import PositionLimit, VelocityLimit, intersect
+from kssf_qp.controllers.limits import Box, PositionLimit, VelocityLimit, intersect
 from kssf_qp.controllers.references import EEReferences
 from kssf_qp.controllers.relaxation import Relaxation
 from kssf_qp.controllers.tasks import (
+    CODE_CART_REP,
     CartesianRepulsionTask,
     DampingTask,
     EEPoseTask,
@@ -101,38 +104,132 @@ class CascadeResult(NamedTuple):
     reason: str | None
 
 
-class _LevelBuffers(NamedTuple):
-    """Work arrays of one level (numba path): general-task rows ``A`` (r, n), ``b``, ``w``
-    (r,); ``A = I`` tasks' targets ``Ib`` and weights ``Iw`` (m, n); objective ``H``
-    (n, n), ``g`` (n,); null-space QP ``Hz`` (d, d), ``gz`` (d,); shortcut solution ``z``."""
+class TickArrays(NamedTuple):
+    """The tick's data as the compiled cascade reads it (A arms, P control points):
+    ``q`` (n,); ``ee_T`` (A, 4, 4), ``ee_J`` (A, 6, n) actual EE poses and Jacobians;
+    ``ref_T`` (A, 4, 4), ``ref_tw`` (A, 6) references; ``m`` (A,); ``blend`` (A, 6) and
+    ``use_blend`` (see ``EEPoseTask``); ``cp_J`` (P, 3, n), ``dp0`` (P, 3), ``qdot0`` (n,)."""
 
-    A: np.ndarray
-    b: np.ndarray
-    w: np.ndarray
-    Ib: np.ndarray
-    Iw: np.ndarray
-    H: np.ndarray
-    g: np.ndarray
-    Hz: np.ndarray
-    gz: np.ndarray
-    z: np.ndarray
+    q: np.ndarray
+    ee_T: np.ndarray
+    ee_J: np.ndarray
+    ref_T: np.ndarray
+    ref_tw: np.ndarray
+    m: np.ndarray
+    blend: np.ndarray
+    use_blend: bool
+    cp_J: np.ndarray
+    dp0: np.ndarray
+    qdot0: np.ndarray
+
+
+def tick_arrays(ctx: TickContext, arms: list[str], n: int) -> TickArrays:
+    """:class:`TickArrays` gathered from a :class:`TickContext` (the generic path; the
+    controller passes its own preassembled arrays as ``ctx.arrays``)."""
+    A = len(arms)
+    kin = ctx.kin
+    ee_T, ee_J = np.zeros((A, 4, 4)), np.zeros((A, 6, n))
+    ref_T, ref_tw, blend = np.zeros((A, 4, 4)), np.zeros((A, 6)), np.zeros((A, 6))
+    m = np.ones(A)
+    for i, a in enumerate(arms):
+        ee_T[i], ee_J[i] = kin.ee_pose(a), kin.ee_jacobian(a)
+        if a in ctx.ee_ref:
+            ref_T[i], ref_tw[i] = ctx.ee_ref[a], ctx.ee_ref_twist[a]
+        m[i] = ctx.m.get(a, 1.0)
+        if ctx.ee_blend is not None:
+            blend[i] = ctx.ee_blend[a]
+    cp_J = np.zeros((0, 3, n)) if kin is None else np.asarray(kin.cp_jacobians, dtype=float)
+    dp0 = np.zeros((cp_J.shape[0], 3)) if ctx.dp0 is None else np.asarray(ctx.dp0, dtype=float)
+    qdot0 = np.zeros(n) if ctx.qdot0 is None else np.asarray(ctx.qdot0, dtype=float)
+    return TickArrays(np.asarray(ctx.q, dtype=float), ee_T, ee_J, ref_T, ref_tw, m, blend,
+                      ctx.ee_blend is not None, cp_J, dp0, qdot0)
+
+
+class _Program:
+    """The compiled form of a cascade (numba path): a task table and work buffers.
+
+    Task t: ``level``, ``code`` (``Task.kernel_code``), ``arm``, ``slot`` (first row in
+    the level's general rows, or the index among its ``A = I`` tasks), ``nrows``,
+    ``weight``, ``gain``, ``vec`` (``Task.kernel_params``). Buffers: ``A`` (K, R, n),
+    ``b``/``w`` (K, R), ``Ib``/``Iw`` (K, I, n); ``H`` (n, n), ``g`` (n,); flat
+    ``Hz`` (n*n,), ``gz`` (n,), ``N`` (n*n,), ``Nprev`` (K, n*n) each level's basis of the
+    last tick; ``lo``/``hi``/``x``/``z`` (n,); ``xs`` (K, n).
+    """
+
+    def __init__(self, levels: list[list[Task]], dims: list[int], n: int, arms: list[str]):
+        K = len(levels)
+        tasks = [(k, t) for k, lv in enumerate(levels) for t in lv]
+        T = len(tasks)
+        self.level = np.zeros(T, dtype=np.int64)
+        self.code = np.zeros(T, dtype=np.int64)
+        self.arm = np.zeros(T, dtype=np.int64)
+        self.slot = np.zeros(T, dtype=np.int64)
+        self.nrows = np.zeros(T, dtype=np.int64)
+        self.weight = np.zeros(T)
+        self.gain = np.zeros(T)
+        self.vec = np.zeros((T, max(n, 6)))
+        rows, ident = [0] * K, [0] * K
+        self.python: list[tuple[int, Task]] = []  # tasks whose rows come from Task.rows
+        for i, (k, t) in enumerate(tasks):
+            self.level[i], self.code[i], self.nrows[i] = k, t.kernel_code, t.n_rows
+            self.weight[i] = t.weight
+            if t.identity_jacobian:
+                self.slot[i] = ident[k]
+                ident[k] += 1
+            else:
+                self.slot[i] = rows[k]
+                rows[k] += t.n_rows
+            if t.kernel_code == 0:
+                self.python.append((i, t))
+            else:
+                a, gain, vec = t.kernel_params(arms, n)
+                self.arm[i], self.gain[i] = a, gain
+                self.vec[i, :len(vec)] = vec
+        self.ident_flag = [bool(t.identity_jacobian) for _, t in tasks]
+        self.lev_rows = np.array(rows, dtype=np.int64)
+        self.lev_ident = np.array(ident, dtype=np.int64)
+        self.dims = np.array(dims, dtype=np.int64)
+        R, M = max([*rows, 1]), max([*ident, 1])
+        self.A, self.b, self.w = np.zeros((K, R, n)), np.zeros((K, R)), np.zeros((K, R))
+        self.Ib, self.Iw = np.zeros((K, M, n)), np.zeros((K, M, n))
+        self.H, self.g = np.zeros((n, n)), np.zeros(n)
+        self.Hz, self.gz, self.N = np.zeros(n * n), np.zeros(n), np.zeros(n * n)
+        self.Nprev = np.zeros((K, n * n))  # last tick's null-space basis of each level
+        self.lo, self.hi, self.x, self.z = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+        self.xs = np.zeros((K, n))
+        self.info = np.zeros(1, dtype=np.int64)
+
+    def fill_python_rows(self, ctx: TickContext) -> None:
+        for i, t in self.python:
+            k, s = self.level[i], self.slot[i]
+            A, b, w = t.rows(ctx)
+            if self.ident_flag[i]:
+                self.Ib[k, s], self.Iw[k, s] = b, w
+            else:
+                r = t.n_rows
+                self.A[k, s:s + r], self.b[k, s:s + r], self.w[k, s:s + r] = A, b, w
 
 
 class Cascade:
     """A fixed list of task levels with their persistent level solvers (null-space form).
 
     ``use_numba`` (default: when numba imports and ``KSSF_QP_NO_NUMBA`` is not 1) runs the
-    per-level algebra in ``_cascade_kernels.py``; False selects the numpy reference."""
+    whole cascade in the compiled kernels of ``_cascade_kernels.py`` (task rows, level
+    objectives, shortcuts, null-space updates in one call; back to Python only for a
+    solver call); False selects the numpy reference. ``arms``: the robot's arm names
+    (EE tasks index them)."""
 
     def __init__(self, levels: list[list[Task]], n: int, backend: str,
                  settings: SolverSettings, regularization: float, shortcut: bool = True,
-                 relax: float = 1e-7, use_numba: bool | None = None):
+                 relax: float = 1e-7, use_numba: bool | None = None,
+                 arms: list[str] | None = None):
         levels = [lv for lv in levels if lv]
         self.shortcut = shortcut
         self.relax = relax
         self.degraded = 0
         self.n = n
         self.lam = regularization
+        self.arms = list(arms or [])
         self.levels: list[list[Task]] = []
         self.dims: list[int] = []  # free dimension of each kept level's variable z
         self.solvers = []
@@ -149,22 +246,12 @@ class Cascade:
             d = max(d - sum(t.n_rows for t in lv), 0)
         self._lamI = regularization * np.eye(n)
         self.use_numba = _ck is not None if use_numba is None else (use_numba and _ck is not None)
-        self._bufs = [self._level_buffers(k, lv) for k, lv in enumerate(self.levels)]
-        self._ident = [[bool(getattr(t, "identity_jacobian", False)) for t in lv]
-                       for lv in self.levels]
-        self._noC = np.zeros((0, n))
-        self._noN = np.zeros((n, 0))
+        self._prog = _Program(self.levels, self.dims, n, self.arms) if self.use_numba else None
 
-    def _level_buffers(self, k: int, lv: list[Task]) -> _LevelBuffers:
-        """Fixed-size work arrays of level k (own, writable, C-contiguous float64 so each
-        kernel sees one type signature)."""
-        n, d = self.n, self.dims[k]
-        gen = [t for t in lv if not getattr(t, "identity_jacobian", False)]
-        r = sum(t.n_rows for t in gen)
-        m = len(lv) - len(gen)
-        return _LevelBuffers(np.zeros((r, n)), np.zeros(r), np.zeros(r), np.zeros((m, n)),
-                             np.zeros((m, n)), np.zeros((n, n)), np.zeros(n),
-                             np.zeros((d, d)), np.zeros(d), np.zeros(d))
+    def reset(self) -> None:
+        """Forget the last tick's null-space bases (the compiled path aligns to them)."""
+        if self._prog is not None:
+            self._prog.Nprev[:] = 0.0
 
     def _shortcut(self, H: np.ndarray, g: np.ndarray, C: np.ndarray | None,
                   lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
@@ -191,58 +278,47 @@ class Cascade:
         return self._solve_numpy(ctx, lb, ub)
 
     def _solve_numba(self, ctx: TickContext, lb: np.ndarray, ub: np.ndarray) -> CascadeResult:
-        """:meth:`_solve_numpy` with the per-level algebra in ``_cascade_kernels``."""
-        x = None
-        N = self._noN
-        xs = []
+        """:meth:`_solve_numpy` in the fused kernels (``_cascade_kernels.run_levels``)."""
+        p = self._prog
+        ta = getattr(ctx, "arrays", None) if ctx is not None else None
+        if ta is None:
+            ta = (tick_arrays(ctx, self.arms, self.n) if ctx is not None
+                  else _EMPTY_TICK.get(self.n) or _empty_tick(self.n))
+        if p.python:
+            p.fill_python_rows(ctx)
+        _ck.fill_rows(p.level, p.code, p.arm, p.slot, p.nrows, p.weight, p.gain, p.vec,
+                      ta.q, ta.ee_T, ta.ee_J, ta.ref_T, ta.ref_tw, ta.m, ta.blend, ta.use_blend,
+                      ta.cp_J, ta.dp0, ta.qdot0, p.A, p.b, p.w, p.Ib, p.Iw)
         self.degraded = 0
-        last = len(self.levels) - 1
-        for k, lv in enumerate(self.levels):
-            bf = self._bufs[k]
-            off = 0
-            m = 0
-            for t, ident in zip(lv, self._ident[k], strict=True):
-                A, b, w = t.rows(ctx)
-                if ident:
-                    bf.Ib[m] = b
-                    bf.Iw[m] = w
-                    m += 1
-                else:
-                    r = t.n_rows
-                    bf.A[off:off + r] = A
-                    bf.b[off:off + r] = b
-                    bf.w[off:off + r] = w
-                    off += r
-            H, g = bf.H, bf.g
-            _ck.level_objective(self.lam, bf.A, bf.b, bf.w, bf.Ib, bf.Iw, H, g)
+        n = self.n
+        k, resume = 0, False
+        while True:
+            st = _ck.run_levels(k, resume, p.z, self.lam, self.shortcut, self.relax, p.lev_rows,
+                                p.lev_ident, p.dims, p.A, p.b, p.w, p.Ib, p.Iw, lb, ub, p.H, p.g,
+                                p.Hz, p.gz, p.N, p.Nprev, p.lo, p.hi, p.x, p.xs, p.info)
+            if st == _ck.DONE:
+                break
+            k = int(p.info[0])
+            if st == _ck.NONFINITE:
+                return CascadeResult(None, list(p.xs[:k].copy()),
+                                     f"non-finite task data on level {k + 1}")
             if k == 0:
-                if self.shortcut and _ck.shortcut(H, g, self._noC, lb, ub, bf.z):
-                    x0 = bf.z
-                else:
-                    res = self.solvers[0].solve(H, g, None, None, None, lb, ub)
-                    if not res.ok:
-                        return CascadeResult(None, xs, f"solver: level 1 {res.status}")
-                    x0 = res.x
-                x = np.minimum(np.maximum(x0, lb), ub)
+                res = self.solvers[0].solve(p.H, p.g, None, None, None, lb, ub)
+                if not res.ok:
+                    return CascadeResult(None, [], f"solver: level 1 {res.status}")
+                p.z[:n] = res.x
             else:
-                Hz, gz = bf.Hz, bf.gz
-                _ck.project(H, g, x, N, Hz, gz)
-                lo, hi = lb - x, ub - x
-                if self.shortcut and _ck.shortcut(Hz, gz, N, lo, hi, bf.z):
-                    z = bf.z
-                else:
-                    res = self.solvers[k].solve(Hz, gz, N, lo - self.relax, hi + self.relax,
-                                                None, None)
-                    if res.ok:
-                        z = res.x
-                    else:  # keep the higher levels' solution: feasible, optimal for them
-                        z = np.zeros(N.shape[1])
-                        self.degraded += 1
-                x = np.minimum(np.maximum(x + N @ z, lb), ub)
-            xs.append(x)
-            if k < last:  # a next level exists, so this one has no A = I task
-                N = _ck.null_update(bf.A, N, self.dims[k + 1])
-        return CascadeResult(x, xs, None)
+                d = self.dims[k]
+                res = self.solvers[k].solve(p.Hz[:d * d].reshape(d, d), p.gz[:d],
+                                            p.N[:n * d].reshape(n, d), p.lo, p.hi, None, None)
+                if res.ok:
+                    p.z[:d] = res.x
+                else:  # keep the higher levels' solution: feasible, optimal for them
+                    p.z[:d] = 0.0
+                    self.degraded += 1
+            resume = True
+        xs = p.xs.copy()
+        return CascadeResult(xs[-1], list(xs), None)
 
     def _solve_numpy(self, ctx: TickContext, lb: np.ndarray, ub: np.ndarray) -> CascadeResult:
         """The readable reference implementation (``KSSF_QP_NO_NUMBA=1``)."""
@@ -293,6 +369,18 @@ class Cascade:
         return CascadeResult(x, xs, None)
 
 
+def _empty_tick(n: int) -> TickArrays:
+    """Tick arrays for cascades without EE/repulsion tasks (tests with generic tasks)."""
+    z = np.zeros
+    ta = TickArrays(z(n), z((0, 4, 4)), z((0, 6, n)), z((0, 4, 4)), z((0, 6)), z(0), z((0, 6)),
+                    False, z((0, 3, n)), z((0, 3)), z(n))
+    _EMPTY_TICK[n] = ta
+    return ta
+
+
+_EMPTY_TICK: dict[int, TickArrays] = {}
+
+
 class HqpController:
     """Task-priority cascade of proxsuite (or qpsolvers) QPs; see the module docstring."""
 
@@ -318,12 +406,19 @@ class HqpController:
                   for i, lv in enumerate(cfg.levels)]
         self.ee_tasks = [t for lv in levels for t in lv if isinstance(t, EEPoseTask)]
         self.cascade = Cascade(levels, n, cfg.backend, settings, cfg.regularization,
-                               cfg.shortcut)
+                               cfg.shortcut, arms=self.arms)
         no_ee = [[t for t in lv if not isinstance(t, EEPoseTask)] for lv in levels]
         self.evasion_cascade = (Cascade(no_ee, n, cfg.backend, settings, cfg.regularization,
-                                        cfg.shortcut)
+                                        cfg.shortcut, arms=self.arms)
                                 if self.ee_tasks and any(no_ee) else None)
         self._qdot_prev = np.zeros(n)
+        A = len(self.arms)
+        self._lb, self._ub = np.zeros(n), np.zeros(n)
+        self._uses_cp_J = any(t.kernel_code == CODE_CART_REP for lv in levels for t in lv)
+        self._buf = TickArrays(np.zeros(n), np.zeros((A, 4, 4)), np.zeros((A, 6, n)),
+                               np.zeros((A, 4, 4)), np.zeros((A, 6)), np.ones(A),
+                               np.zeros((A, 6)), False, np.zeros((0, 3, n)), np.zeros((0, 3)),
+                               np.zeros(n))
         self.last_cascade: CascadeResult | None = None
         self.degraded_levels = 0  # lower-level solves that fell back to z = 0 since reset
 
@@ -355,6 +450,9 @@ class HqpController:
 
     def reset(self, q0: np.ndarray) -> None:
         self.failsafe.reset()
+        self.cascade.reset()
+        if self.evasion_cascade is not None:
+            self.evasion_cascade.reset()
         self.refs.reset()
         self._qdot_prev = np.zeros(self.n)
         self.degraded_levels = 0
@@ -363,9 +461,28 @@ class HqpController:
         self._qdot_prev = np.zeros(self.n)
         return self.failsafe.stop(inp.t, reason, self.n, self.arms, t0, **kw)
 
-    def bounds(self, q: np.ndarray):
-        """The tick's box on qdot (``limits/``)."""
-        return intersect(self.vel_limit.compute(q), self.pos_limit.compute(q))
+    def bounds(self, q: np.ndarray) -> Box:
+        """The tick's box on qdot (``limits/``; compiled into the controller's own buffers,
+        valid until the next call, on the numba path)."""
+        if _ck is None or not self.cascade.use_numba:
+            return intersect(self.vel_limit.compute(q), self.pos_limit.compute(q))
+        v, p = self.vel_limit.box, self.pos_limit
+        _ck.box_bounds(q, v.lower, v.upper, p.lo, p.hi, p.k, self._lb, self._ub)
+        return Box(self._lb, self._ub)
+
+    def _tick_arrays(self, kin: Any, q: np.ndarray, refs: Any, m: dict[str, float],
+                     ev: Any) -> TickArrays:
+        """The controller's own :class:`TickArrays` buffers filled for this tick (valid until
+        the next step; the cascades read them within the tick)."""
+        b = self._buf
+        for i, a in enumerate(self.arms):
+            b.ee_T[i] = kin.ee_pose(a)
+            b.ee_J[i] = kin.ee_jacobian(a)
+            b.ref_T[i] = refs.pose[a]
+            b.ref_tw[i] = refs.twist[a]
+            b.m[i] = m[a]
+        cp_J = kin.cp_jacobians if self._uses_cp_J else b.cp_J
+        return b._replace(q=q, cp_J=cp_J, dp0=ev.dp0, qdot0=ev.qdot0)
 
     def step(self, inp: ControlInput) -> ControlOutput:
         t0 = time.perf_counter()
@@ -374,8 +491,6 @@ class HqpController:
         if screened.reason is not None:
             return self._stop(inp, screened.reason, t0)
         q = input_q(inp)
-        if not (np.isfinite(q).all() and np.isfinite(kin.cp_positions).all()):
-            return self._stop(inp, "non-finite kinematics", t0)
         ev = self.evasion.compute(kin, screened.sources, screened.stacked)
         if not ev.finite:
             return self._stop(inp, "non-finite evasion", t0)
@@ -383,21 +498,26 @@ class HqpController:
         refs = self.refs.compute(kin, inp.targets, m, self._qdot_prev)
         if refs.reason is not None:
             return self._stop(inp, refs.reason, t0, m=m, sf=ev.sf, dp0=ev.dp0)
-        box = self.bounds(q)
+        lb, ub = self.bounds(q)
+        ta = self._tick_arrays(kin, q, refs, m, ev) if self.cascade.use_numba else None
         ctx = TickContext(kin=kin, q=q, ee_ref=refs.pose, ee_ref_twist=refs.twist, m=m,
-                          dp0=ev.dp0, qdot0=ev.qdot0)
+                          dp0=ev.dp0, qdot0=ev.qdot0, arrays=ta)
         if self.evasion_cascade is not None and min(m.values()) < 1.0:
-            e = self.evasion_cascade.solve(ctx, box.lower, box.upper)
+            e = self.evasion_cascade.solve(ctx, lb, ub)
             if e.qdot is None:
                 return self._stop(inp, f"evasion-only {e.reason}", t0, m=m, sf=ev.sf, dp0=ev.dp0)
             self.degraded_levels += self.evasion_cascade.degraded
             ctx.ee_blend = {a: kin.ee_jacobian(a) @ e.qdot for a in self.arms}
-        res = self.cascade.solve(ctx, box.lower, box.upper)
+            if ta is not None:
+                for i, a in enumerate(self.arms):
+                    ta.blend[i] = ctx.ee_blend[a]
+                ctx.arrays = ta._replace(use_blend=True)
+        res = self.cascade.solve(ctx, lb, ub)
         self.degraded_levels += self.cascade.degraded
         self.last_cascade = res
         if res.qdot is None:
             return self._stop(inp, res.reason or "solver", t0, m=m, sf=ev.sf, dp0=ev.dp0)
-        qdot = np.clip(res.qdot, box.lower, box.upper)
+        qdot = np.minimum(np.maximum(res.qdot, lb), ub)
         out = self.failsafe.finish(inp.t, qdot, inp.tick_elapsed_s, t0, self.arms, m=m,
                                    sf=ev.sf, dp0=ev.dp0, ee_ref=refs.pose)
         self._qdot_prev = out.qdot

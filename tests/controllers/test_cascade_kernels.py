@@ -158,3 +158,212 @@ def test_cascade_numba_equals_numpy_reference(shortcut):
             err = np.abs(a.qdot - b.qdot).max()
             assert err < 1e-6, f"trial {trial} half {half}: numba {a.qdot} numpy {b.qdot}"
             assert len(a.level_x) == len(b.level_x) == 3
+
+
+def _random_pose(rng):
+    from kssf_qp.world.rotation import exp_so3
+
+    T = np.eye(4)
+    T[:3, :3] = exp_so3(rng.standard_normal(3) * rng.choice([1e-3, 1.0, 3.0]))
+    T[:3, 3] = rng.standard_normal(3)
+    return T
+
+
+def test_pose_error6_matches_pose_error():
+    """The compiled pose error equals ``pose_error.pose_error`` at random poses, tiny
+    errors and half-turns (all four branches of Shepperd's method)."""
+    from kssf_qp.controllers.pose_error import pose_error
+
+    rng = np.random.default_rng(21)
+    e = np.empty(6)
+    for trial in range(300):
+        T = _random_pose(rng)
+        Td = _random_pose(rng) if trial % 3 else T.copy()
+        if trial % 7 == 0:  # a half-turn about a random axis
+            from kssf_qp.world.rotation import exp_so3
+
+            ax = rng.standard_normal(3)
+            Td[:3, :3] = exp_so3(np.pi * ax / np.linalg.norm(ax)) @ T[:3, :3]
+        ck.pose_error6(Td, T, e)
+        ref = pose_error(Td, T).error
+        assert np.abs(e - ref).max() < 1e-14, f"trial {trial}: {e} vs {ref}"
+
+
+def test_box_bounds_matches_limits():
+    from kssf_qp.controllers.limits import PositionLimit, VelocityLimit, intersect
+
+    rng = np.random.default_rng(22)
+    for trial in range(50):
+        n = int(rng.integers(1, 15))
+        qmin = -rng.uniform(0.5, 3.0, n)
+        qmax = rng.uniform(0.5, 3.0, n)
+        vel = VelocityLimit(rng.uniform(0.5, 2.0, n), rng.uniform(0.2, 1.0))
+        pos = PositionLimit(qmin, qmax, 0.01, rng.uniform(0.1, 1.0), 0.004)
+        q = rng.uniform(qmin - 0.1, qmax + 0.1)
+        lb, ub = np.full(n, np.nan), np.full(n, np.nan)
+        ck.box_bounds(q, vel.box.lower, vel.box.upper, pos.lo, pos.hi, pos.k, lb, ub)
+        ref = intersect(vel.compute(q), pos.compute(q))
+        assert np.array_equal(lb, ref.lower) and np.array_equal(ub, ref.upper), trial
+
+
+class _Kin:
+    """Minimal kinematics for the compiled task rows: two arms, P control points."""
+
+    def __init__(self, rng, n, P):
+        self.T = {a: _random_pose(rng) for a in ("l", "r")}
+        self.J = {a: rng.standard_normal((6, n)) for a in ("l", "r")}
+        self.cp_jacobians = rng.standard_normal((P, 3, n))
+
+    def ee_pose(self, a):
+        return self.T[a]
+
+    def ee_jacobian(self, a):
+        return self.J[a]
+
+
+@pytest.mark.parametrize("blend", [False, True])
+def test_compiled_task_rows_equal_task_rows(blend):
+    """``fill_rows`` gives every built-in task exactly the rows of its ``Task.rows``, and
+    the compiled cascade with them equals the numpy reference cascade."""
+    from kssf_qp.controllers.hqp import Cascade
+    from kssf_qp.controllers.tasks import (
+        CartesianRepulsionTask,
+        DampingTask,
+        EEPoseTask,
+        JointRepulsionTask,
+        PostureTask,
+        TickContext,
+    )
+
+    rng = np.random.default_rng(23 + blend)
+    n, P = 14, 4
+    for trial in range(10):
+        kin = _Kin(rng, n, P)
+        gain = rng.uniform(0.5, 20.0, 6)
+        ctx = TickContext(
+            kin=kin, q=rng.standard_normal(n),
+            ee_ref={a: _random_pose(rng) for a in ("l", "r")},
+            ee_ref_twist={a: rng.standard_normal(6) for a in ("l", "r")},
+            m={"l": float(rng.uniform(0, 1)), "r": 1.0}, dp0=rng.standard_normal((P, 3)),
+            qdot0=rng.standard_normal(n),
+            ee_blend={a: rng.standard_normal(6) for a in ("l", "r")} if blend else None)
+        levels = [[EEPoseTask("l", gain, 2.0), EEPoseTask("r", gain, 1.0)],
+                  [CartesianRepulsionTask(P, n, 0.3, 0.5)],
+                  [JointRepulsionTask(n, 1.5), PostureTask(rng.standard_normal(n), 2.0, 0.1),
+                   DampingTask(n, 0.01)]]
+        lb, ub = -rng.uniform(0.05, 3.0, n), rng.uniform(0.05, 3.0, n)
+        fast = Cascade(levels, n, "proxsuite", SolverSettings(), 1e-9, True, use_numba=True,
+                       arms=["l", "r"])
+        res = fast.solve(ctx, lb, ub)
+        p = fast._prog
+        for i, t in enumerate(t for lv in fast.levels for t in lv):
+            A, b, w = t.rows(ctx)
+            k, s = p.level[i], p.slot[i]
+            if t.identity_jacobian:
+                assert np.allclose(p.Ib[k, s], b, rtol=0, atol=1e-14), (trial, t.name)
+                assert np.array_equal(p.Iw[k, s], w), (trial, t.name)
+            else:
+                r = t.n_rows
+                assert np.array_equal(p.A[k, s:s + r], A), (trial, t.name)
+                assert np.abs(p.b[k, s:s + r] - b).max() < 1e-13, (trial, t.name)
+                assert np.array_equal(p.w[k, s:s + r], w), (trial, t.name)
+        ref = Cascade(levels, n, "proxsuite", SolverSettings(), 1e-9, True,
+                      use_numba=False).solve(ctx, lb, ub)
+        assert res.qdot is not None and ref.qdot is not None, (res.reason, ref.reason)
+        err = np.abs(res.qdot - ref.qdot).max()
+        assert err < 1e-6, f"trial {trial}: compiled {res.qdot} numpy {ref.qdot}"
+        for a, b in zip(res.level_x, ref.level_x, strict=True):
+            assert np.abs(a - b).max() < 1e-6, trial
+
+
+def test_nonfinite_rows_fail_the_cascade():
+    """A NaN in a task's data ends the compiled cascade with a reason, no NaN qdot."""
+    from kssf_qp.controllers.hqp import Cascade
+
+    n = 7
+    task = _RandomTask(np.eye(3, n), np.array([0.0, np.nan, 0.0]))
+    c = Cascade([[task]], n, "proxsuite", SolverSettings(), 1e-9, use_numba=True)
+    res = c.solve(None, -np.ones(n), np.ones(n))
+    assert res.qdot is None and "non-finite" in res.reason
+
+
+def test_null_basis_spans_the_svd_null_space_and_follows_prev():
+    """``null_basis`` (Householder QR + alignment) spans the same subspace as the SVD
+    reference ``null_update`` (equal projectors), is orthonormal, annihilates ``A N``,
+    returns ``prev`` itself when ``prev`` already spans the subspace, and stays close to
+    it when the rows move a little (continuity)."""
+    rng = np.random.default_rng(31)
+    for trial in range(60):
+        n = int(rng.integers(3, 15))
+        d = n if trial % 2 else int(rng.integers(2, n + 1))
+        N = np.zeros((n, 0)) if d == n else np.linalg.qr(rng.standard_normal((n, d)))[0]
+        r = int(rng.integers(1, d))
+        A = rng.standard_normal((r, n))
+        if trial % 5 == 0 and r > 1:  # rank drop: a repeated row
+            A[-1] = A[0]
+        dn = d - r
+        ref = ck.null_update(A, np.ascontiguousarray(N), dn)
+        out = np.full((n, dn), np.nan)
+        ck.null_basis(A, np.ascontiguousarray(N), dn, np.zeros((n, dn)), out)
+        assert np.abs(out.T @ out - np.eye(dn)).max() < 1e-12, trial
+        assert np.abs(A @ out).max() < 1e-12, trial
+        if d < n:
+            assert np.abs(out - N @ (N.T @ out)).max() < 1e-12, trial  # inside range(N)
+        if trial % 5 or r == 1:  # full row rank: the subspace is unique
+            assert np.abs(out @ out.T - ref @ ref.T).max() < 1e-10, trial
+        # alignment: prev spanning the subspace comes back unchanged (up to round-off)
+        prev = out @ np.linalg.qr(rng.standard_normal((dn, dn)))[0]
+        again = np.empty((n, dn))
+        ck.null_basis(A, np.ascontiguousarray(N), dn, prev, again)
+        assert np.abs(again - prev).max() < 1e-10, trial
+        # continuity: a small change of the rows moves the aligned basis little
+        A2 = A + 1e-6 * rng.standard_normal(A.shape)
+        near = np.empty((n, dn))
+        ck.null_basis(A2, np.ascontiguousarray(N), dn, prev, near)
+        if trial % 5 or r == 1:
+            assert np.abs(near - prev).max() < 1e-4, trial
+
+
+@pytest.mark.parametrize("d", [1, 2])
+def test_small_qp_matches_proxsuite_and_kkt(d):
+    """``small_qp`` (exact active-set enumeration, d <= 2) against dense ProxQP on random
+    feasible QPs: the same minimiser, the constraints hold, and no feasible point in a
+    random sample has a lower objective. Includes thin feasible slivers around z = 0."""
+    from proxsuite import proxqp
+
+    rng = np.random.default_rng(40 + d)
+    n_active = 0
+    for trial in range(300):
+        m = int(rng.integers(1, 15))
+        M = rng.standard_normal((d, d))
+        H = M @ M.T + 0.1 * np.eye(d)
+        g = rng.standard_normal(d) * rng.choice([0.1, 1.0, 10.0])
+        N = rng.standard_normal((m, d))
+        lo, hi = -rng.uniform(0.0, 1.0, m), rng.uniform(0.0, 1.0, m)
+        if trial % 3 == 0:  # sliver: most rows tight at 0 on one side, widened by 1e-7
+            tight = rng.random(m) < 0.7
+            lo[tight & (rng.random(m) < 0.5)] = -1e-7
+            hi[tight] = np.minimum(hi[tight], 1e-7)
+        z = np.full(d, np.nan)
+        assert ck.small_qp(H, g, N, lo, hi, z), trial  # z = 0 is feasible: must succeed
+        y = N @ z
+        assert np.all(y >= lo - 1e-11) and np.all(y <= hi + 1e-11), trial
+        f = 0.5 * z @ H @ z + g @ z
+        qp = proxqp.dense.QP(d, 0, m)
+        qp.settings.eps_abs = 1e-9
+        qp.settings.eps_rel = 0.0
+        qp.settings.max_iter = 300
+        qp.settings.max_iter_in = 50
+        qp.init(H, g, None, None, N, lo, hi)
+        qp.solve()
+        if qp.results.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED:
+            zr = qp.results.x
+            fr = 0.5 * zr @ H @ zr + g @ zr
+            assert f <= fr + 1e-7, f"trial {trial}: small_qp f {f} > proxsuite f {fr}"
+        n_active += int(np.any(np.isclose(y, lo, atol=1e-9) | np.isclose(y, hi, atol=1e-9)))
+        # no sampled feasible point beats it
+        S = z + rng.standard_normal((2000, d)) * rng.choice([1e-6, 1e-3, 0.1])
+        ok = np.all((S @ N.T >= lo) & (S @ N.T <= hi), axis=1)
+        fs = 0.5 * np.einsum("ki,ij,kj->k", S[ok], H, S[ok]) + S[ok] @ g
+        assert fs.size == 0 or fs.min() >= f - 1e-10 * (1.0 + abs(f)), trial
+    assert n_active > 100  # the constrained cases were exercised

@@ -17,6 +17,10 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+#: task kernel codes (``Task.kernel_code``) of the compiled cascade
+#: (``_cascade_kernels.fill_rows``); 0 = rows copied from ``Task.rows`` (Python)
+CODE_PYTHON, CODE_EE_POSE, CODE_POSTURE, CODE_DAMPING, CODE_JOINT_REP, CODE_CART_REP = range(6)
+
 
 class TaskRows(NamedTuple):
     """``A`` (r, n), ``b`` (r,), ``w`` (r,) row weights >= 0; objective ``sum w (A qdot - b)^2``."""
@@ -35,7 +39,8 @@ class TickContext:
     scalar; ``dp0`` (P, 3): summed evasive displacements per control point (world);
     ``qdot0`` (n,): joint-space evasive velocity ``sum_S k_v J_{S,v}^T dp0`` [rad/s];
     ``ee_blend``: arm -> (6,) EE velocity the relaxed EE task blends toward (the
-    evasion-only solution's EE twist, see ``hqp.py``).
+    evasion-only solution's EE twist, see ``hqp.py``); ``arrays``: optional stacked copy
+    of these for the compiled cascade (``hqp.TickArrays``).
     """
 
     kin: Any
@@ -46,6 +51,8 @@ class TickContext:
     dp0: np.ndarray | None = None
     qdot0: np.ndarray | None = None
     ee_blend: dict[str, np.ndarray] | None = None
+    #: the same data stacked for the compiled cascade (``hqp.TickArrays``), or None
+    arrays: Any = None
 
 
 class Task:
@@ -57,6 +64,14 @@ class Task:
     #: True when ``A`` is always the identity (n, n): the cascade then adds ``diag(w)``
     #: instead of forming ``A^T diag(w) A``
     identity_jacobian: bool = False
+    #: how the compiled cascade builds this task's rows (``_cascade_kernels.fill_rows``):
+    #: 0 = it copies :meth:`rows` (any task); the built-in tasks set their own code and
+    #: :meth:`kernel_params`, and ``rows`` stays their readable reference (tested equal)
+    kernel_code: int = 0
+
+    def kernel_params(self, arms: list[str], n: int) -> tuple[int, float, np.ndarray]:
+        """``(arm index, gain, vector (n,))`` for the compiled rows (unused entries 0)."""
+        return 0, 0.0, np.zeros(n)
 
     def rows(self, ctx: TickContext) -> TaskRows:  # pragma: no cover - interface
         raise NotImplementedError

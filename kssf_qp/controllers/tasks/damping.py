@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from kssf_qp.controllers.tasks.base import Task, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_DAMPING, Task, TaskRows, TickContext
 
 
 class DampingTask(Task):
     """Minimum joint velocity, ``w |qdot|^2``."""
 
     identity_jacobian = True
+    kernel_code = CODE_DAMPING
 
     def __init__(self, n: int, weight: float = 1.0):
         self.n_rows = int(n)

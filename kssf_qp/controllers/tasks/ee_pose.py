@@ -16,13 +16,14 @@ from __future__ import annotations
 import numpy as np
 
 from kssf_qp.controllers.pose_error import pose_error
-from kssf_qp.controllers.tasks.base import Task, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_EE_POSE, Task, TaskRows, TickContext
 
 
 class EEPoseTask(Task):
     """``J qdot -> m (xdot_ref + K_e e) + (1 - m) xdot_blend`` for arm ``arm``."""
 
     n_rows = 6
+    kernel_code = CODE_EE_POSE
 
     def __init__(self, arm: str, gain: np.ndarray, weight: float = 1.0):
         self.arm = arm
@@ -30,6 +31,12 @@ class EEPoseTask(Task):
         self.gain = np.asarray(gain, dtype=float).reshape(6)
         self.weight = float(weight)
         self._w = np.full(6, self.weight)
+
+    def kernel_params(self, arms: list[str], n: int) -> tuple[int, float, np.ndarray]:
+        """The arm's index in ``arms`` and the gains ``K_e`` in the vector's first 6 entries."""
+        vec = np.zeros(max(n, 6))
+        vec[:6] = self.gain
+        return arms.index(self.arm), 0.0, vec
 
     def compute_error(self, ctx: TickContext) -> np.ndarray:
         """``e`` (6,): position [m] and quaternion-vector orientation error."""

@@ -7,13 +7,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from kssf_qp.controllers.tasks.base import Task, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_POSTURE, Task, TaskRows, TickContext
 
 
 class PostureTask(Task):
     """Pull every joint toward ``q_target`` (n,) with gain ``gain`` [1/s]."""
 
     identity_jacobian = True
+    kernel_code = CODE_POSTURE
 
     def __init__(self, q_target: np.ndarray, gain: float = 1.0, weight: float = 1.0):
         self.q_target = np.asarray(q_target, dtype=float)
@@ -26,6 +27,9 @@ class PostureTask(Task):
 
     def compute_error(self, ctx: TickContext) -> np.ndarray:
         return self.q_target - ctx.q
+
+    def kernel_params(self, arms: list[str], n: int) -> tuple[int, float, np.ndarray]:
+        return 0, self.gain, self.q_target
 
     def compute_jacobian(self, ctx: TickContext) -> np.ndarray:
         return self._A

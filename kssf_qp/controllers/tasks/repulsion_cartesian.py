@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from kssf_qp.controllers.tasks.base import Task, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_CART_REP, Task, TaskRows, TickContext
 
 
 class CartesianRepulsionTask(Task):
     """``w sum_S |J_{S,v} qdot - k dp0_S|^2`` over the P control points."""
+
+    kernel_code = CODE_CART_REP
 
     def __init__(self, n_points: int, n: int, gain: float, weight: float = 1.0):
         self.P = int(n_points)
@@ -27,6 +29,9 @@ class CartesianRepulsionTask(Task):
 
     def compute_error(self, ctx: TickContext) -> np.ndarray:
         return self.gain * ctx.dp0.reshape(-1)
+
+    def kernel_params(self, arms: list[str], n: int) -> tuple[int, float, np.ndarray]:
+        return 0, self.gain, np.zeros(n)
 
     def compute_jacobian(self, ctx: TickContext) -> np.ndarray:
         return np.asarray(ctx.kin.cp_jacobians).reshape(self.n_rows, self.n)

@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from kssf_qp.controllers.tasks.base import Task, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_JOINT_REP, Task, TaskRows, TickContext
 
 
 class JointRepulsionTask(Task):
     """``w |qdot - qdot0|^2``."""
 
     identity_jacobian = True
+    kernel_code = CODE_JOINT_REP
 
     def __init__(self, n: int, weight: float = 1.0):
         self.n_rows = int(n)
