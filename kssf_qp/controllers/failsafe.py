@@ -28,6 +28,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from kssf_qp.controllers._finite import all_finite, all_finite3
 from kssf_qp.controllers.base import ControlOutput
 from kssf_qp.controllers.config import FailSafeConfig
 
@@ -50,9 +51,13 @@ def _state_finite(s: Any) -> bool:
     )
 
 
+#: the stacked arrays of an empty source list (size 0: nothing in them can be written)
+_NO_SOURCES = (np.zeros((0, 4, 4)), np.zeros((0, 3)), np.zeros((0, 3)))
+
+
 def _stack(sources: list[Any]) -> tuple:
     if not sources:
-        return (np.zeros((0, 4, 4)), np.zeros((0, 3)), np.zeros((0, 3)))
+        return _NO_SOURCES
     return (np.array([s.T_wl for s in sources], dtype=float),
             np.array([s.v_o for s in sources], dtype=float),
             np.array([s.omega for s in sources], dtype=float))
@@ -75,9 +80,11 @@ class FailSafe:
 
     def screen_sources(self, t: float, sources: list[Any]) -> ScreenedSources:
         """Apply the tracker rules to the tick's sources (see the module docstring)."""
+        if not sources:
+            return ScreenedSources([], None, _NO_SOURCES)
         if all(getattr(s, "valid", True) for s in sources):
             st = _stack(sources)
-            if math.isfinite(float(st[0].sum() + st[1].sum() + st[2].sum())):  # fast path
+            if all_finite3(*st):  # fast path
                 for s in sources:
                     self._last_valid[s.name] = (t, s)
                 return ScreenedSources(list(sources), None, st)
@@ -96,7 +103,7 @@ class FailSafe:
         return ScreenedSources(out, None, _stack(out))
 
     def check_command(self, qdot: np.ndarray) -> str | None:
-        if not np.all(np.isfinite(qdot)):
+        if not all_finite(qdot):
             return "non-finite qdot"
         return None
 

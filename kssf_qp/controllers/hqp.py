@@ -475,14 +475,19 @@ class HqpController:
         """The controller's own :class:`TickArrays` buffers filled for this tick (valid until
         the next step; the cascades read them within the tick)."""
         b = self._buf
+        ee_T, ee_J = getattr(kin, "ee_poses", None), getattr(kin, "ee_jacobians", None)
         for i, a in enumerate(self.arms):
-            b.ee_T[i] = kin.ee_pose(a)
-            b.ee_J[i] = kin.ee_jacobian(a)
+            if ee_T is None:  # a Kinematics without the stacked arrays
+                b.ee_T[i] = kin.ee_pose(a)
+                b.ee_J[i] = kin.ee_jacobian(a)
             b.ref_T[i] = refs.pose[a]
             b.ref_tw[i] = refs.twist[a]
             b.m[i] = m[a]
+        if ee_T is None:
+            ee_T, ee_J = b.ee_T, b.ee_J
         cp_J = kin.cp_jacobians if self._uses_cp_J else b.cp_J
-        return b._replace(q=q, cp_J=cp_J, dp0=ev.dp0, qdot0=ev.qdot0)
+        return TickArrays(q, ee_T, ee_J, b.ref_T, b.ref_tw, b.m, b.blend, False, cp_J, ev.dp0,
+                          ev.qdot0)
 
     def step(self, inp: ControlInput) -> ControlOutput:
         t0 = time.perf_counter()
@@ -517,7 +522,8 @@ class HqpController:
         self.last_cascade = res
         if res.qdot is None:
             return self._stop(inp, res.reason or "solver", t0, m=m, sf=ev.sf, dp0=ev.dp0)
-        qdot = np.minimum(np.maximum(res.qdot, lb), ub)
+        # (the compiled cascade returns qdot already clipped into the box)
+        qdot = res.qdot if ta is not None else np.minimum(np.maximum(res.qdot, lb), ub)
         out = self.failsafe.finish(inp.t, qdot, inp.tick_elapsed_s, t0, self.arms, m=m,
                                    sf=ev.sf, dp0=ev.dp0, ee_ref=refs.pose)
         self._qdot_prev = out.qdot

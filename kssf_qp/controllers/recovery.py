@@ -64,6 +64,8 @@ class ArmRecovery:
         self._in.max_acceleration = list(self._amax)
         self._in.max_jerk = [cfg.max_linear_jerk] * 3 + [cfg.max_angular_jerk] * 3
         self._in.target_acceleration = lin + ang
+        self._zero6 = np.zeros(6)
+        self._zero6.setflags(write=False)
         self.reset()
 
     def reset(self) -> None:
@@ -74,10 +76,12 @@ class ArmRecovery:
         self.recovering = False  # between a relaxation and the generator reaching the target
 
     def _follow(self, T_d: np.ndarray, twist_d: np.ndarray) -> Reference:
-        """Task consistent: the reference is the target itself."""
-        self._p, self._R = T_d[:3, 3].copy(), T_d[:3, :3].copy()
-        self._v = np.clip(np.asarray(twist_d, dtype=float), -self._vmax, self._vmax)
-        self._a = np.zeros(6)
+        """Task consistent: the reference is the target itself. The state of motion kept
+        for a later relaxation is the target's twist (clipped to the limits where it is
+        used) and zero acceleration; the pose is not kept (a relaxation starts from the
+        actual pose). ``twist_d`` is kept by reference: inputs are not modified in place."""
+        self._v = twist_d
+        self._a = self._zero6
         return Reference(T_d, twist_d, True)
 
     def step(self, T_actual: np.ndarray, twist_actual: np.ndarray, T_d: np.ndarray,

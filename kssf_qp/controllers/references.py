@@ -13,6 +13,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from kssf_qp.controllers._finite import all_finite2
 from kssf_qp.controllers.base import EETarget
 from kssf_qp.controllers.config import RecoveryConfig
 from kssf_qp.controllers.recovery import ArmRecovery
@@ -58,7 +59,7 @@ class EEReferences:
                 T_d, tw_d = self._hold[arm], self._zero
             else:
                 T_d, tw_d = tgt.pose, np.asarray(tgt.twist, dtype=float)
-                if not (np.isfinite(T_d).all() and np.isfinite(tw_d).all()):
+                if not all_finite2(T_d, tw_d):
                     return EERefs(poses, twists, False, f"non-finite target {arm}")
             if self.cfg.enabled:
                 relaxed = m.get(arm, 1.0) < 1.0

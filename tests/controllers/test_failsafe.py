@@ -128,6 +128,12 @@ class _NanJacobianKin:
         J[0, 0] = np.nan
         return J
 
+    @property
+    def ee_jacobians(self):  # the stacked form (robot.Kinematics) is corrupted alike
+        J = np.array(self._kin.ee_jacobians)
+        J[:, 0, 0] = np.nan
+        return J
+
 
 @pytest.mark.parametrize("name", ["pinv", "hqp"])
 def test_nonfinite_qdot_is_stopped(name):

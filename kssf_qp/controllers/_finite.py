@@ -1,0 +1,64 @@
+"""Cheap finiteness tests for the per-tick checks of the fail-safe and the references.
+
+``all_finite(a)``, ``all_finite2(a, b)``, ``all_finite3(a, b, c)``: True when every
+entry of the float arrays (any shape, any layout) is finite. One compiled call instead of
+``np.isfinite(a).all()`` per array (each about 1 us of numpy overhead on tiny arrays);
+without numba (``KSSF_QP_NO_NUMBA=1``) the numpy expressions.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+
+def _np_all_finite(*arrays) -> bool:
+    return all(bool(np.isfinite(a).all()) for a in arrays)
+
+
+try:
+    if os.environ.get("KSSF_QP_NO_NUMBA") == "1":
+        raise ImportError("numba disabled by KSSF_QP_NO_NUMBA=1")
+    import numba
+except ImportError:  # pragma: no cover - numba is a dependency
+    numba = None
+
+if numba is not None:
+
+    @numba.njit(cache=True, nogil=True)
+    def _finite(a):  # pragma: no cover - compiled
+        for x in a.flat:
+            if not np.isfinite(x):
+                return False
+        return True
+
+    @numba.njit(cache=True, nogil=True)
+    def _finite2(a, b):  # pragma: no cover - compiled
+        return _finite(a) and _finite(b)
+
+    @numba.njit(cache=True, nogil=True)
+    def _finite3(a, b, c):  # pragma: no cover - compiled
+        return _finite(a) and _finite(b) and _finite(c)
+
+    def all_finite(a) -> bool:
+        a = np.asarray(a, dtype=float)
+        return bool(_finite(a))
+
+    def all_finite2(a, b) -> bool:
+        return bool(_finite2(np.asarray(a, dtype=float), np.asarray(b, dtype=float)))
+
+    def all_finite3(a, b, c) -> bool:
+        return bool(_finite3(np.asarray(a, dtype=float), np.asarray(b, dtype=float),
+                             np.asarray(c, dtype=float)))
+
+else:  # pragma: no cover - numba is a dependency
+
+    def all_finite(a) -> bool:
+        return _np_all_finite(a)
+
+    def all_finite2(a, b) -> bool:
+        return _np_all_finite(a, b)
+
+    def all_finite3(a, b, c) -> bool:
+        return _np_all_finite(a, b, c)
