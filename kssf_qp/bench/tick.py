@@ -18,7 +18,8 @@ with the exact unconstrained shortcut (default, ``shortcut: true``; the solver i
 called on ticks where a constraint is active) and with every level sent to the solver
 (``shortcut: false``). If ``pin-pink`` is importable, a pink
 ``solve_ik`` step for the Panda frame + posture tasks is timed in the same process
-(row ``controller: "pink"``) and the ratio to ``hqp`` is printed.
+(row ``controller: "pink"``, in ``"pink"``) and the ratio of its median to the
+``hqp``/proxsuite one is printed and stored as ``"pink_over_hqp"``.
 """
 
 from __future__ import annotations
@@ -131,6 +132,8 @@ def _pink_row(robot, n_ticks: int):
 
     q = np.asarray(robot.q_neutral, dtype=float)
     cfg = pink.Configuration(robot.pin_model, robot.pin_model.createData(), q)
+    # pink's own loop: Configuration.update(q) (forward kinematics + Jacobians) then
+    # solve_ik with its configuration (position + velocity) limits
     ee = robot.arms[0].ee_frame
     ft = FrameTask(ee, position_cost=1.0, orientation_cost=1.0)
     ft.set_target_from_configuration(cfg)
@@ -140,7 +143,7 @@ def _pink_row(robot, n_ticks: int):
     us = np.empty(n_ticks)
     for k in range(n_ticks + 50):
         t0 = time.perf_counter()
-        cfg = pink.Configuration(robot.pin_model, robot.pin_model.createData(), q)
+        cfg.update(q)
         v = pink.solve_ik(cfg, [ft, pt], PERIOD_S, solver=solver)
         if k >= 50:
             us[k - 50] = (time.perf_counter() - t0) * 1e6
@@ -192,6 +195,7 @@ def run_tick_bench(json_path: str | Path | None = None, *, n_ticks: int = 2000,
             hqp = next(r for r in rows if r["case"] == "panda_free" and r["controller"] == "hqp"
                        and r["backend"] == "proxsuite")
             ratio = pink_row["median_us"] / hqp["median_us"]
+            result["pink_over_hqp"] = round(ratio, 2)
             if verbose:
                 print(f"pink solve_ik median {pink_row['median_us']} us = {ratio:.2f} x hqp")
         elif verbose:
