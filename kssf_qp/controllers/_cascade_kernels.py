@@ -289,17 +289,22 @@ def _all_finite(H, g):
 
 
 @numba.njit(cache=True, nogil=True)
-def run_levels(k0, resume, z, lam, use_shortcut, relax, lev_rows, lev_ident, dims,
-               A, b, w, Ib, Iw, lb, ub, H, g, Hzf, gzf, Nf, Nprev, lo, hi, x, xs, info):
+def run_levels(k0, resume, par, tint, tflt, tvec, levint, q, ee_T, ee_J, ref_T, ref_tw, m,
+               blend, use_blend, cp_J, dp0, qdot0, A, b, w, Ib, Iw, lb, ub, work, Nprev, xs,
+               z, info):
     """Levels ``k0 ..`` of the cascade of ``hqp.Cascade`` (module docstring of ``hqp.py``).
 
-    Level k: objective (:func:`level_objective`) from ``A[k, :lev_rows[k]]`` and the
-    ``lev_ident[k]`` identity tasks, then level 1: ``x = clip(shortcut)``; level k >= 2:
-    ``Hz = N^T H N``, ``gz = N^T (H x + g)`` (:func:`project`), ``x = clip(x + N z)`` with
-    z the shortcut, else (d <= 2) the exact :func:`small_qp` on the rows widened by
-    ``relax``; ``xs[k] = x``; then ``N <- null_basis(A_k, N, dims[k + 1])`` (the
-    basis turned toward last tick's basis of the level, kept in ``Nprev[k + 1]``).
-    ``N`` lives in ``Nf[:n*d]`` as (n, d), ``Hz``/``gz`` in ``Hzf[:d*d]``/``gzf[:d]``.
+    ``k0 == 0`` and not ``resume``: first the compiled tasks' rows (:func:`fill_rows` with
+    the task table ``tint`` (T, 5) = level, code, arm, slot, rows; ``tflt`` (T, 2) =
+    weight, gain; ``tvec``). Level k: objective (:func:`level_objective`) from
+    ``A[k, :rows_k]`` and the ``ident_k`` identity tasks (``levint`` (3, K) = rows, ident,
+    dims), then level 1: ``x = clip(shortcut)``; level k >= 2: ``Hz = N^T H N``,
+    ``gz = N^T (H x + g)`` (:func:`project`), ``x = clip(x + N z)`` with z the shortcut,
+    else (d <= 2) the exact :func:`small_qp` on the rows widened by ``relax``;
+    ``xs[k] = x``; then ``N <- null_basis(A_k, N, d_{k+1})`` (the basis turned toward last
+    tick's basis of the level, kept in ``Nprev[k + 1]``). ``par`` = (lam, relax, shortcut
+    on 1/0). ``work`` (3 n^2 + 5 n,) holds ``H`` (n, n), ``g``, ``Hz`` (d, d), ``gz``,
+    ``N`` (n, d), ``lo``, ``hi``, ``x`` in this order (:func:`work_offsets`).
 
     Returns ``DONE``; ``NEED_SOLVE`` with ``info[0] = k`` when level k needs the solver:
     level 1 reads ``(H, g, lb, ub)``, level k >= 2 ``(Hz, gz, N, lo, hi)`` (``lo``/``hi``
@@ -307,15 +312,27 @@ def run_levels(k0, resume, z, lam, use_shortcut, relax, lev_rows, lev_ident, dim
     ``resume`` True and the solver's answer in ``z`` (zeros: keep the higher levels'
     solution); ``NONFINITE`` with ``info[0] = k`` if level k's objective is not finite.
     """
-    n = x.shape[0]
-    K = dims.shape[0]
+    n = q.shape[0]
+    K = levint.shape[1]
+    lam, relax, use_shortcut = par[0], par[1], par[2] != 0.0
+    oH, og, oHz, ogz, oN, olo, ohi, ox = work_offsets(n)
+    H = work[oH:og].reshape((n, n))
+    g = work[og:oHz]
+    lo = work[olo:ohi]
+    hi = work[ohi:ox]
+    x = work[ox:ox + n]
+    if k0 == 0 and not resume:
+        fill_rows(tint[:, 0], tint[:, 1], tint[:, 2], tint[:, 3], tint[:, 4], tflt[:, 0],
+                  tflt[:, 1], tvec, q, ee_T, ee_J, ref_T, ref_tw, m, blend, use_blend, cp_J,
+                  dp0, qdot0, A, b, w, Ib, Iw)
     noC = np.zeros((0, n))
     for k in range(k0, K):
-        d = dims[k]
-        r = lev_rows[k]
+        r = levint[0, k]
+        ni = levint[1, k]
+        d = levint[2, k]
+        N = work[oN:oN + n * d].reshape((n, d))
         if not (resume and k == k0):
-            level_objective(lam, A[k, :r], b[k, :r], w[k, :r], Ib[k, :lev_ident[k]],
-                            Iw[k, :lev_ident[k]], H, g)
+            level_objective(lam, A[k, :r], b[k, :r], w[k, :r], Ib[k, :ni], Iw[k, :ni], H, g)
             if not _all_finite(H, g):
                 info[0] = k
                 return NONFINITE
@@ -326,9 +343,8 @@ def run_levels(k0, resume, z, lam, use_shortcut, relax, lev_rows, lev_ident, dim
                     info[0] = 0
                     return NEED_SOLVE
             else:
-                N = Nf[:n * d].reshape((n, d))
-                Hz = Hzf[:d * d].reshape((d, d))
-                gz = gzf[:d]
+                Hz = work[oHz:oHz + d * d].reshape((d, d))
+                gz = work[ogz:ogz + d]
                 project(H, g, x, N, Hz, gz)
                 for j in range(n):
                     lo[j] = lb[j] - x[j]
@@ -347,20 +363,28 @@ def run_levels(k0, resume, z, lam, use_shortcut, relax, lev_rows, lev_ident, dim
         elif k == 0:
             _clip_into(z[:n], lb, ub, x)
         else:
-            _apply_step(x, Nf[:n * d].reshape((n, d)), z[:d], lb, ub)
+            _apply_step(x, N, z[:d], lb, ub)
         for j in range(n):
             xs[k, j] = x[j]
         if k < K - 1:
-            dn = dims[k + 1]
+            dn = levint[2, k + 1]
             prev = Nprev[k + 1, :n * dn].reshape((n, dn))
             Nn = np.empty((n, dn))
             if k == 0:
                 null_basis(A[k, :r], np.zeros((n, 0)), dn, prev, Nn)
             else:
-                null_basis(A[k, :r], Nf[:n * d].reshape((n, d)), dn, prev, Nn)
-            Nf[:n * dn] = Nn.ravel()
+                null_basis(A[k, :r], N, dn, prev, Nn)
+            work[oN:oN + n * dn] = Nn.ravel()
             Nprev[k + 1, :n * dn] = Nn.ravel()
     return DONE
+
+
+@numba.njit(cache=True, nogil=True)
+def work_offsets(n):
+    """Offsets of ``H, g, Hz, gz, N, lo, hi, x`` in :func:`run_levels`' ``work`` buffer."""
+    nn = n * n
+    return 0, nn, nn + n, 2 * nn + n, 2 * nn + 2 * n, 3 * nn + 2 * n, 3 * nn + 3 * n, \
+        3 * nn + 4 * n
 
 
 @numba.njit(cache=True, nogil=True)

@@ -189,13 +189,25 @@ class _Program:
         self.lev_rows = np.array(rows, dtype=np.int64)
         self.lev_ident = np.array(ident, dtype=np.int64)
         self.dims = np.array(dims, dtype=np.int64)
+        # the packed forms the kernel takes (fewer arguments: each costs dispatch time)
+        self.tint = np.ascontiguousarray(np.stack(
+            [self.level, self.code, self.arm, self.slot, self.nrows], axis=1).reshape(T, 5))
+        self.tflt = np.ascontiguousarray(np.stack([self.weight, self.gain], axis=1).reshape(T, 2))
+        self.levint = np.ascontiguousarray(np.stack([self.lev_rows, self.lev_ident, self.dims]))
         R, M = max([*rows, 1]), max([*ident, 1])
         self.A, self.b, self.w = np.zeros((K, R, n)), np.zeros((K, R)), np.zeros((K, R))
         self.Ib, self.Iw = np.zeros((K, M, n)), np.zeros((K, M, n))
-        self.H, self.g = np.zeros((n, n)), np.zeros(n)
-        self.Hz, self.gz, self.N = np.zeros(n * n), np.zeros(n), np.zeros(n * n)
-        self.Nprev = np.zeros((K, n * n))  # last tick's null-space basis of each level
-        self.lo, self.hi, self.x, self.z = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+        nn = n * n
+        self.work = np.zeros(3 * nn + 5 * n)  # H, g, Hz, gz, N, lo, hi, x (work_offsets)
+        wk = self.work
+        self.H, self.g = wk[:nn].reshape(n, n), wk[nn:nn + n]
+        self.Hz = [wk[nn + n:nn + n + d * d].reshape(d, d) for d in dims]  # per level
+        self.gz = [wk[2 * nn + n:2 * nn + n + d] for d in dims]
+        self.N = [wk[2 * nn + 2 * n:2 * nn + 2 * n + n * d].reshape(n, d) for d in dims]
+        self.lo, self.hi = wk[3 * nn + 2 * n:3 * nn + 3 * n], wk[3 * nn + 3 * n:3 * nn + 4 * n]
+        self.x = wk[3 * nn + 4 * n:]
+        self.Nprev = np.zeros((K, nn))  # last tick's null-space basis of each level
+        self.z = np.zeros(n)
         self.xs = np.zeros((K, n))
         self.info = np.zeros(1, dtype=np.int64)
 
@@ -247,6 +259,7 @@ class Cascade:
         self._lamI = regularization * np.eye(n)
         self.use_numba = _ck is not None if use_numba is None else (use_numba and _ck is not None)
         self._prog = _Program(self.levels, self.dims, n, self.arms) if self.use_numba else None
+        self._par = np.array([regularization, relax, 1.0 if shortcut else 0.0])
 
     def reset(self) -> None:
         """Forget the last tick's null-space bases (the compiled path aligns to them)."""
@@ -271,31 +284,45 @@ class Cascade:
             return x
         return None
 
-    def solve(self, ctx: TickContext, lb: np.ndarray, ub: np.ndarray) -> CascadeResult:
-        """Solve the cascade for the tick ``ctx`` and the box ``lb <= qdot <= ub`` (n,)."""
+    def solve(self, ctx: TickContext | None, lb: np.ndarray, ub: np.ndarray,
+              arrays: TickArrays | None = None) -> CascadeResult:
+        """Solve the cascade for the tick ``ctx`` and the box ``lb <= qdot <= ub`` (n,).
+
+        ``arrays``: the tick's data already stacked (:class:`TickArrays`) for the compiled
+        path; then ``ctx`` is only read by tasks without a kernel code (may be None if
+        there are none)."""
         if self.use_numba:
-            return self._solve_numba(ctx, lb, ub)
+            return self._solve_numba(ctx, lb, ub, arrays)
         return self._solve_numpy(ctx, lb, ub)
 
-    def _solve_numba(self, ctx: TickContext, lb: np.ndarray, ub: np.ndarray) -> CascadeResult:
-        """:meth:`_solve_numpy` in the fused kernels (``_cascade_kernels.run_levels``)."""
+    @property
+    def needs_context(self) -> bool:
+        """True if :meth:`solve` reads a :class:`TickContext` (numpy path, or tasks whose
+        rows come from Python)."""
+        return not self.use_numba or bool(self._prog.python)
+
+    def _solve_numba(self, ctx: TickContext | None, lb: np.ndarray, ub: np.ndarray,
+                     arrays: TickArrays | None = None) -> CascadeResult:
+        """:meth:`_solve_numpy` in one compiled call (``_cascade_kernels.run_levels``), back in
+        Python only for a level that needs the solver."""
         p = self._prog
-        ta = getattr(ctx, "arrays", None) if ctx is not None else None
+        ta = arrays
+        if ta is None and ctx is not None:
+            ta = ctx.arrays
         if ta is None:
             ta = (tick_arrays(ctx, self.arms, self.n) if ctx is not None
                   else _EMPTY_TICK.get(self.n) or _empty_tick(self.n))
         if p.python:
             p.fill_python_rows(ctx)
-        _ck.fill_rows(p.level, p.code, p.arm, p.slot, p.nrows, p.weight, p.gain, p.vec,
-                      ta.q, ta.ee_T, ta.ee_J, ta.ref_T, ta.ref_tw, ta.m, ta.blend, ta.use_blend,
-                      ta.cp_J, ta.dp0, ta.qdot0, p.A, p.b, p.w, p.Ib, p.Iw)
         self.degraded = 0
         n = self.n
         k, resume = 0, False
+        par = self._par
         while True:
-            st = _ck.run_levels(k, resume, p.z, self.lam, self.shortcut, self.relax, p.lev_rows,
-                                p.lev_ident, p.dims, p.A, p.b, p.w, p.Ib, p.Iw, lb, ub, p.H, p.g,
-                                p.Hz, p.gz, p.N, p.Nprev, p.lo, p.hi, p.x, p.xs, p.info)
+            st = _ck.run_levels(k, resume, par, p.tint, p.tflt, p.vec, p.levint, ta.q, ta.ee_T,
+                                ta.ee_J, ta.ref_T, ta.ref_tw, ta.m, ta.blend, ta.use_blend,
+                                ta.cp_J, ta.dp0, ta.qdot0, p.A, p.b, p.w, p.Ib, p.Iw, lb, ub,
+                                p.work, p.Nprev, p.xs, p.z, p.info)
             if st == _ck.DONE:
                 break
             k = int(p.info[0])
@@ -309,8 +336,7 @@ class Cascade:
                 p.z[:n] = res.x
             else:
                 d = self.dims[k]
-                res = self.solvers[k].solve(p.Hz[:d * d].reshape(d, d), p.gz[:d],
-                                            p.N[:n * d].reshape(n, d), p.lo, p.hi, None, None)
+                res = self.solvers[k].solve(p.Hz[k], p.gz[k], p.N[k], p.lo, p.hi, None, None)
                 if res.ok:
                     p.z[:d] = res.x
                 else:  # keep the higher levels' solution: feasible, optimal for them
@@ -411,6 +437,8 @@ class HqpController:
         self.evasion_cascade = (Cascade(no_ee, n, cfg.backend, settings, cfg.regularization,
                                         cfg.shortcut, arms=self.arms)
                                 if self.ee_tasks and any(no_ee) else None)
+        self._needs_context = self.cascade.needs_context or (
+            self.evasion_cascade is not None and self.evasion_cascade.needs_context)
         self._qdot_prev = np.zeros(n)
         A = len(self.arms)
         self._lb, self._ub = np.zeros(n), np.zeros(n)
@@ -505,19 +533,25 @@ class HqpController:
             return self._stop(inp, refs.reason, t0, m=m, sf=ev.sf, dp0=ev.dp0)
         lb, ub = self.bounds(q)
         ta = self._tick_arrays(kin, q, refs, m, ev) if self.cascade.use_numba else None
-        ctx = TickContext(kin=kin, q=q, ee_ref=refs.pose, ee_ref_twist=refs.twist, m=m,
-                          dp0=ev.dp0, qdot0=ev.qdot0, arrays=ta)
+        ctx = None
+        if self._needs_context:
+            ctx = TickContext(kin=kin, q=q, ee_ref=refs.pose, ee_ref_twist=refs.twist, m=m,
+                              dp0=ev.dp0, qdot0=ev.qdot0, arrays=ta)
         if self.evasion_cascade is not None and min(m.values()) < 1.0:
-            e = self.evasion_cascade.solve(ctx, lb, ub)
+            e = self.evasion_cascade.solve(ctx, lb, ub, ta)
             if e.qdot is None:
                 return self._stop(inp, f"evasion-only {e.reason}", t0, m=m, sf=ev.sf, dp0=ev.dp0)
             self.degraded_levels += self.evasion_cascade.degraded
-            ctx.ee_blend = {a: kin.ee_jacobian(a) @ e.qdot for a in self.arms}
+            blend = {a: kin.ee_jacobian(a) @ e.qdot for a in self.arms}
+            if ctx is not None:
+                ctx.ee_blend = blend
             if ta is not None:
                 for i, a in enumerate(self.arms):
-                    ta.blend[i] = ctx.ee_blend[a]
-                ctx.arrays = ta._replace(use_blend=True)
-        res = self.cascade.solve(ctx, lb, ub)
+                    ta.blend[i] = blend[a]
+                ta = ta._replace(use_blend=True)
+                if ctx is not None:
+                    ctx.arrays = ta
+        res = self.cascade.solve(ctx, lb, ub, ta)
         self.degraded_levels += self.cascade.degraded
         self.last_cascade = res
         if res.qdot is None:

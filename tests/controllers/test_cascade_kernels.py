@@ -221,6 +221,12 @@ class _Kin:
         return self.J[a]
 
 
+_NO_COMPILED = pytest.mark.skipif(
+    __import__("kssf_qp.controllers.hqp", fromlist=["_ck"])._ck is None,
+    reason="compiled cascade disabled (KSSF_QP_NO_NUMBA=1)")
+
+
+@_NO_COMPILED
 @pytest.mark.parametrize("blend", [False, True])
 def test_compiled_task_rows_equal_task_rows(blend):
     """``fill_rows`` gives every built-in task exactly the rows of its ``Task.rows``, and
@@ -276,6 +282,7 @@ def test_compiled_task_rows_equal_task_rows(blend):
             assert np.abs(a - b).max() < 1e-6, trial
 
 
+@_NO_COMPILED
 def test_nonfinite_rows_fail_the_cascade():
     """A NaN in a task's data ends the compiled cascade with a reason, no NaN qdot."""
     from kssf_qp.controllers.hqp import Cascade
