@@ -63,6 +63,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -97,10 +98,11 @@ except ImportError:  # pragma: no cover - numba is a dependency
 
 class CascadeResult(NamedTuple):
     """``qdot`` (n,) the lowest solved level's solution (None on failure);
-    ``level_x``: per solved level its solution; ``reason``: failure text or None."""
+    ``level_x``: per solved level its solution (a list, or a (K, n) array on the compiled
+    path: index and iterate it alike); ``reason``: failure text or None."""
 
     qdot: np.ndarray | None
-    level_x: list[np.ndarray]
+    level_x: Sequence[np.ndarray]
     reason: str | None
 
 
@@ -327,7 +329,7 @@ class Cascade:
                 break
             k = int(p.info[0])
             if st == _ck.NONFINITE:
-                return CascadeResult(None, list(p.xs[:k].copy()),
+                return CascadeResult(None, p.xs[:k].copy(),
                                      f"non-finite task data on level {k + 1}")
             if k == 0:
                 res = self.solvers[0].solve(p.H, p.g, None, None, None, lb, ub)
@@ -344,7 +346,7 @@ class Cascade:
                     self.degraded += 1
             resume = True
         xs = p.xs.copy()
-        return CascadeResult(xs[-1], list(xs), None)
+        return CascadeResult(xs[-1], xs, None)
 
     def _solve_numpy(self, ctx: TickContext, lb: np.ndarray, ub: np.ndarray) -> CascadeResult:
         """The readable reference implementation (``KSSF_QP_NO_NUMBA=1``)."""
