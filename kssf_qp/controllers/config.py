@@ -363,7 +363,8 @@ class HqpConfig:
     ``velocity_scale`` in (0, 1]: fraction of ``robot.qdot_max`` used as the bound;
     ``regularization`` >= 0: ``lam |qdot|^2`` added to every level (keeps Hessians PD);
     ``eps_abs`` solver tolerance; ``max_iter`` iteration cap; ``shortcut``: skip the
-    solver when a level's unconstrained minimiser is feasible (exact; see ``hqp.py``).
+    solver when a level's unconstrained minimiser is feasible, and solve levels with
+    <= 2 free variables by exact active-set enumeration (both exact; see ``hqp.py``).
     """
 
     period_s: float = 0.004

@@ -51,6 +51,14 @@ QP objects are created once per level with fixed sizes and reused (``backends/``
 * shortcut (``HqpConfig.shortcut``, default on): when a level's Hessian is well
   conditioned and its unconstrained minimiser satisfies the level's constraints, that
   minimiser is the QP solution (KKT with zero multipliers) and the solver is skipped;
+  on the compiled path a level k >= 2 with d <= 2 free variables whose unconstrained
+  minimiser is not feasible is solved exactly by enumerating its active sets
+  (``_cascade_kernels.small_qp``: the interior, every constraint line, every vertex of
+  two lines; the feasible candidate of least cost). Such levels are tiny (Baxter's
+  level 2 has d = 2, Panda's d = 1) and their feasible sets, next to a box vertex,
+  are thin slivers on which ProxQP ran into its iteration cap (up to 10,200
+  iterations, 60 ms, then a failure) -- ``shortcut: false`` sends every level to the
+  solver;
 * levels k >= 2 see their inequality rows widened by 1e-7 rad/s (the final clip into
   the box removes it): at a box vertex the exact set is degenerate and ProxQP stalls.
   If a level k >= 2 still fails, it keeps the higher levels' solution (``z = 0``:

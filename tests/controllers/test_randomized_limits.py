@@ -3,7 +3,7 @@ limit, with targets outside the workspace and moving sources pushing the arms ar
 
 Real robot layer (``robots/baxter.yaml``: 14 control points, 14 link sources for
 self-collision) and real ``FieldBank``; Euler integration ``q += qdot dt`` at the period.
-20,000 ticks in total: 10,000 with joint-space repulsion, 10,000 with Cartesian repulsion.
+Two runs of 20,000 ticks (80 s simulated) each: joint-space and Cartesian repulsion.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ def _far_target(rng, T0):
 def test_hqp_never_exceeds_limits(baxter, repulsion):
     robot = baxter
     rng = np.random.default_rng(2024 if repulsion == "repulsion_joint" else 7)
-    n_ticks = 10_000
+    n_ticks = 20_000
     params = {
         "levels": [[{"type": "ee_pose"}],
                    [{"type": repulsion, **({"gain": 0.05} if "cart" in repulsion else {})},
