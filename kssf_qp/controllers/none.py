@@ -6,7 +6,8 @@
 arms share no joint), ``e`` the 6-D pose errors of ``pose_error.py``, ``J^+`` the
 (optionally damped) right pseudo-inverse of ``pseudo_inverse.py``. Arms without a target
 hold the pose they had at the first tick after ``reset``. The shared fail-safe still
-turns a non-finite command or an overrun tick into a protective stop.
+turns a non-finite command or an overrun tick into a protective stop. The algebra is
+``clik.py`` (one compiled call per tick; numpy reference with ``KSSF_QP_NO_NUMBA=1``).
 """
 
 from __future__ import annotations
@@ -16,11 +17,11 @@ from typing import Any
 
 import numpy as np
 
+from kssf_qp.controllers._finite import all_finite2
 from kssf_qp.controllers.base import ControlInput, ControlOutput
+from kssf_qp.controllers.clik import ClikCommand
 from kssf_qp.controllers.config import NoneConfig
 from kssf_qp.controllers.failsafe import FailSafe
-from kssf_qp.controllers.pose_error import pose_error
-from kssf_qp.controllers.pseudo_inverse import right_pinv
 
 
 class NoneController:
@@ -37,6 +38,8 @@ class NoneController:
         self.gain = np.asarray(self.cfg.ee_gain)
         self.failsafe = FailSafe(self.cfg.failsafe, self.cfg.period_s)
         self._hold: dict[str, np.ndarray] = {}
+        self._zero6 = np.zeros(6)
+        self.clik = ClikCommand(self.arms, self.n, self.gain, self.cfg.damping)
 
     def reset(self, q0: np.ndarray) -> None:
         self._hold = {}
@@ -54,27 +57,21 @@ class NoneController:
     def step(self, inp: ControlInput) -> ControlOutput:
         t0 = time.perf_counter()
         kin = inp.kin
-        A = len(self.arms)
-        J = np.empty((6 * A, self.n))
-        v = np.empty(6 * A)
-        refs = {}
-        for i, arm in enumerate(self.arms):
-            T = kin.ee_pose(arm)
+        refs, twists = {}, {}
+        for arm in self.arms:
             tgt = inp.targets.get(arm)
             if tgt is None:
                 if arm not in self._hold:
-                    self._hold[arm] = np.array(T, dtype=float)
-                T_d, twist = self._hold[arm], np.zeros(6)
+                    self._hold[arm] = np.array(kin.ee_pose(arm), dtype=float)
+                T_d, twist = self._hold[arm], self._zero6
             else:
                 T_d, twist = tgt.pose, tgt.twist
-                if not (np.isfinite(T_d).all() and np.isfinite(twist).all()):
+                if not all_finite2(T_d, twist):
                     return self._stop(inp.t, f"non-finite target {arm}", t0)
-            refs[arm] = T_d
-            J[6 * i : 6 * i + 6] = kin.ee_jacobian(arm)
-            v[6 * i : 6 * i + 6] = twist + self.gain * pose_error(T_d, T).error
-        if not (np.isfinite(J).all() and np.isfinite(v).all()):
+            refs[arm], twists[arm] = T_d, twist
+        qdot = self.clik(kin, refs, twists)
+        if qdot is None:
             return self._stop(inp.t, "non-finite kinematics", t0)
-        qdot = right_pinv(J, self.cfg.damping) @ v
         return self.failsafe.finish(inp.t, qdot, inp.tick_elapsed_s, t0, self.arms,
                                     m={a: 1.0 for a in self.arms},
                                     sf={a: 0.0 for a in self.arms}, dp0=None, ee_ref=refs)

@@ -16,6 +16,8 @@ right pseudo-inverse (damping 0, the paper's) or damped least squares
 (``pseudo_inverse.py``). The reference ``(x_ref, xdot_ref)`` is the target or, with
 recovery on, the on-line trajectory generator's output (fig. 12). There are no joint
 limits in this controller (that is what ``hqp`` adds). Protective stops: ``failsafe.py``.
+The algebra is ``clik.py`` (one compiled call per tick; numpy reference with
+``KSSF_QP_NO_NUMBA=1``).
 """
 
 from __future__ import annotations
@@ -25,12 +27,12 @@ from typing import Any
 
 import numpy as np
 
+from kssf_qp.controllers._finite import all_finite
 from kssf_qp.controllers.base import ControlInput, ControlOutput
+from kssf_qp.controllers.clik import ClikCommand
 from kssf_qp.controllers.config import PinvConfig
 from kssf_qp.controllers.evasion import Evasion
 from kssf_qp.controllers.failsafe import FailSafe
-from kssf_qp.controllers.pose_error import pose_error
-from kssf_qp.controllers.pseudo_inverse import right_pinv
 from kssf_qp.controllers.references import EEReferences
 from kssf_qp.controllers.relaxation import Relaxation
 
@@ -54,7 +56,7 @@ class PinvController:
         self.relaxation = Relaxation(rc.delta, rc.eps, rc.enabled)
         self.refs = EEReferences(self.arms, self.cfg.recovery, self.cfg.period_s)
         self._qdot_prev = np.zeros(self.n)
-        self._I = np.eye(self.n)
+        self.clik = ClikCommand(self.arms, self.n, self.gain, self.cfg.damping)
 
     def reset(self, q0: np.ndarray) -> None:
         self.failsafe.reset()
@@ -71,7 +73,7 @@ class PinvController:
         screened = self.failsafe.screen_sources(inp.t, inp.sources)
         if screened.reason is not None:
             return self._stop(inp, screened.reason, t0)
-        if not np.isfinite(kin.cp_positions).all():
+        if not all_finite(kin.cp_positions):
             return self._stop(inp, "non-finite kinematics", t0)
         ev = self.evasion.compute(kin, screened.sources, screened.stacked)
         if not ev.finite:
@@ -80,19 +82,9 @@ class PinvController:
         refs = self.refs.compute(kin, inp.targets, m, self._qdot_prev)
         if refs.reason is not None:
             return self._stop(inp, refs.reason, t0, m=m, sf=ev.sf, dp0=ev.dp0)
-        A = len(self.arms)
-        J = np.empty((6 * A, self.n))
-        v = np.empty(6 * A)
-        mrow = np.empty(6 * A)
-        for i, arm in enumerate(self.arms):
-            s = slice(6 * i, 6 * i + 6)
-            J[s] = kin.ee_jacobian(arm)
-            v[s] = refs.twist[arm] + self.gain * pose_error(refs.pose[arm], kin.ee_pose(arm)).error
-            mrow[s] = m[arm]
-        if not (np.isfinite(J).all() and np.isfinite(v).all()):
+        qdot = self.clik(kin, refs.pose, refs.twist, m, ev.qdot0)  # eq. 13 with M
+        if qdot is None:
             return self._stop(inp, "non-finite kinematics", t0, m=m, sf=ev.sf, dp0=ev.dp0)
-        Jp = right_pinv(J, self.cfg.damping)
-        qdot = Jp @ (mrow * v) + ev.qdot0 - Jp @ (mrow * (J @ ev.qdot0))  # eq. 13 with M
         out = self.failsafe.finish(inp.t, qdot, inp.tick_elapsed_s, t0, self.arms, m=m,
                                    sf=ev.sf, dp0=ev.dp0, ee_ref=refs.pose)
         self._qdot_prev = out.qdot
