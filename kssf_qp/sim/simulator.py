@@ -100,6 +100,19 @@ class Simulation:
     def n_ticks(self) -> int:
         return round(self.duration_s / self.period_s)
 
+    def _warm_up(self) -> None:
+        """One untimed tick at ``t = 0`` from ``q0`` before the loop: it compiles or loads
+        the numba kernels and builds the controller's caches (pair layouts, QP objects),
+        a one-time start-up cost that would otherwise land on tick 0's ``tick_us`` (and
+        count as a deadline miss). The controller is reset afterwards, so the run starts
+        afresh; sources' ``state(t)`` is a function of t, so the call leaves no trace."""
+        q = self.q0.copy()
+        self.controller.reset(q.copy())
+        kin = self.robot.kinematics(q, np.zeros(self.robot.n))
+        self.controller.step(ControlInput(
+            t=0.0, kin=kin, targets={arm: traj(0.0) for arm, traj in self.targets.items()},
+            sources=[s.state(0.0) for s in self.sources], q=q))
+
     def run(self, progress: Callable[[int, int], None] | None = None) -> RunResult:
         robot, dt = self.robot, self.period_s
         n, T = robot.n, self.n_ticks
@@ -126,6 +139,7 @@ class Simulation:
             "cp_pos": np.zeros((T, P, 3)),
         }
         stop_log: list[tuple[float, str]] = []
+        self._warm_up()
         self.controller.reset(self.q0.copy())
         q = self.q0.copy()
         qdot = np.zeros(n)
