@@ -244,3 +244,60 @@ def test_box_angular_velocities_match_central_differences():
     assert not body.box_angular_velocities(kp, np.ones_like(kp)).any()
     with pytest.raises(ConfigError, match="velocities"):
         body.box_angular_velocities(body.neutral_keypoints(), np.zeros((3, 3)))
+
+
+def _rate_frames(rng, body):
+    """Random limbs and poses, the head straight down (antiparallel arc) and degenerate
+    frames (zero bone, NaN keypoint, shoulders on the spine), each with random velocities."""
+    frames = [_perturbed_skeleton(rng, body, random_pose(rng)) for _ in range(8)]
+    kp = body.neutral_keypoints()
+    kp[KEYPOINT_INDEX["head"]] = 2 * kp[KEYPOINT_INDEX["neck"]] - kp[KEYPOINT_INDEX["head"]]
+    frames.append(kp)
+    kp = body.neutral_keypoints()
+    kp[KEYPOINT_INDEX["wrist_left"]] = kp[KEYPOINT_INDEX["elbow_left"]]
+    frames.append(kp)
+    kp = body.neutral_keypoints()
+    kp[KEYPOINT_INDEX["hand_right"], 2] = np.nan
+    frames.append(kp)
+    kp = body.neutral_keypoints()
+    kp[KEYPOINT_INDEX["shoulder_left"]] = kp[KEYPOINT_INDEX["neck"]]
+    kp[KEYPOINT_INDEX["shoulder_right"]] = kp[KEYPOINT_INDEX["neck"]]
+    frames.append(kp)
+    return [(kp, rng.normal(0.0, 0.8, kp.shape)) for kp in frames]
+
+
+def test_fill_box_rows_equals_box_poses_and_rates_and_the_references():
+    """fill_box_rows writes into one block row what box_poses, box_angular_velocities and
+    the bones' mean keypoint velocities give; the compiled kernel, its plain-Python loops
+    and the numpy references agree to round-off (exactly on ok, V and degenerate parts)."""
+    from kssf_qp.world.human import body as hb
+
+    body = HumanBody()
+    rng = np.random.default_rng(23)
+    R = 3
+    for f, (kp, kv) in enumerate(_rate_frames(rng, body)):
+        kpv = np.stack([kp, kv])
+        Tb, Vb, okb = np.zeros((R, 8, 4, 4)), np.zeros((R, 2, 8, 3)), np.zeros((R, 8), bool)
+        body.fill_box_rows(kpv, Tb, Vb, okb, 1, True)
+        assert not Tb[[0, 2]].any() and not Vb[[0, 2]].any() and not okb[[0, 2]].any()
+        ref = body.box_poses_numpy(kp)
+        w_ref = hb._box_rates_py(kp, kv, hb._PROX, hb._DIST, hb._D0, hb._R0, hb._TORSO)
+        v_ref = 0.5 * (kv[hb._PROX] + kv[hb._DIST])
+        T, V, W, ok = np.empty((8, 4, 4)), np.empty((8, 3)), np.empty((8, 3)), np.empty(8, bool)
+        hb._frame_rows_loops(kp, kv, hb._IDX, hb._GEO, T, V, W, ok, True, np.empty((9, 3, 3)))
+        one = body.box_poses(kp)
+        cases = (
+            (Tb[1], Vb[1, 0], Vb[1, 1], okb[1]),  # the block row
+            (T, V, W, ok),  # the uncompiled loops
+            (one.T, v_ref, body.box_angular_velocities(kp, kv), one.ok),  # the public API
+        )
+        for T_, V_, W_, ok_ in cases:
+            np.testing.assert_array_equal(ok_, ref.ok, err_msg=f"frame {f}")
+            np.testing.assert_array_equal(V_, v_ref, err_msg=f"frame {f}")
+            np.testing.assert_allclose(T_, ref.T, rtol=0, atol=1e-13, err_msg=f"frame {f}")
+            np.testing.assert_allclose(W_, w_ref, rtol=1e-12, atol=1e-12, err_msg=f"frame {f}")
+            np.testing.assert_array_equal(T_[~ref.ok], ref.T[~ref.ok], err_msg=f"frame {f}")
+            assert not W_[~ref.ok].any(), f"frame {f}"
+        Tb2 = np.zeros_like(Tb)
+        body.fill_box_rows(kpv, Tb2, Vb, okb, 0, False)  # poses only: same poses
+        np.testing.assert_array_equal(Tb2[0], Tb[1], err_msg=f"frame {f}")

@@ -282,3 +282,35 @@ def test_states_and_true_poses_are_read_only_and_never_change(tracked):
             np.testing.assert_array_equal(a, b, err_msg=f"true pose t={t}")
             with pytest.raises(ValueError):
                 a[...] = 0.0
+
+
+@pytest.mark.parametrize("tracked", [True, False])
+def test_ground_truth_blocks_match_a_fresh_evaluation(tracked):
+    """The per-instant ground truth (block rows, memo shared by states, true_states and
+    true_pose) equals box_poses / box_angular_velocities of the true keypoints, across
+    block boundaries, repeated instants and either call order."""
+    from kssf_qp.world.human import human_source as hs
+
+    m = RigidSway()
+    s = TrackerSettings(noise_std_m=0.005, seed=2) if tracked else None
+    h = HumanSource(m, 2.0, tracker=s)
+    body = h.body
+    ts = np.r_[np.arange(0.0, 0.4, 0.004), 0.2, 0.2, 0.1]
+    for j, t in enumerate(ts):
+        t = float(t)
+        if j % 3 == 0:
+            poses = [p.true_pose(t) for p in h.sources]
+            states = h.true_states(t)
+        else:
+            states = h.true_states(t)
+            poses = [p.true_pose(t) for p in h.sources]
+        kp, kv = m.positions(t), m.velocities(t)
+        ref = body.box_poses(kp)
+        w = body.box_angular_velocities(kp, kv)
+        for i, (st, T) in enumerate(zip(states, poses, strict=True)):
+            assert st.T_wl is T or np.array_equal(st.T_wl, T)
+            np.testing.assert_array_equal(T, ref.T[i], err_msg=f"t={t}")
+            np.testing.assert_array_equal(st.omega, w[i], err_msg=f"t={t}")
+            np.testing.assert_array_equal(st.v_o, 0.5 * (kv[hs._PROX[i]] + kv[hs._DIST[i]]))
+            assert st.valid == bool(ref.ok[i])
+            assert h.true_boxes(t)[i].T_wl is T

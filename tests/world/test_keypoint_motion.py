@@ -162,3 +162,45 @@ def test_batched_script_equals_the_per_keypoint_paths():
         assert np.array_equal(p, p_ref) and np.array_equal(v, v_ref), f"t={t}"
         p[0] += 1.0  # callers own the returned arrays
         assert np.array_equal(m.positions(t), p_ref), f"t={t}: memo was mutated"
+
+
+def _script_with_single_points():
+    """A script with a one-waypoint keypoint (t <= 0: held), two multi-segment paths
+    and a single-offset translation (the m == 1 branches of the kernel)."""
+    kp0 = HumanBody().neutral_keypoints()
+    return KeypointScript(
+        kp0,
+        {
+            "head": [(0.0, kp0[KEYPOINT_INDEX["head"]] + [0.0, 0.0, 0.01])],
+            "hand_left": [(0.5, kp0[KEYPOINT_INDEX["hand_left"]] + [0.2, 0.1, 0.3]),
+                          (1.5, kp0[KEYPOINT_INDEX["hand_left"]] - [0.1, 0.0, 0.1]),
+                          (1.6, kp0[KEYPOINT_INDEX["hand_left"]])],
+            "elbow_right": [(-1.0, kp0[KEYPOINT_INDEX["elbow_right"]]),
+                            (2.0, kp0[KEYPOINT_INDEX["elbow_right"]] + [0.0, -0.2, 0.1])],
+        },
+        translation=[(-0.5, [0.3, -0.2, 0.0])],
+        accel_fraction=0.5,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("which", ["exp", "single"])
+def test_script_kernel_is_bit_identical_to_the_numpy_reference(which):
+    """fill / positions / velocities (one compiled call, or its plain-Python loops) give
+    exactly the vectorised numpy reference, at waypoint times, inside every phase of the
+    trapezoids, before the start and after the end."""
+    from kssf_qp.world.human import keypoint_motion as km
+
+    m = _script()[1] if which == "exp" else _script_with_single_points()
+    rng = np.random.default_rng(43)
+    knots = np.concatenate([q.times for q in m._paths.values()])
+    ts = np.r_[rng.uniform(-1.0, 4.0, 300), knots, knots + 1e-12, -3.0, 0.0, 99.0]
+    out = np.empty((2, len(KEYPOINT_NAMES), 3))
+    loops = np.empty_like(out)
+    for t in ts:
+        t = float(t)
+        p_ref, v_ref = m._positions_numpy(t), m._velocities_numpy(t)
+        m.fill(t, out)
+        km.script_fill(t, *m._tables, m.initial, loops)  # the uncompiled loops
+        for got in (out, loops, np.stack([m.positions(t), m.velocities(t)])):
+            assert np.array_equal(got[0], p_ref) and np.array_equal(got[1], v_ref), f"t={t}"
+            assert np.array_equal(np.signbit(got), np.signbit(np.stack([p_ref, v_ref])))

@@ -156,3 +156,33 @@ def test_running_before_start_has_frames_at_t0():
     assert rd.latest.t_arrival <= 0.0
     cold = Tracker(m, TrackerSettings(rate_hz=30.0, latency_s=0.05)).read(0.0)
     assert cold.latest is None and not cold.valid
+
+
+def test_read_memo_equals_a_fresh_tracker():
+    """read() reuses the frame search while (newest index, oldest index) is unchanged:
+    readings equal a fresh tracker's, forward, with faults and jumping back in time."""
+    body = HumanBody()
+    kp0 = body.neutral_keypoints()
+
+    class Sway:
+        def positions(self, t):
+            return kp0 + np.array([0.1 * np.sin(t), 0.05 * t, 0.0])
+
+        def velocities(self, t):
+            return np.tile([0.1 * np.cos(t), 0.05, 0.0], (len(kp0), 1))
+
+    m = Sway()
+    s = TrackerSettings(rate_hz=30.0, latency_s=0.05, noise_std_m=0.01, seed=5,
+                        tracking_timeout_s=0.05, history_s=0.3,
+                        faults=(TrackerFault("nan", 0.5, 0.7, ("neck",)),
+                                TrackerFault("freeze", 1.0, 1.2)))  # fmt: skip
+    tr = Tracker(m, s)
+    rng = np.random.default_rng(8)
+    for t in np.r_[np.arange(0.0, 1.6, 0.004), rng.uniform(-0.2, 1.6, 60)]:
+        got, ref = tr.read(float(t)), Tracker(m, s).read(float(t))
+        assert got.t == ref.t and got.valid == ref.valid and type(got.valid) is bool
+        for a, b in ((got.latest, ref.latest), (got.previous, ref.previous)):
+            assert (a is None) == (b is None), f"t={t}"
+            if a is not None:
+                assert a.index == b.index, f"t={t}"
+                assert np.array_equal(a.keypoints, b.keypoints, equal_nan=True), f"t={t}"

@@ -58,8 +58,9 @@ from kssf_qp.world.human.keypoint_motion import (
     KeypointMotion,
     KeypointRecording,
     KeypointScript,
+    fill_motion,
 )
-from kssf_qp.world.human.skeleton import KEYPOINT_INDEX
+from kssf_qp.world.human.skeleton import KEYPOINT_INDEX, N_KEYPOINTS
 from kssf_qp.world.human.tracker import Tracker, TrackerSettings
 from kssf_qp.world.rotation import log_so3
 from kssf_qp.world.source import BoxGeometry, SourceState, state_factory
@@ -89,6 +90,8 @@ class TrueBox(NamedTuple):
 class HumanSource:
     """The human: true keypoint ``motion``, ``body``, fields of ``gamma`` [m^2/s] and
     ``weighting``, ``kinetic`` flag, ``tracker`` settings (None: ideal tracking)."""
+
+    _GT_ROWS = 32  # instants per ground-truth block
 
     def __init__(
         self,
@@ -131,11 +134,14 @@ class HumanSource:
         self._true_t: float | None = None
         self._true_cache: list[TrueBox] = []
         self._cache_states: list[SourceState] = []
-        self._bp_t: float | None = None
         self._trk_key: tuple | None = None
         self._trk_states: list[SourceState] = []
-        self._bp: BoxPoses | None = None
-        self._true_kp: np.ndarray | None = None
+        # ground truth per instant: keypoints and velocities (2,K,3) of the last t, and
+        # blocks of _GT_ROWS instants (poses, v_o/omega, ok) handed out as read-only views;
+        # a full block is replaced by a new one, so a row handed out is never written again
+        self._kpv = np.empty((2, N_KEYPOINTS, 3))
+        self._gt: tuple | None = None  # (t, rates, T rows, ok, v_o rows, omega rows)
+        self._gt_row = self._GT_ROWS
 
     # ---- ground truth -------------------------------------------------------------
     def true_boxes(self, t: float) -> list[TrueBox]:
@@ -145,42 +151,56 @@ class HumanSource:
             t = as_float(t, "t")
         if self._true_t == t:
             return self._true_cache
-        T = self._true_poses(t).T
+        T = self._ground_truth(t, self.tracker is None)[2]
         self._true_t = t
         self._true_cache = [
-            _tuple_new(TrueBox, (n, T[i], size))
-            for i, (n, size) in enumerate(zip(self.part_names, self._sizes, strict=True))
+            _tuple_new(TrueBox, (n, T_i, size))
+            for n, T_i, size in zip(self.part_names, T, self._sizes, strict=True)
         ]
         return self._true_cache
 
     @staticmethod
     def _readonly_poses(bp: BoxPoses) -> BoxPoses:
-        """``bp`` with its pose array (8,4,4) read-only: the states and true boxes hand out
-        row views of it."""
+        """``bp`` with its pose array (8,4,4) read-only: the states hand out row views."""
         readonly(bp.T)
         return bp
 
-    def _true_poses(self, t: float) -> BoxPoses:
-        """Box poses of the true keypoints at ``t`` (memoised for the last t: the ideal
-        tracker's states and the ground truth of one tick share them)."""
-        if self._bp_t != t:
-            self._true_kp = self.motion.positions(t)
-            self._bp = self._readonly_poses(self.body.box_poses(self._true_kp))
-            self._bp_t = t
-        return self._bp
+    def _ground_truth(self, t: float, rates: bool) -> tuple:
+        """``(t, rates, T, ok, v_o, omega)`` of the true keypoints at ``t``: lists of the
+        eight read-only box poses (4,4), ``ok`` flags and, with ``rates``, the eight ``v_o``
+        (3,) [m/s] and ``omega`` (3,) [rad/s] (else None). Memoised for the last t (the
+        ideal tracker's states and the ground truth of one tick share it); one
+        :meth:`HumanBody.fill_box_rows` into the next row of the current block."""
+        g = self._gt
+        if g is not None and g[0] == t and (g[1] or not rates):
+            return g
+        i = self._gt_row
+        if i == self._GT_ROWS:
+            n, i = len(PARTS), 0
+            self._Tb = np.zeros((self._GT_ROWS, n, 4, 4))
+            self._Vb = np.zeros((self._GT_ROWS, 2, n, 3))
+            self._okb = np.zeros((self._GT_ROWS, n), dtype=bool)
+            self._Tro, self._Vro = readonly(self._Tb.view()), readonly(self._Vb.view())
+        self._gt_row = i + 1
+        fill_motion(self.motion, t, self._kpv)
+        self.body.fill_box_rows(self._kpv, self._Tb, self._Vb, self._okb, i, rates)
+        if rates:
+            Vi = self._Vro[i]
+            g = (t, True, list(self._Tro[i]), self._okb[i].tolist(), list(Vi[0]), list(Vi[1]))
+        else:
+            g = (t, False, list(self._Tro[i]), self._okb[i].tolist(), None, None)
+        self._gt = g
+        return g
 
     def true_states(self, t: float) -> list[SourceState]:
         """Ground-truth states at ``t`` [s] (the ideal tracker; module docstring): poses from
         the true keypoints, ``v_o`` the mean of the two keypoint velocities and ``omega``
         the exact angular velocity (:meth:`HumanBody.box_angular_velocities`)."""
-        t = as_float(t, "t")
-        kv = self.motion.velocities(t)
-        bp = self._true_poses(t)
-        kp = self._true_kp
-        omega = readonly(self.body.box_angular_velocities(kp, kv))  # (8,3)
-        v_o = readonly(0.5 * (kv[_PROX] + kv[_DIST]))  # (8,3)
-        T, ok = bp.T, bp.ok.tolist()
-        return [mk(T[i], v_o[i], omega[i], ok[i]) for i, mk in enumerate(self._make_state)]
+        if t.__class__ is not float or not _isfinite(t):
+            t = as_float(t, "t")
+        _, _, T, ok, v_o, omega = self._ground_truth(t, True)
+        return [mk(T_i, v_i, w_i, ok_i) for mk, T_i, v_i, w_i, ok_i
+                in zip(self._make_state, T, v_o, omega, ok, strict=True)]  # fmt: skip
 
     def true_keypoints(self, t: float) -> np.ndarray:
         """Ground-truth keypoints (K,3) [m] at ``t`` [s] (for viz)."""
@@ -371,10 +391,16 @@ class HumanPartSource:
 
     def state(self, t: float) -> SourceState:
         """This box's state as the controller sees it (tracked)."""
-        return self.human.states(t)[self.index]
+        h = self.human
+        if t.__class__ is float and h._cache_t == t:  # the other parts' tick
+            return h._cache_states[self.index]
+        return h.states(t)[self.index]
 
     def true_pose(self, t: float) -> np.ndarray:
         """Ground-truth world pose ``T_wl`` (4,4) at ``t`` [s]."""
+        g = self.human._gt
+        if t.__class__ is float and g is not None and g[0] == t:  # this instant's truth
+            return g[2][self.index]
         return self.human.true_boxes(t)[self.index].T_wl
 
     def geometry(self) -> BoxGeometry:

@@ -30,6 +30,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from kssf_qp.errors import ConfigError
+from kssf_qp.field.backend import numba_enabled
 from kssf_qp.world._checks import as_array, as_float, as_pose, as_vec3, join, readonly
 from kssf_qp.world.human.skeleton import KEYPOINT_NAMES, N_KEYPOINTS, keypoint_index
 from kssf_qp.world.trapezoid import WaypointTimeline, check_times
@@ -42,6 +43,19 @@ class KeypointMotion(Protocol):
     def positions(self, t: float) -> np.ndarray: ...
 
     def velocities(self, t: float) -> np.ndarray: ...
+
+
+def fill_motion(motion: KeypointMotion, t: float, out: np.ndarray) -> None:
+    """Write ``motion``'s positions (K,3) [m] at ``t`` [s] into ``out[0]`` and its
+    velocities (K,3) [m/s] into ``out[1]`` (``out`` (2,K,3) float). One call of the
+    motion's own ``fill`` when it has one (the built-in motions), else ``positions`` and
+    ``velocities``. No checks: the per-tick path of :class:`HumanSource`."""
+    fill = getattr(motion, "fill", None)
+    if fill is not None:
+        fill(t, out)
+    else:
+        out[0] = motion.positions(t)
+        out[1] = motion.velocities(t)
 
 
 class PointWaypoints:
@@ -137,6 +151,18 @@ class KeypointScript:
         self._seg_d = np.concatenate([q.seg_d for q in paths] or [np.zeros((0, 3))])
         self._phase_t: float | None = None
         self._phase = (np.zeros(0, dtype=np.int64), np.zeros((0, 1)), np.zeros((0, 1)))
+        self._tables = _script_tables(self)
+
+    def fill(self, t: float, out: np.ndarray) -> None:
+        """Positions (K,3) [m] at ``t`` [s] into ``out[0]``, velocities (K,3) [m/s] into
+        ``out[1]`` (``out`` (2,K,3) float64, C order; ``t`` a finite float): the values of
+        :meth:`positions` and :meth:`velocities`, bit for bit, in one compiled call
+        (:func:`script_fill`; numpy reference without numba)."""
+        if _script_kernel is None:
+            out[0] = self._positions_numpy(t)
+            out[1] = self._velocities_numpy(t)
+        else:
+            _script_kernel(t, *self._tables, self.initial, out)
 
     def _phases(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Segment rows (S,), fractions s (S,1) and rates s_dot (S,1) of the scripted
@@ -156,7 +182,27 @@ class KeypointScript:
         return self._phase
 
     def positions(self, t: float) -> np.ndarray:
-        """True keypoints (K,3) [m] at ``t`` [s]: ``p_i + s (p_{i+1} - p_i)`` per keypoint."""
+        """True keypoints (K,3) [m] at ``t`` [s]: ``p_i + s (p_{i+1} - p_i)`` per keypoint
+        (a new array; one compiled :meth:`fill`, or the numpy reference without numba)."""
+        if _script_kernel is None:
+            return self._positions_numpy(t)
+        return self._sample(t)[0]
+
+    def velocities(self, t: float) -> np.ndarray:
+        """True keypoint velocities (K,3) [m/s] at ``t`` [s]: ``s_dot (p_{i+1} - p_i)``
+        (a new array, as :meth:`positions`)."""
+        if _script_kernel is None:
+            return self._velocities_numpy(t)
+        return self._sample(t)[1]
+
+    def _sample(self, t: float) -> np.ndarray:
+        """Positions and velocities (2,K,3) at ``t`` in a new array (compiled kernel)."""
+        out = np.empty((2, N_KEYPOINTS, 3))
+        _script_kernel(float(t), *self._tables, self.initial, out)
+        return out
+
+    def _positions_numpy(self, t: float) -> np.ndarray:
+        """:meth:`positions` in vectorised numpy (the reference of the compiled kernel)."""
         kp = self.initial.copy()
         if len(self._rows):
             idx, s, _ = self._phases(t)
@@ -165,8 +211,8 @@ class KeypointScript:
             kp += self._translation.position(t)
         return kp
 
-    def velocities(self, t: float) -> np.ndarray:
-        """True keypoint velocities (K,3) [m/s] at ``t`` [s]: ``s_dot (p_{i+1} - p_i)``."""
+    def _velocities_numpy(self, t: float) -> np.ndarray:
+        """:meth:`velocities` in vectorised numpy (the reference of the compiled kernel)."""
         v = np.zeros((N_KEYPOINTS, 3))
         if len(self._rows):
             idx, _, sd = self._phases(t)
@@ -200,6 +246,12 @@ class KeypointRecording:
         """Interpolated keypoints (K,3) [m] at ``t`` [s]."""
         i, a = self._segment(t)
         return (1.0 - a) * self.keypoints[i] + a * self.keypoints[i + 1]
+
+    def fill(self, t: float, out: np.ndarray) -> None:
+        """:meth:`positions` into ``out[0]`` and :meth:`velocities` into ``out[1]`` (``out``
+        (2,K,3))."""
+        out[0] = self.positions(t)
+        out[1] = self.velocities(t)
 
     def velocities(self, t: float) -> np.ndarray:
         """Slope (K,3) [m/s] of the interpolation at ``t`` [s]."""
@@ -285,3 +337,117 @@ class KeypointRecording:
             return cls(times, kp)
         except ConfigError as exc:
             raise ConfigError(where, f"{p}: {exc}") from None
+
+
+# ---- the compiled script ---------------------------------------------------------------
+def _script_tables(script: KeypointScript) -> tuple[np.ndarray, ...]:
+    """Packed tables of ``script``'s paths for :func:`script_fill`: ``paths`` (J,4) int64
+    rows ``(keypoint row or -1 for the translation, first time, time count M, first
+    segment)``, the translation (if any) last; ``times`` (sum M,) [s]; ``profiles`` (S,7)
+    per segment ``(T, distance, accel, t_acc, t_acc + t_flat, accel t_acc^2 / 2, v_peak)``
+    of its unit trapezoid (zeros for a single-time path); ``segments`` (S,2,3): start point
+    and increment [m]."""
+    paths = list(script._paths.items())
+    if script._translation is not None:
+        paths.append((-1, script._translation))
+    rows, times, profiles, segments = [], [], [], []
+    n_t = n_s = 0
+    for k, q in paths:
+        m = len(q.times)
+        rows.append((k, n_t, m, n_s))
+        times.extend(float(x) for x in q.times)
+        profs = q.timeline._profiles or [None]
+        for pr, p0, d in zip(profs, q.seg_p0, q.seg_d, strict=True):
+            if pr is None:
+                profiles.append((0.0,) * 7)
+            else:
+                profiles.append((pr._T, pr.distance, pr.accel, pr.t_acc, pr._t_cruise_end,
+                                 pr._s_acc, pr.v_peak))  # fmt: skip
+            segments.append((p0, d))
+        n_t += m
+        n_s += len(q.seg_p0)
+    return (
+        np.array(rows, dtype=np.int64).reshape(-1, 4),
+        np.array(times, dtype=float),
+        np.array(profiles, dtype=float).reshape(-1, 7),
+        np.array(segments, dtype=float).reshape(-1, 2, 3),
+    )
+
+
+def script_fill(t, paths, times, profiles, segments, initial, out):
+    """Keypoints ``out[0]`` (K,3) [m] and velocities ``out[1]`` (K,3) [m/s] of a scripted
+    motion at ``t`` [s] from its packed tables (:func:`_script_tables`).
+
+    Per path the phase of :meth:`~kssf_qp.world.trapezoid.WaypointTimeline.phase` (hold
+    before the first and after the last time; else bisection and the segment's unit
+    trapezoid, :meth:`~kssf_qp.world.trapezoid.TrapezoidProfile.scalars`), then
+    ``p = p0 + s d`` and ``v = s_dot d`` for a scripted keypoint, and the translation's
+    ``p0 + s d`` and ``s_dot d`` added to every keypoint: the operations of
+    :meth:`KeypointScript.positions` / :meth:`KeypointScript.velocities` in the same order
+    (bit-identical results). Plain loops, compiled by numba.
+    """
+    K = initial.shape[0]
+    for k in range(K):
+        for c in range(3):
+            out[0, k, c] = initial[k, c]
+            out[1, k, c] = 0.0
+    for j in range(paths.shape[0]):
+        row, t0, m, g0 = paths[j, 0], paths[j, 1], paths[j, 2], paths[j, 3]
+        i = 0
+        s = 0.0
+        sd = 0.0
+        if m == 1 or t <= times[t0]:
+            pass
+        elif t >= times[t0 + m - 1]:
+            i = m - 2
+            s = 1.0
+        else:
+            lo, hi = 0, m  # bisect_right
+            while lo < hi:
+                mid = (lo + hi) // 2
+                if t < times[t0 + mid]:
+                    hi = mid
+                else:
+                    lo = mid + 1
+            i = lo - 1
+            tau = t - times[t0 + i]
+            pr = profiles[g0 + i]
+            T = pr[0]
+            if T == 0.0 or tau <= 0.0:
+                pass
+            elif tau >= T:
+                s = pr[1]
+            elif tau < pr[3]:
+                s = 0.5 * pr[2] * tau * tau
+                sd = pr[2] * tau
+            elif tau < pr[4]:
+                s = pr[5] + pr[6] * (tau - pr[3])
+                sd = pr[6]
+            else:
+                r = T - tau
+                s = pr[1] - 0.5 * pr[2] * (r * r)
+                sd = pr[2] * r
+        g = g0 + i
+        if row >= 0:
+            for c in range(3):
+                out[0, row, c] = segments[g, 0, c] + s * segments[g, 1, c]
+                out[1, row, c] = sd * segments[g, 1, c]
+        else:  # the translation (last path), added to every keypoint
+            for c in range(3):
+                if m == 1:  # PointWaypoints.position / velocity of a single point
+                    tp = segments[g, 0, c]
+                    tv = 0.0
+                else:
+                    tp = segments[g, 0, c] + s * segments[g, 1, c]
+                    tv = sd * segments[g, 1, c]
+                for k in range(K):
+                    out[0, k, c] += tp
+                    out[1, k, c] += tv
+
+
+if numba_enabled():
+    import numba
+
+    _script_kernel = numba.njit(cache=True, nogil=True)(script_fill)
+else:  # KSSF_QP_NO_NUMBA=1: the numpy reference (KeypointScript._positions_numpy)
+    _script_kernel = None

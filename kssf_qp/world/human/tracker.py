@@ -151,6 +151,9 @@ class TrackerReading(NamedTuple):
     valid: bool
 
 
+_reading = tuple.__new__  # TrackerReading((t, ...)) without the NamedTuple __new__ call
+
+
 class Tracker:
     """Tracks ``motion`` (true keypoints) with ``settings`` (module docstring)."""
 
@@ -166,6 +169,8 @@ class Tracker:
         self._frames: OrderedDict[int, TrackedFrame] = OrderedDict()
         self._finite: dict[int, bool] = {}  # frame k -> all its keypoints finite
         self._freezes = tuple(f for f in self.settings.faults if f.kind == "freeze")
+        self._found_key: tuple[int, int] | None = None  # (k, k_min) of the last search
+        self._found: tuple[TrackedFrame | None, TrackedFrame | None] = (None, None)
 
     def newest_index(self, t: float) -> int:
         """Index of the newest frame whose arrival time is <= t (-1 before the first)."""
@@ -205,10 +210,19 @@ class Tracker:
         if t.__class__ is not float or not math.isfinite(t):
             t = as_float(t, "t")
         s = self.settings
-        k = self.newest_index(t)
+        k = math.floor((t - s.latency_s) * s.rate_hz + 1e-9)  # newest_index(t)
         k_min = math.floor((t - s.latency_s - s.history_s) * s.rate_hz)
         if not s.running_before_start:
             k_min = max(0, k_min)
+        if self._found_key != (k, k_min):  # the frames found depend on t only through these
+            self._found = self._search(k, k_min)
+            self._found_key = (k, k_min)
+        latest, previous = self._found
+        valid = latest is not None and t - latest.t_arrival <= s.tracking_timeout_s + 1e-12
+        return _reading(TrackerReading, (t, latest, previous, bool(valid)))
+
+    def _search(self, k: int, k_min: int) -> tuple[TrackedFrame | None, TrackedFrame | None]:
+        """The newest two valid frames with index in ``[k_min, k]`` (None where missing)."""
         found: list[TrackedFrame] = []
         finite = self._finite
         while k >= k_min and len(found) < 2:
@@ -224,5 +238,4 @@ class Tracker:
             k -= 1
         latest = found[0] if found else None
         previous = found[1] if len(found) > 1 else None
-        valid = latest is not None and t - latest.t_arrival <= s.tracking_timeout_s + 1e-12
-        return TrackerReading(t, latest, previous, bool(valid))
+        return latest, previous
