@@ -218,13 +218,12 @@ def box_bounds(q, v_lo, v_hi, p_lo, p_hi, k, lb, ub):
 
 @numba.njit(cache=True, nogil=True)
 def fill_rows(t_level, t_code, t_arm, t_slot, t_nrows, t_weight, t_gain, t_vec,
-              q, ee_T, ee_J, ref_T, ref_tw, m, blend, use_blend, cp_J, dp0, qdot0,
-              A, b, w, Ib, Iw):
+              q, ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0, qdot0, A, b, w, Ib, Iw):
     """Rows of every compiled task (``t_code`` != 0) into the level buffers: general rows
     ``A[k, slot:slot+r]``, ``b``, ``w``; ``A = I`` tasks into ``Ib[k, slot]``, ``Iw[k, slot]``.
 
     * ee_pose (6 rows, arm a): ``A = ee_J[a]``, ``b = m_a (ref_tw + K e) + (1 - m_a)
-      blend_a`` (the blend only with ``use_blend`` and ``m_a < 1``), ``K = t_vec[:6]``,
+      ee_J[a] qdot0`` (the blend only for ``m_a < 1``), ``K = t_vec[:6]``,
       ``e`` = :func:`pose_error6` (ref, actual);
     * posture: ``b = gain (t_vec - q)``; damping: ``b = 0``; joint repulsion: ``b = qdot0``;
     * Cartesian repulsion (3P rows): ``A = cp_J`` stacked, ``b = gain dp0``.
@@ -240,11 +239,13 @@ def fill_rows(t_level, t_code, t_arm, t_slot, t_nrows, t_weight, t_gain, t_vec,
             a = t_arm[t]
             pose_error6(ref_T[a], ee_T[a], e)
             mm = m[a]
-            bl = use_blend and mm < 1.0
             for i in range(6):
                 v = ref_tw[a, i] + t_vec[t, i] * e[i]
-                if bl:
-                    v = mm * v + (1.0 - mm) * blend[a, i]
+                if mm < 1.0:
+                    s0 = 0.0
+                    for j in range(n):
+                        s0 += ee_J[a, i, j] * qdot0[j]
+                    v = mm * v + (1.0 - mm) * s0
                 b[k, s + i] = v
                 w[k, s + i] = wt
                 for j in range(n):
@@ -290,8 +291,7 @@ def _all_finite(H, g):
 
 @numba.njit(cache=True, nogil=True)
 def run_levels(k0, resume, par, tint, tflt, tvec, levint, q, ee_T, ee_J, ref_T, ref_tw, m,
-               blend, use_blend, cp_J, dp0, qdot0, A, b, w, Ib, Iw, lb, ub, work, Nprev, xs,
-               z, info):
+               cp_J, dp0, qdot0, A, b, w, Ib, Iw, lb, ub, work, Nprev, xs, z, info):
     """Levels ``k0 ..`` of the cascade of ``hqp.Cascade`` (module docstring of ``hqp.py``).
 
     ``k0 == 0`` and not ``resume``: first the compiled tasks' rows (:func:`fill_rows` with
@@ -323,8 +323,8 @@ def run_levels(k0, resume, par, tint, tflt, tvec, levint, q, ee_T, ee_J, ref_T, 
     x = work[ox:ox + n]
     if k0 == 0 and not resume:
         fill_rows(tint[:, 0], tint[:, 1], tint[:, 2], tint[:, 3], tint[:, 4], tflt[:, 0],
-                  tflt[:, 1], tvec, q, ee_T, ee_J, ref_T, ref_tw, m, blend, use_blend, cp_J,
-                  dp0, qdot0, A, b, w, Ib, Iw)
+                  tflt[:, 1], tvec, q, ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0, qdot0, A, b,
+                  w, Ib, Iw)
     noC = np.zeros((0, n))
     for k in range(k0, K):
         r = levint[0, k]

@@ -27,23 +27,29 @@ round-off.) Once ``d_k = 0`` the lower levels are fully determined and skipped.
 period the joints never leave their limits.
 
 The relaxation weight m (one per arm, figs. 9-10) enters through the end-effector rows'
-targets. Let ``qdot_e`` be the *evasion-only* solution: the same cascade and limits
-with every ee_pose task removed. The EE task of an arm with relaxation m becomes
+targets, as eq. 13 has it: there the EE velocity is ``J qdot = m v + (1 - m) J qdot0``
+(``v = xdot_ref + K_e e``, ``qdot0 = sum_S k_v J_S^T dp0`` the evasive joint velocity,
+``evasion.py``). The EE task of an arm with relaxation m is
 
-    J_arm qdot -> m (xdot_ref + K_e e) + (1 - m) J_arm qdot_e
+    J_arm qdot -> m (xdot_ref + K_e e) + (1 - m) J_arm qdot0
 
 * m = 1: the plain EE task on a level above every repulsion task (enforced by the
   config): the EE task strictly dominates;
-* m = 0: the EE target is the EE motion of the evasion-only solution, which that
-  solution attains, so the cascade returns ``qdot_e`` (when the lower levels have a
-  unique optimum, e.g. with joint-space repulsion, posture or damping): the EE task
-  is dropped and the robot only evades;
+* m = 0: the EE target is the EE motion the evasion asks for; with joint-space
+  repulsion below, the cascade returns ``qdot0`` itself when it lies in the box, and
+  otherwise the box-limited command whose EE motion is closest to ``J qdot0``, then as
+  close to ``qdot0`` as that leaves: the EE task is dropped and the robot only evades;
 * in between: the target moves continuously with m.
 
-With joint-space repulsion on level 2, limits inactive and full-rank J,
-``qdot_e = qdot0`` and level 2 gives ``qdot0 + J^+ (m v + (1-m) J qdot0 - J qdot0)
-= m J^+ v + (I - m J^+ J) qdot0`` -- eq. 13 exactly, for every m (tested). The
-evasion-only pass is solved only on ticks where some arm has m < 1.
+With joint-space repulsion on level 2, limits inactive on the command and full-rank J,
+level 2 gives ``qdot0 + J^+ (m v + (1-m) J qdot0 - J qdot0) = m J^+ v + (I - m J^+ J)
+qdot0`` -- eq. 13 exactly, for every m (tested). The blend uses the unclipped
+``qdot0`` on purpose: an earlier version blended toward the EE motion of a separately
+solved, box-limited evasion-only cascade; ``qdot0`` is typically 1.5-2.5 x the speed
+limits while relaxed (the evasion gain is a velocity gain on 1/CSF), so that blend target
+came out about a third shorter than eq. 13's and the arm gave way at about half pinv's
+speed (exp4: the forearm 1.6 cm into the arm with hqp against 1.0 cm clearance with
+pinv; with this blend both keep 1.0 cm). The box stays hard at every level.
 
 QP objects are created once per level with fixed sizes and reused (``backends/``):
 ``update`` + warm start. Two numerical safeguards, both documented trade-offs:
@@ -117,8 +123,8 @@ class CascadeResult(NamedTuple):
 class TickArrays(NamedTuple):
     """The tick's data as the compiled cascade reads it (A arms, P control points):
     ``q`` (n,); ``ee_T`` (A, 4, 4), ``ee_J`` (A, 6, n) actual EE poses and Jacobians;
-    ``ref_T`` (A, 4, 4), ``ref_tw`` (A, 6) references; ``m`` (A,); ``blend`` (A, 6) and
-    ``use_blend`` (see ``EEPoseTask``); ``cp_J`` (P, 3, n), ``dp0`` (P, 3), ``qdot0`` (n,)."""
+    ``ref_T`` (A, 4, 4), ``ref_tw`` (A, 6) references; ``m`` (A,); ``cp_J`` (P, 3, n),
+    ``dp0`` (P, 3), ``qdot0`` (n,) (the relaxed EE rows blend toward ``J qdot0``)."""
 
     q: np.ndarray
     ee_T: np.ndarray
@@ -126,8 +132,6 @@ class TickArrays(NamedTuple):
     ref_T: np.ndarray
     ref_tw: np.ndarray
     m: np.ndarray
-    blend: np.ndarray
-    use_blend: bool
     cp_J: np.ndarray
     dp0: np.ndarray
     qdot0: np.ndarray
@@ -139,20 +143,18 @@ def tick_arrays(ctx: TickContext, arms: list[str], n: int) -> TickArrays:
     A = len(arms)
     kin = ctx.kin
     ee_T, ee_J = np.zeros((A, 4, 4)), np.zeros((A, 6, n))
-    ref_T, ref_tw, blend = np.zeros((A, 4, 4)), np.zeros((A, 6)), np.zeros((A, 6))
+    ref_T, ref_tw = np.zeros((A, 4, 4)), np.zeros((A, 6))
     m = np.ones(A)
     for i, a in enumerate(arms):
         ee_T[i], ee_J[i] = kin.ee_pose(a), kin.ee_jacobian(a)
         if a in ctx.ee_ref:
             ref_T[i], ref_tw[i] = ctx.ee_ref[a], ctx.ee_ref_twist[a]
         m[i] = ctx.m.get(a, 1.0)
-        if ctx.ee_blend is not None:
-            blend[i] = ctx.ee_blend[a]
     cp_J = np.zeros((0, 3, n)) if kin is None else np.asarray(kin.cp_jacobians, dtype=float)
     dp0 = np.zeros((cp_J.shape[0], 3)) if ctx.dp0 is None else np.asarray(ctx.dp0, dtype=float)
     qdot0 = np.zeros(n) if ctx.qdot0 is None else np.asarray(ctx.qdot0, dtype=float)
-    return TickArrays(np.asarray(ctx.q, dtype=float), ee_T, ee_J, ref_T, ref_tw, m, blend,
-                      ctx.ee_blend is not None, cp_J, dp0, qdot0)
+    return TickArrays(np.asarray(ctx.q, dtype=float), ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0,
+                      qdot0)
 
 
 class _Program:
@@ -330,9 +332,9 @@ class Cascade:
         par = self._par
         while True:
             st = _ck.run_levels(k, resume, par, p.tint, p.tflt, p.vec, p.levint, ta.q, ta.ee_T,
-                                ta.ee_J, ta.ref_T, ta.ref_tw, ta.m, ta.blend, ta.use_blend,
-                                ta.cp_J, ta.dp0, ta.qdot0, p.A, p.b, p.w, p.Ib, p.Iw, lb, ub,
-                                p.work, p.Nprev, p.xs, p.z, p.info)
+                                ta.ee_J, ta.ref_T, ta.ref_tw, ta.m, ta.cp_J, ta.dp0, ta.qdot0,
+                                p.A, p.b, p.w, p.Ib, p.Iw, lb, ub, p.work, p.Nprev, p.xs, p.z,
+                                p.info)
             if st == _ck.DONE:
                 break
             k = int(p.info[0])
@@ -408,8 +410,8 @@ class Cascade:
 def _empty_tick(n: int) -> TickArrays:
     """Tick arrays for cascades without EE/repulsion tasks (tests with generic tasks)."""
     z = np.zeros
-    ta = TickArrays(z(n), z((0, 4, 4)), z((0, 6, n)), z((0, 4, 4)), z((0, 6)), z(0), z((0, 6)),
-                    False, z((0, 3, n)), z((0, 3)), z(n))
+    ta = TickArrays(z(n), z((0, 4, 4)), z((0, 6, n)), z((0, 4, 4)), z((0, 6)), z(0),
+                    z((0, 3, n)), z((0, 3)), z(n))
     _EMPTY_TICK[n] = ta
     return ta
 
@@ -443,20 +445,14 @@ class HqpController:
         self.ee_tasks = [t for lv in levels for t in lv if isinstance(t, EEPoseTask)]
         self.cascade = Cascade(levels, n, cfg.backend, settings, cfg.regularization,
                                cfg.shortcut, arms=self.arms)
-        no_ee = [[t for t in lv if not isinstance(t, EEPoseTask)] for lv in levels]
-        self.evasion_cascade = (Cascade(no_ee, n, cfg.backend, settings, cfg.regularization,
-                                        cfg.shortcut, arms=self.arms)
-                                if self.ee_tasks and any(no_ee) else None)
-        self._needs_context = self.cascade.needs_context or (
-            self.evasion_cascade is not None and self.evasion_cascade.needs_context)
+        self._needs_context = self.cascade.needs_context
         self._qdot_prev = np.zeros(n)
         A = len(self.arms)
         self._lb, self._ub = np.zeros(n), np.zeros(n)
         self._uses_cp_J = any(t.kernel_code == CODE_CART_REP for lv in levels for t in lv)
         self._buf = TickArrays(np.zeros(n), np.zeros((A, 4, 4)), np.zeros((A, 6, n)),
                                np.zeros((A, 4, 4)), np.zeros((A, 6)), np.ones(A),
-                               np.zeros((A, 6)), False, np.zeros((0, 3, n)), np.zeros((0, 3)),
-                               np.zeros(n))
+                               np.zeros((0, 3, n)), np.zeros((0, 3)), np.zeros(n))
         self.last_cascade: CascadeResult | None = None
         self.degraded_levels = 0  # lower-level solves that fell back to z = 0 since reset
 
@@ -489,8 +485,6 @@ class HqpController:
     def reset(self, q0: np.ndarray) -> None:
         self.failsafe.reset()
         self.cascade.reset()
-        if self.evasion_cascade is not None:
-            self.evasion_cascade.reset()
         self.refs.reset()
         self._qdot_prev = np.zeros(self.n)
         self.degraded_levels = 0
@@ -524,8 +518,7 @@ class HqpController:
         if ee_T is None:
             ee_T, ee_J = b.ee_T, b.ee_J
         cp_J = kin.cp_jacobians if self._uses_cp_J else b.cp_J
-        return TickArrays(q, ee_T, ee_J, b.ref_T, b.ref_tw, b.m, b.blend, False, cp_J, ev.dp0,
-                          ev.qdot0)
+        return TickArrays(q, ee_T, ee_J, b.ref_T, b.ref_tw, b.m, cp_J, ev.dp0, ev.qdot0)
 
     def step(self, inp: ControlInput) -> ControlOutput:
         t0 = time.perf_counter()
@@ -547,20 +540,6 @@ class HqpController:
         if self._needs_context:
             ctx = TickContext(kin=kin, q=q, ee_ref=refs.pose, ee_ref_twist=refs.twist, m=m,
                               dp0=ev.dp0, qdot0=ev.qdot0, arrays=ta)
-        if self.evasion_cascade is not None and min(m.values()) < 1.0:
-            e = self.evasion_cascade.solve(ctx, lb, ub, ta)
-            if e.qdot is None:
-                return self._stop(inp, f"evasion-only {e.reason}", t0, m=m, sf=ev.sf, dp0=ev.dp0)
-            self.degraded_levels += self.evasion_cascade.degraded
-            blend = {a: kin.ee_jacobian(a) @ e.qdot for a in self.arms}
-            if ctx is not None:
-                ctx.ee_blend = blend
-            if ta is not None:
-                for i, a in enumerate(self.arms):
-                    ta.blend[i] = blend[a]
-                ta = ta._replace(use_blend=True)
-                if ctx is not None:
-                    ctx.arrays = ta
         res = self.cascade.solve(ctx, lb, ub, ta)
         self.degraded_levels += self.cascade.degraded
         self.last_cascade = res

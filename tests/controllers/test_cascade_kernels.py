@@ -227,8 +227,8 @@ _NO_COMPILED = pytest.mark.skipif(
 
 
 @_NO_COMPILED
-@pytest.mark.parametrize("blend", [False, True])
-def test_compiled_task_rows_equal_task_rows(blend):
+@pytest.mark.parametrize("relaxed", [False, True])
+def test_compiled_task_rows_equal_task_rows(relaxed):
     """``fill_rows`` gives every built-in task exactly the rows of its ``Task.rows``, and
     the compiled cascade with them equals the numpy reference cascade."""
     from kssf_qp.controllers.hqp import Cascade
@@ -241,7 +241,7 @@ def test_compiled_task_rows_equal_task_rows(blend):
         TickContext,
     )
 
-    rng = np.random.default_rng(23 + blend)
+    rng = np.random.default_rng(23 + relaxed)
     n, P = 14, 4
     for trial in range(10):
         kin = _Kin(rng, n, P)
@@ -250,9 +250,8 @@ def test_compiled_task_rows_equal_task_rows(blend):
             kin=kin, q=rng.standard_normal(n),
             ee_ref={a: _random_pose(rng) for a in ("l", "r")},
             ee_ref_twist={a: rng.standard_normal(6) for a in ("l", "r")},
-            m={"l": float(rng.uniform(0, 1)), "r": 1.0}, dp0=rng.standard_normal((P, 3)),
-            qdot0=rng.standard_normal(n),
-            ee_blend={a: rng.standard_normal(6) for a in ("l", "r")} if blend else None)
+            m={"l": float(rng.uniform(0, 1)) if relaxed else 1.0, "r": 1.0},
+            dp0=rng.standard_normal((P, 3)), qdot0=rng.standard_normal(n))
         levels = [[EEPoseTask("l", gain, 2.0), EEPoseTask("r", gain, 1.0)],
                   [CartesianRepulsionTask(P, n, 0.3, 0.5)],
                   [JointRepulsionTask(n, 1.5), PostureTask(rng.standard_normal(n), 2.0, 0.1),

@@ -162,17 +162,36 @@ def test_qpsolvers_osqp_agrees_with_proxsuite():
 
 
 def test_bounds_hold_and_m0_only_evades_under_limits():
+    """m = 0 (eq. 13: J qdot = J qdot0, the EE task dropped): with the evasive velocity
+    qdot0 far outside the box, the command stays in the box and its EE motion is the
+    box-limited one closest to J qdot0 (checked against scipy's bounded least squares);
+    with qdot0 inside the box, the command is eq. 13's qdot0 up to the posture term."""
+    from scipy.optimize import lsq_linear
+
     robot, kin, q, sources, targets = _scene(5, far_limits=False)
     relax = RelaxationConfig(True, 1e-6, 0.5)  # m = 0 everywhere
-    hc = HqpController(robot, HqpConfig(evasion=EvasionConfig(k_v=50.0), recovery=NO_RECOVERY,
-                                        relaxation=relax), bank_factory=FakeBank)
-    out = hc.step(ControlInput(0.0, kin, targets, sources, q=q))
-    assert not out.stopped, out.reason
-    assert out.m == {"left": 0.0, "right": 0.0}
-    box = hc.bounds(q)
-    assert np.all(out.qdot >= box.lower) and np.all(out.qdot <= box.upper)
-    # evasion-only solution: min |qdot - qdot0|^2 + 0.01 |qdot - k(q_n - q)|^2 in the box
-    qdot0 = hc.evasion.compute(kin, sources).qdot0
-    assert np.any(np.abs(qdot0) > robot.qdot_max)  # the box is active
-    target = (qdot0 + 0.01 * (robot.q_neutral - q)) / 1.01
-    np.testing.assert_allclose(out.qdot, np.clip(target, box.lower, box.upper), atol=1e-6)
+    for k_v, active in ((50.0, True), (1e-4, False)):
+        hc = HqpController(robot, HqpConfig(evasion=EvasionConfig(k_v=k_v), recovery=NO_RECOVERY,
+                                            relaxation=relax), bank_factory=FakeBank)
+        out = hc.step(ControlInput(0.0, kin, targets, sources, q=q))
+        assert not out.stopped, out.reason
+        assert out.m == {"left": 0.0, "right": 0.0}
+        box = hc.bounds(q)
+        assert np.all(out.qdot >= box.lower) and np.all(out.qdot <= box.upper)
+        qdot0 = hc.evasion.compute(kin, sources).qdot0
+        J = np.vstack([kin.ee_jacobian(a) for a in ("left", "right")])
+        in_box = np.all((qdot0 >= box.lower) & (qdot0 <= box.upper))
+        assert in_box != active, (k_v, qdot0)  # each case is what it claims
+        if active:
+            ref = lsq_linear(J, J @ qdot0, bounds=(box.lower, box.upper), tol=1e-12,
+                             lsmr_tol="auto", max_iter=10_000)
+            got = np.sum((J @ out.qdot - J @ qdot0) ** 2)
+            assert got <= 2 * ref.cost * (1 + 1e-7) + 1e-9, (got, 2 * ref.cost)
+            v, v0 = J @ out.qdot, J @ qdot0  # it does evade: the EE moves the evasion's way
+            assert v @ v0 > 0.5 * np.linalg.norm(v) * np.linalg.norm(v0), (v, v0)
+        else:
+            posture = robot.q_neutral - q  # gain 1, weight 0.01 on the level below
+            Jp = np.linalg.pinv(J)
+            t = (qdot0 + 0.01 * posture) / 1.01
+            expect = qdot0 + (np.eye(robot.n) - Jp @ J) @ (t - qdot0)
+            np.testing.assert_allclose(out.qdot, expect, atol=1e-6)

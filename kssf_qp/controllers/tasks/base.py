@@ -37,10 +37,9 @@ class TickContext:
     ``kin``: Kinematics; ``q`` (n,) [rad]; ``ee_ref``: arm -> (4, 4) reference pose;
     ``ee_ref_twist``: arm -> (6,) reference twist [m/s, rad/s]; ``m``: arm -> relaxation
     scalar; ``dp0`` (P, 3): summed evasive displacements per control point (world);
-    ``qdot0`` (n,): joint-space evasive velocity ``sum_S k_v J_{S,v}^T dp0`` [rad/s];
-    ``ee_blend``: arm -> (6,) EE velocity the relaxed EE task blends toward (the
-    evasion-only solution's EE twist, see ``hqp.py``); ``arrays``: optional stacked copy
-    of these for the compiled cascade (``hqp.TickArrays``).
+    ``qdot0`` (n,): joint-space evasive velocity ``sum_S k_v J_{S,v}^T dp0`` [rad/s] (a
+    relaxed EE task blends toward ``J qdot0``, see ``hqp.py``); ``arrays``: optional
+    stacked copy of these for the compiled cascade (``hqp.TickArrays``).
     """
 
     kin: Any
@@ -50,7 +49,6 @@ class TickContext:
     m: dict[str, float] = field(default_factory=dict)
     dp0: np.ndarray | None = None
     qdot0: np.ndarray | None = None
-    ee_blend: dict[str, np.ndarray] | None = None
     #: the same data stacked for the compiled cascade (``hqp.TickArrays``), or None
     arrays: Any = None
 

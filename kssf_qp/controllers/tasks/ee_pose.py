@@ -6,9 +6,9 @@ velocity is the paper's ``xdot_d + K_e (x_d - x)`` (sec. 3.2):
 
     v_T = xdot_ref + K_e e                                            (6,) [m/s, rad/s]
 
-In the QP the task row target is blended with the relaxation scalar m of the arm
-(``hqp.py``):  ``b = m v_T + (1 - m) xdot_blend``, ``xdot_blend`` = the EE twist of the
-evasion-only solution; without a blend (``ctx.ee_blend is None``) ``b = v_T``.
+In the QP the task row target is blended with the relaxation scalar m of the arm as in
+eq. 13 (``hqp.py``):  ``b = m v_T + (1 - m) J qdot0``, ``qdot0`` the evasive joint
+velocity (``ctx.qdot0``); with m = 1 or no ``qdot0``, ``b = v_T``.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from kssf_qp.controllers.tasks.base import CODE_EE_POSE, Task, TaskRows, TickCon
 
 
 class EEPoseTask(Task):
-    """``J qdot -> m (xdot_ref + K_e e) + (1 - m) xdot_blend`` for arm ``arm``."""
+    """``J qdot -> m (xdot_ref + K_e e) + (1 - m) J qdot0`` for arm ``arm``."""
 
     n_rows = 6
     kernel_code = CODE_EE_POSE
@@ -52,8 +52,8 @@ class EEPoseTask(Task):
 
     def rows(self, ctx: TickContext) -> TaskRows:
         b = self.task_velocity(ctx)
-        if ctx.ee_blend is not None:
-            m = ctx.m.get(self.arm, 1.0)
-            if m < 1.0:
-                b = m * b + (1.0 - m) * ctx.ee_blend[self.arm]
-        return TaskRows(self.compute_jacobian(ctx), b, self._w)
+        J = self.compute_jacobian(ctx)
+        m = ctx.m.get(self.arm, 1.0)
+        if m < 1.0 and ctx.qdot0 is not None:
+            b = m * b + (1.0 - m) * (J @ ctx.qdot0)
+        return TaskRows(J, b, self._w)
