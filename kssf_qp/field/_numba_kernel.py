@@ -61,7 +61,7 @@ def check_rows(n_fields, index, r, v, status):
                 return
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def csf_row(params, j, rx, ry, rz, vx, vy, vz):
     """CSF and dCSF/dr of the field in row ``j`` of the stacked ``params (F, N_PARAMS)``
     (:mod:`kssf_qp.field.evaluate`: eqs. 6/8 in centred moment form, Remark 2) at the
