@@ -107,6 +107,9 @@ def _human(ticks: int, clock: str) -> dict:
         row = {}
         for key, truth in (("states_us", False), ("states_truth_us", True)):
             sources = _human_sources(tracker)
+            for s in _human_sources(tracker):  # warm-up on a twin: compile/load the kernels
+                s.state(0.0)
+                s.true_pose(0.0)
             us = np.empty(ticks)
             for k in range(ticks):
                 t = k * PERIOD_S
