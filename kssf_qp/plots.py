@@ -44,7 +44,7 @@ def _out_dir(out_dir: str | Path) -> Path:
 
 def _save(fig: Figure, path: Path) -> Path:
     fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
+    fig.savefig(path, dpi=DPI, bbox_inches="tight", pad_inches=0.1)
     return path
 
 
@@ -167,6 +167,16 @@ def plot_run(
     return paths
 
 
+#: line styles of the compared controllers, in order: later ones dashed and thinner, so a
+#: controller whose curve coincides with an earlier one's stays visible on top of it
+_COMPARE_STYLES = ({"ls": "-", "lw": 2.4}, {"ls": "--", "lw": 1.6}, {"ls": ":", "lw": 1.8},
+                   {"ls": "-.", "lw": 1.3})
+
+
+def _style(i: int) -> dict:
+    return _COMPARE_STYLES[i % len(_COMPARE_STYLES)]
+
+
 def plot_compare(
     runs: Mapping[str, RunData | dict | str | Path],
     out_dir: str | Path,
@@ -192,10 +202,10 @@ def plot_compare(
         _no_data(fig.add_subplot(1, 1, 1), "distances")
     for i, (key, label) in enumerate(kinds):
         ax = fig.add_subplot(len(kinds), 1, i + 1)
-        for name, r in rr.items():
+        for ci, (name, r) in enumerate(rr.items()):
             d = getattr(r, key)
             if np.any(np.isfinite(d)):
-                ax.plot(r.t, d, label=f"{name} (min {np.nanmin(d):.3f} m)")
+                ax.plot(r.t, d, label=f"{name} (min {np.nanmin(d):.3f} m)", **_style(ci))
         ax.axhline(0.0, color="k", lw=0.8)
         ax.set_ylabel(f"{label} [m]")
         ax.legend(loc="best", fontsize=8)
@@ -213,10 +223,10 @@ def plot_compare(
         fig = Figure(figsize=(8, 1.5 + 2.5 * len(arms)))
         for ai, arm in enumerate(arms):
             ax = fig.add_subplot(len(arms), 1, ai + 1)
-            for name, r in rr.items():
+            for ci, (name, r) in enumerate(rr.items()):
                 arr = getattr(r, attr)
                 if ai < arr.shape[1]:
-                    ax.plot(r.t, scale * arr[:, ai], label=name)
+                    ax.plot(r.t, scale * arr[:, ai], label=name, **_style(ci))
             ax.set_ylabel(f"{arm}: {ylabel}")
             ax.legend(loc="best", fontsize=8)
             ax.grid(True, alpha=0.3)
@@ -228,13 +238,13 @@ def plot_compare(
     fig = Figure(figsize=(8, 4))
     ax = fig.add_subplot(1, 1, 1)
     any_lim = False
-    for name, r in rr.items():
+    for ci, (name, r) in enumerate(rr.items()):
         ratio = _speed_ratio(r, qdot_max)
         if ratio is not None:
             any_lim = True
-            ax.plot(r.t, ratio.max(axis=1), label=name)
+            ax.plot(r.t, ratio.max(axis=1), label=name, **_style(ci))
         else:
-            ax.plot(r.t, np.abs(r.qdot).max(axis=1), label=f"{name} [rad/s]")
+            ax.plot(r.t, np.abs(r.qdot).max(axis=1), label=f"{name} [rad/s]", **_style(ci))
     if any_lim:
         ax.axhline(1.0, color="r", ls="--", lw=1.2, label="limit")
     ax.set_ylabel("max_i |qdot_i| / qdot_max_i" if any_lim else "max_i |qdot_i| [rad/s]")
