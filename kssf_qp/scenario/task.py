@@ -116,7 +116,7 @@ def parse_task(raw: Any, path: Path) -> TaskSpec:
     raw = cr.mapping(raw, str(path))
     try:
         cr.check_keys(raw, p, TOP_KEYS, required=("robot", "duration_s", "targets"))
-        robot_yaml = resolve_robot(cr.get_str(raw, "robot", p), "robot", path.parent)
+        robot_yaml = resolve_robot(cr.get_str(raw, "robot", p, empty=True), "robot", path.parent)
         duration = cr.get_float(raw, "duration_s", p, gt=0)
         period = cr.get_float(raw, "period_s", p, 0.004, gt=0, le=1.0)
         if period > duration:
@@ -131,14 +131,15 @@ def parse_task(raw: Any, path: Path) -> TaskSpec:
         cr.check_keys(fcfg, "field", ("gamma", "weighting", "kinetic"))
         fdef = FieldDefaults(
             gamma=cr.get_float(fcfg, "gamma", "field", 2.75, gt=0),
-            weighting=cr.get_str(fcfg, "weighting", "field", "triangle",
+            weighting=cr.get_str(fcfg, "weighting", "field", "triangle", empty=True,
                                  choices=("triangle", "area")),
             kinetic=cr.get_bool(fcfg, "kinetic", "field", True),
         )
         ctrl = cr.mapping(raw.get("controllers", {}) or {}, "controllers")
         cr.check_keys(ctrl, "controllers", CONTROLLER_NAMES)
         controllers = {k: dict(cr.mapping(v or {}, f"controllers.{k}")) for k, v in ctrl.items()}
-        default = cr.get_str(raw, "default_controller", p, "hqp", choices=CONTROLLER_NAMES)
+        default = cr.get_str(raw, "default_controller", p, "hqp", empty=True,
+                             choices=CONTROLLER_NAMES)
         targets = cr.mapping(raw["targets"], "targets")
         if not targets:
             raise ConfigError("targets", "must name at least one arm")
@@ -151,8 +152,8 @@ def parse_task(raw: Any, path: Path) -> TaskSpec:
         cr.check_keys(mcfg, "metrics", ("self_distance", "distance_every"))
         return TaskSpec(
             path=path,
-            name=cr.get_str(raw, "name", p, path.stem),
-            description=cr.get_str(raw, "description", p, ""),
+            name=cr.get_str(raw, "name", p, path.stem, empty=True),
+            description=cr.get_str(raw, "description", p, "", empty=True),
             robot_yaml=robot_yaml,
             duration_s=duration,
             period_s=period,
@@ -169,7 +170,7 @@ def parse_task(raw: Any, path: Path) -> TaskSpec:
             raw=dict(raw),
         )
     except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc.path}" if exc.path else str(path), exc.message) from None
+        raise cr.in_file(exc, str(path)) from None
 
 
 WAYPOINT_KEYS = ("t", "position", "offset", "rpy")
