@@ -13,18 +13,10 @@ from typing import Any
 
 import numpy as np
 
+from kssf_qp.config_reader import join, rewrap
 from kssf_qp.errors import ConfigError
 from kssf_qp.field import SafetyField
-from kssf_qp.world._checks import (
-    WEIGHTINGS,
-    as_float,
-    as_str,
-    as_vec3,
-    check_keys,
-    join,
-    readonly,
-    rewrap,
-)
+from kssf_qp.world._checks import WEIGHTINGS, as_float, as_str, as_vec3, check_keys, readonly
 from kssf_qp.world.motion import Motion, Static, motion_from_config
 from kssf_qp.world.rigid_source import RigidSource
 from kssf_qp.world.source import BoxGeometry

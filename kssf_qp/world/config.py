@@ -19,8 +19,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from kssf_qp.config_reader import join
 from kssf_qp.errors import ConfigError
-from kssf_qp.world._checks import as_str, join
+from kssf_qp.world._checks import as_str
 from kssf_qp.world.box import BoxSource
 from kssf_qp.world.human.human_source import HumanSource
 from kssf_qp.world.mesh_source import MeshSource

@@ -27,6 +27,7 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
+from kssf_qp.config_reader import join, rewrap
 from kssf_qp.errors import ConfigError
 from kssf_qp.world._checks import (
     as_float,
@@ -34,10 +35,8 @@ from kssf_qp.world._checks import (
     as_str,
     as_vec3,
     check_keys,
-    join,
     pose_from_config,
     readonly,
-    rewrap,
 )
 from kssf_qp.world._pose_rows import PoseRows, pack
 from kssf_qp.world.rotation import log_so3

@@ -14,9 +14,10 @@ import math
 
 import numpy as np
 
+from kssf_qp.config_reader import boolean
 from kssf_qp.errors import ConfigError
 from kssf_qp.field import SafetyField
-from kssf_qp.world._checks import SOURCE_KINDS, as_bool, as_float, as_str
+from kssf_qp.world._checks import SOURCE_KINDS, as_float, as_str
 from kssf_qp.world.motion import Motion
 from kssf_qp.world.source import SourceState, state_factory
 
@@ -37,7 +38,7 @@ class RigidSource:
             raise ConfigError("motion", f"must be a Motion with sample(t), got {motion!r}")
         self.field = field
         self.motion = motion
-        self.kinetic = as_bool(kinetic, "kinetic")
+        self.kinetic = boolean(kinetic, "kinetic")
         self._make_state = state_factory(self.name, self.kind, self.field, self.kinetic)
         self._t: float | None = None
         self._sample = None

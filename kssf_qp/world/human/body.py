@@ -59,8 +59,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from kssf_qp.config_reader import join, rewrap
 from kssf_qp.errors import ConfigError
-from kssf_qp.world._checks import as_float, as_pose, as_vec3, check_keys, join, readonly
+from kssf_qp.world._checks import as_float, as_pose, as_vec3, check_keys, readonly
 from kssf_qp.world.human.skeleton import KEYPOINT_INDEX, N_KEYPOINTS
 
 try:
@@ -331,7 +332,7 @@ class HumanBody:
         try:
             return cls(cfg.get("stature_m", 1.75), sizes)
         except ConfigError as exc:
-            raise ConfigError(join(path, exc.path), exc.message) from None
+            raise rewrap(exc, path) from None
 
 
 def _vec(x: float, y: float, z: float) -> np.ndarray:

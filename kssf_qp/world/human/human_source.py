@@ -39,19 +39,17 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from kssf_qp.config_reader import boolean, join, rewrap
 from kssf_qp.errors import ConfigError
 from kssf_qp.field import SafetyField
 from kssf_qp.world._checks import (
     WEIGHTINGS,
-    as_bool,
     as_float,
     as_str,
     as_vec3,
     check_keys,
-    join,
     pose_from_config,
     readonly,
-    rewrap,
 )
 from kssf_qp.world.human.body import PART_NAMES, PARTS, BoxPoses, HumanBody
 from kssf_qp.world.human.keypoint_motion import (
@@ -112,7 +110,7 @@ class HumanSource:
         self.name = as_str(name, "name")
         self.gamma = as_float(gamma, "gamma", positive=True)
         self.weighting = as_str(weighting, "weighting", WEIGHTINGS)
-        self.kinetic = as_bool(kinetic, "kinetic")
+        self.kinetic = boolean(kinetic, "kinetic")
         self.tracker = Tracker(motion, tracker) if tracker is not None else None
         fields: dict[tuple[float, ...], Any] = {}
         self.fields = []

@@ -29,9 +29,10 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from kssf_qp.config_reader import array, join
 from kssf_qp.errors import ConfigError
 from kssf_qp.field.backend import numba_enabled
-from kssf_qp.world._checks import as_array, as_float, as_pose, as_vec3, join, readonly
+from kssf_qp.world._checks import as_float, as_pose, as_vec3, readonly
 from kssf_qp.world.human.skeleton import KEYPOINT_NAMES, N_KEYPOINTS, keypoint_index
 from kssf_qp.world.trapezoid import WaypointTimeline, check_times
 
@@ -68,7 +69,7 @@ class PointWaypoints:
 
     def __init__(self, times: Any, points: Any, accel_fraction: float = 0.25, where: str = ""):
         self.times = readonly(check_times(times, join(where, "times")))
-        self.points = readonly(as_array(points, (len(self.times), 3), join(where, "points")))
+        self.points = readonly(array(points, (len(self.times), 3), join(where, "points")))
         self.accel_fraction = as_float(accel_fraction, "accel_fraction", positive=True)
         if self.accel_fraction > 0.5:
             raise ConfigError("accel_fraction", f"must be in (0, 0.5], got {self.accel_fraction}")
@@ -126,7 +127,7 @@ class KeypointScript:
         translation: Sequence[Any] | None = None,
         accel_fraction: float = 0.25,
     ):
-        self.initial = readonly(as_array(initial, (N_KEYPOINTS, 3), "initial"))
+        self.initial = readonly(array(initial, (N_KEYPOINTS, 3), "initial"))
         self.accel_fraction = as_float(accel_fraction, "accel_fraction", positive=True)
         if self.accel_fraction > 0.5:
             raise ConfigError("accel_fraction", f"must be in (0, 0.5], got {self.accel_fraction}")
@@ -235,7 +236,7 @@ class KeypointRecording:
         if len(self.times) < 2:
             raise ConfigError("times", "a recording needs at least 2 samples")
         shape = (len(self.times), N_KEYPOINTS, 3)
-        self.keypoints = readonly(as_array(keypoints, shape, "keypoints"))
+        self.keypoints = readonly(array(keypoints, shape, "keypoints"))
 
     def _segment(self, t: float) -> tuple[int, float]:
         i = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2))

@@ -35,8 +35,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from kssf_qp.config_reader import join, rewrap
 from kssf_qp.errors import ConfigError
-from kssf_qp.world._checks import as_float, as_str, check_keys, join, readonly
+from kssf_qp.world._checks import as_float, as_str, check_keys, readonly
 from kssf_qp.world.human.keypoint_motion import KeypointMotion
 from kssf_qp.world.human.skeleton import N_KEYPOINTS, keypoint_index
 
@@ -125,12 +126,12 @@ class TrackerSettings:
             try:
                 faults.append(TrackerFault(fc["kind"], fc["t_start"], fc["t_end"], tuple(kps)))
             except ConfigError as exc:
-                raise ConfigError(join(where, exc.path), exc.message) from None
+                raise rewrap(exc, where) from None
         kwargs = {k: cfg[k] for k in keys[:-1] if k in cfg}
         try:
             return cls(**kwargs, faults=tuple(faults))
         except ConfigError as exc:
-            raise ConfigError(join(path, exc.path), exc.message) from None
+            raise rewrap(exc, path) from None
 
 
 class TrackedFrame(NamedTuple):
