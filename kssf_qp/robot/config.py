@@ -38,7 +38,6 @@ Schema (``?`` = optional, defaults in brackets)::
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,6 +45,7 @@ from typing import Any
 
 import yaml
 
+from kssf_qp import config_reader as cr
 from kssf_qp.errors import ConfigError
 
 GEOMETRY_KINDS = ("visual", "collision")
@@ -117,60 +117,35 @@ def deep_merge(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[st
     return out
 
 
-class _Reader:
-    """Typed accessors that raise :class:`ConfigError` naming ``source: key.path``."""
+#: The robot schema's message texts (errors are raised with key paths; the file name is put
+#: in front by :func:`parse_robot_config`).
+_R = cr.Reader(
+    top="<top>",
+    string_keys=True,
+    unknown_key="unknown key; allowed: {allowed}",
+    sort_allowed=False,
+    missing_key="required key missing",
+    shown="{raw!r}",
+    choice_error="must be one of {allowed}, got {raw!r}",
+    bad_entry=None,
+)
 
-    def __init__(self, source: str):
-        self.source = source
 
-    def err(self, key: str, message: str) -> ConfigError:
-        return config_error(self.source, key, message)
+def _string_list(value: Any, key: str, *, unique: bool = True) -> tuple[str, ...]:
+    """A list of non-empty names (no duplicates if ``unique``)."""
+    if not isinstance(value, list | tuple):
+        raise ConfigError(key, f"must be a list of names, got {type(value).__name__}")
+    out = tuple(_R.string(v, cr.join(key, i)) for i, v in enumerate(value))
+    if unique and len(set(out)) != len(out):
+        dup = sorted({n for n in out if out.count(n) > 1})
+        raise ConfigError(key, f"duplicate names: {', '.join(dup)}")
+    return out
 
-    def mapping(self, value: Any, key: str, allowed: tuple[str, ...] | None) -> dict[str, Any]:
-        if not isinstance(value, Mapping):
-            raise self.err(key or "<top>", f"must be a mapping, got {type(value).__name__}")
-        for k in value:
-            if not isinstance(k, str):
-                raise self.err(key or "<top>", f"keys must be strings, got {k!r}")
-            if allowed is not None and k not in allowed:
-                raise self.err(
-                    f"{key}.{k}" if key else k,
-                    f"unknown key; allowed: {', '.join(allowed)}",
-                )
-        return dict(value)
 
-    def string(self, value: Any, key: str) -> str:
-        if not isinstance(value, str) or not value:
-            raise self.err(key, f"must be a non-empty string, got {value!r}")
-        return value
-
-    def number(self, value: Any, key: str, *, lo: float | None = None, strict: bool = False):
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.err(key, f"must be a number, got {value!r}")
-        x = float(value)
-        if not math.isfinite(x):
-            raise self.err(key, f"must be finite, got {value!r}")
-        if lo is not None and (x <= lo if strict else x < lo):
-            raise self.err(key, f"must be {'>' if strict else '>='} {lo:g}, got {value!r}")
-        return x
-
-    def choice(self, value: Any, key: str, allowed: tuple[str, ...]) -> str:
-        if value not in allowed:
-            raise self.err(key, f"must be one of {', '.join(allowed)}, got {value!r}")
-        return value
-
-    def string_list(self, value: Any, key: str, *, unique: bool = True) -> tuple[str, ...]:
-        if not isinstance(value, list | tuple):
-            raise self.err(key, f"must be a list of names, got {type(value).__name__}")
-        out = tuple(self.string(v, f"{key}[{i}]") for i, v in enumerate(value))
-        if unique and len(set(out)) != len(out):
-            dup = sorted({n for n in out if out.count(n) > 1})
-            raise self.err(key, f"duplicate names: {', '.join(dup)}")
-        return out
-
-    def number_map(self, value: Any, key: str, **kw) -> dict[str, float]:
-        m = self.mapping(value, key, None)
-        return {k: self.number(v, f"{key}.{k}", **kw) for k, v in m.items()}
+def _number_map(value: Any, key: str, **bounds: float) -> dict[str, float]:
+    """A mapping name -> finite number (with ``bounds`` as in :meth:`Reader.number`)."""
+    m = _R.mapping(value, key)
+    return {k: _R.number(v, cr.join(key, k), **bounds) for k, v in m.items()}
 
 
 _TOP_KEYS = (
@@ -188,131 +163,136 @@ _TOP_KEYS = (
 
 
 def parse_robot_config(doc: Any, source: str = "<robot yaml>") -> RobotConfig:
-    """Validate the structure of a loaded robot YAML document; see the module docstring."""
-    r = _Reader(source)
-    top = r.mapping(doc, "", _TOP_KEYS)
-    for req in ("name", "urdf", "controlled_joints", "arms"):
-        if req not in top:
-            raise r.err(req, "required key missing")
-    name = r.string(top["name"], "name")
-    urdf = r.string(top["urdf"], "urdf")
-    controlled = r.string_list(top["controlled_joints"], "controlled_joints")
+    """Validate the structure of a loaded robot YAML document; see the module docstring.
+
+    Errors read ``<source>: <key path>: <message>`` (as :func:`config_error`'s)."""
+    try:
+        return _parse(doc, source)
+    except ConfigError as exc:
+        raise config_error(source, exc.path, exc.message) from None
+
+
+def _parse(doc: Any, source: str) -> RobotConfig:
+    top = _R.check_keys(doc, "", _TOP_KEYS, required=("name", "urdf", "controlled_joints", "arms"))
+    name = _R.string(top["name"], "name")
+    urdf = _R.string(top["urdf"], "urdf")
+    controlled = _string_list(top["controlled_joints"], "controlled_joints")
     if not controlled:
-        raise r.err("controlled_joints", "must list at least one joint")
-    locked = r.number_map(top.get("locked_joints") or {}, "locked_joints")
+        raise ConfigError("controlled_joints", "must list at least one joint")
+    locked = _number_map(top.get("locked_joints") or {}, "locked_joints")
     both = sorted(set(locked) & set(controlled))
     if both:
-        raise r.err("locked_joints", f"joints both controlled and locked: {', '.join(both)}")
-    q_neutral = r.number_map(top.get("q_neutral") or {}, "q_neutral")
+        raise ConfigError("locked_joints", f"joints both controlled and locked: {', '.join(both)}")
+    q_neutral = _number_map(top.get("q_neutral") or {}, "q_neutral")
 
-    limits = r.mapping(top.get("limits") or {}, "limits", ("q_min", "q_max", "qdot_max"))
-    q_min = r.number_map(limits.get("q_min") or {}, "limits.q_min")
-    q_max = r.number_map(limits.get("q_max") or {}, "limits.q_max")
-    qdot_max = r.number_map(limits.get("qdot_max") or {}, "limits.qdot_max", lo=0.0, strict=True)
+    limits = _R.check_keys(top.get("limits") or {}, "limits", ("q_min", "q_max", "qdot_max"))
+    q_min = _number_map(limits.get("q_min") or {}, "limits.q_min")
+    q_max = _number_map(limits.get("q_max") or {}, "limits.q_max")
+    qdot_max = _number_map(limits.get("qdot_max") or {}, "limits.qdot_max", gt=0.0)
 
-    arms_doc = r.mapping(top["arms"], "arms", None)
+    arms_doc = _R.mapping(top["arms"], "arms")
     if not arms_doc:
-        raise r.err("arms", "must define at least one arm")
+        raise ConfigError("arms", "must define at least one arm")
     arms = []
     seen_joints: dict[str, str] = {}
     for arm_name, arm_doc in arms_doc.items():
         key = f"arms.{arm_name}"
-        a = r.mapping(arm_doc, key, ("joints", "ee_frame"))
-        for req in ("joints", "ee_frame"):
-            if req not in a:
-                raise r.err(f"{key}.{req}", "required key missing")
-        joints = r.string_list(a["joints"], f"{key}.joints")
+        a = _R.check_keys(arm_doc, key, ("joints", "ee_frame"), required=("joints", "ee_frame"))
+        joints = _string_list(a["joints"], f"{key}.joints")
         if not joints:
-            raise r.err(f"{key}.joints", "must list at least one joint")
+            raise ConfigError(f"{key}.joints", "must list at least one joint")
         for i, j in enumerate(joints):
             if j not in controlled:
-                raise r.err(
+                raise ConfigError(
                     f"{key}.joints[{i}]",
                     f"{j!r} is not a controlled joint; controlled: {', '.join(controlled)}",
                 )
             if j in seen_joints:
-                raise r.err(f"{key}.joints[{i}]", f"{j!r} already belongs to arm {seen_joints[j]}")
+                raise ConfigError(
+                    f"{key}.joints[{i}]", f"{j!r} already belongs to arm {seen_joints[j]}"
+                )
             seen_joints[j] = arm_name
-        arms.append(ArmConfig(arm_name, joints, r.string(a["ee_frame"], f"{key}.ee_frame")))
+        arms.append(ArmConfig(arm_name, joints, _R.string(a["ee_frame"], f"{key}.ee_frame")))
 
-    cp_doc = r.mapping(top.get("control_points") or {}, "control_points", ("com", "points"))
-    com = r.choice(cp_doc.get("com", "link"), "control_points.com", COM_KINDS)
+    cp_doc = _R.check_keys(top.get("control_points") or {}, "control_points", ("com", "points"))
+    com = _R.choice(cp_doc.get("com", "link"), "control_points.com", COM_KINDS)
     points = None
     if cp_doc.get("points") is not None:
         if not isinstance(cp_doc["points"], list):
-            raise r.err("control_points.points", "must be a list or null")
+            raise ConfigError("control_points.points", "must be a list or null")
         pts = []
         for i, p in enumerate(cp_doc["points"]):
             key = f"control_points.points[{i}]"
-            d = r.mapping(p, key, ("name", "link", "frame", "offset"))
-            nm = r.string(d["name"], f"{key}.name") if "name" in d else None
+            d = _R.check_keys(p, key, ("name", "link", "frame", "offset"))
+            nm = _R.string(d["name"], f"{key}.name") if "name" in d else None
             if "link" in d:
                 if "frame" in d or "offset" in d:
-                    raise r.err(key, "give either 'link' (its COM) or 'frame' + 'offset', not both")
-                pts.append(ControlPointConfig(nm, link=r.string(d["link"], f"{key}.link"), key=key))
+                    raise ConfigError(
+                        key, "give either 'link' (its COM) or 'frame' + 'offset', not both"
+                    )
+                link = _R.string(d["link"], f"{key}.link")
+                pts.append(ControlPointConfig(nm, link=link, key=key))
             elif "frame" in d:
                 off = d.get("offset", [0.0, 0.0, 0.0])
-                if not isinstance(off, list | tuple) or len(off) != 3:
-                    raise r.err(f"{key}.offset", f"must be a list of 3 numbers [m], got {off!r}")
-                offset = tuple(r.number(x, f"{key}.offset[{k}]") for k, x in enumerate(off))
+                offset = tuple(_R.vector(off, f"{key}.offset", 3, unit="m").tolist())
                 if nm is None:
-                    raise r.err(f"{key}.name", "required for a frame + offset point")
+                    raise ConfigError(f"{key}.name", "required for a frame + offset point")
                 pts.append(
                     ControlPointConfig(
-                        nm, frame=r.string(d["frame"], f"{key}.frame"), offset=offset, key=key
+                        nm, frame=_R.string(d["frame"], f"{key}.frame"), offset=offset, key=key
                     )
                 )
             else:
-                raise r.err(key, "needs 'link' (its COM) or 'frame' (+ 'offset')")
+                raise ConfigError(key, "needs 'link' (its COM) or 'frame' (+ 'offset')")
         names = [p.name for p in pts if p.name]
         if len(set(names)) != len(names):
-            raise r.err("control_points.points", "duplicate control point names")
+            raise ConfigError("control_points.points", "duplicate control point names")
         points = tuple(pts)
 
-    ls_doc = r.mapping(
+    ls_doc = _R.check_keys(
         top.get("link_sources") or {},
         "link_sources",
         ("geometry", "gamma", "weighting", "links", "merge"),
     )
-    geometry = r.choice(ls_doc.get("geometry", "visual"), "link_sources.geometry", GEOMETRY_KINDS)
-    gamma = r.number(ls_doc.get("gamma", DEFAULT_GAMMA), "link_sources.gamma", lo=0.0, strict=True)
-    weighting = r.choice(ls_doc.get("weighting", "triangle"), "link_sources.weighting", WEIGHTINGS)
+    geometry = _R.choice(ls_doc.get("geometry", "visual"), "link_sources.geometry", GEOMETRY_KINDS)
+    gamma = _R.number(ls_doc.get("gamma", DEFAULT_GAMMA), "link_sources.gamma", gt=0.0)
+    weighting = _R.choice(ls_doc.get("weighting", "triangle"), "link_sources.weighting", WEIGHTINGS)
     links = None
     if ls_doc.get("links") is not None:
-        links = r.string_list(ls_doc["links"], "link_sources.links")
-    merge_doc = r.mapping(ls_doc.get("merge") or {}, "link_sources.merge", None)
-    merge = {k: r.string_list(v, f"link_sources.merge.{k}") for k, v in merge_doc.items()}
+        links = _string_list(ls_doc["links"], "link_sources.links")
+    merge_doc = _R.mapping(ls_doc.get("merge") or {}, "link_sources.merge")
+    merge = {k: _string_list(v, f"link_sources.merge.{k}") for k, v in merge_doc.items()}
 
-    sc_doc = r.mapping(
+    sc_doc = _R.check_keys(
         top.get("self_collision") or {},
         "self_collision",
         ("acting", "exclude_pairs", "touch_margin_m"),
     )
     acting = None
     if sc_doc.get("acting") is not None:
-        ad = r.mapping(sc_doc["acting"], "self_collision.acting", None)
+        ad = _R.mapping(sc_doc["acting"], "self_collision.acting")
         arm_names = [a.name for a in arms]
         acting = {}
         for k, v in ad.items():
             if k not in arm_names:
-                raise r.err(
+                raise ConfigError(
                     f"self_collision.acting.{k}",
                     f"unknown arm; known: {', '.join(arm_names)}",
                 )
-            acting[k] = r.string_list(v, f"self_collision.acting.{k}")
+            acting[k] = _string_list(v, f"self_collision.acting.{k}")
     pairs = []
     ep = sc_doc.get("exclude_pairs") or []
     if not isinstance(ep, list):
-        raise r.err("self_collision.exclude_pairs", "must be a list of [link, link] pairs")
+        raise ConfigError("self_collision.exclude_pairs", "must be a list of [link, link] pairs")
     for i, p in enumerate(ep):
         key = f"self_collision.exclude_pairs[{i}]"
         if not isinstance(p, list | tuple) or len(p) != 2:
-            raise r.err(key, f"must be a pair [link, link], got {p!r}")
-        pairs.append((r.string(p[0], f"{key}[0]"), r.string(p[1], f"{key}[1]")))
-    margin = r.number(
+            raise ConfigError(key, f"must be a pair [link, link], got {p!r}")
+        pairs.append((_R.string(p[0], f"{key}[0]"), _R.string(p[1], f"{key}[1]")))
+    margin = _R.number(
         sc_doc.get("touch_margin_m", DEFAULT_TOUCH_MARGIN_M),
         "self_collision.touch_margin_m",
-        lo=0.0,
+        ge=0.0,
     )
 
     return RobotConfig(
