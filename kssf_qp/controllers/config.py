@@ -9,98 +9,45 @@ with the list of allowed ones. Units are SI and stated per field.
 
 from __future__ import annotations
 
-import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
+from kssf_qp import config_reader as cr
 from kssf_qp.errors import ConfigError
 
 # --------------------------------------------------------------------------- helpers
 
-
-def _join(path: str, key: str | int) -> str:
-    if isinstance(key, int):
-        return f"{path}[{key}]"
-    return f"{path}.{key}" if path else key
-
-
-def _mapping(d: Any, path: str) -> dict:
-    if d is None:
-        return {}
-    if not isinstance(d, dict):
-        raise ConfigError(path, f"must be a mapping, got {type(d).__name__}")
-    return d
+#: The controller schema's message texts.
+_R = cr.Reader(
+    unknown_key="unknown key; allowed keys are {allowed}",
+    shown="{raw!r}",
+    intervals=True,
+    not_integer="must be an integer >= {ge}, got {raw!r}",
+    integer_low="must be an integer >= {ge}, got {raw!r}",
+    choice_error="must be one of {allowed}, got {raw!r}",
+)
 
 
-def _check_keys(d: dict, allowed: set[str], path: str) -> None:
-    unknown = sorted(str(k) for k in d if k not in allowed)
-    if unknown:
-        raise ConfigError(
-            _join(path, unknown[0]),
-            f"unknown key; allowed keys are {', '.join(sorted(allowed))}",
-        )
+def _mapping(d: Any, path: str, allowed: tuple[str, ...]) -> Mapping[str, Any]:
+    """``d`` (None: empty) as a mapping with only ``allowed`` keys."""
+    return _R.check_keys({} if d is None else d, path, allowed)
 
 
-def _number(value: Any, path: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ConfigError(path, f"must be a number, got {value!r}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise ConfigError(path, f"must be finite, got {value!r}")
-    return x
-
-
-def _positive(d: dict, key: str, path: str, default: float) -> float:
-    if key not in d:
-        return default
-    x = _number(d[key], _join(path, key))
-    if x <= 0.0:
-        raise ConfigError(_join(path, key), f"must be > 0, got {d[key]!r}")
-    return x
-
-
-def _nonnegative(d: dict, key: str, path: str, default: float) -> float:
-    if key not in d:
-        return default
-    x = _number(d[key], _join(path, key))
-    if x < 0.0:
-        raise ConfigError(_join(path, key), f"must be >= 0, got {d[key]!r}")
-    return x
-
-
-def _boolean(d: dict, key: str, path: str, default: bool) -> bool:
-    if key not in d:
-        return default
-    if not isinstance(d[key], bool):
-        raise ConfigError(_join(path, key), f"must be true or false, got {d[key]!r}")
-    return d[key]
-
-
-def _choice(d: dict, key: str, path: str, default: str, allowed: tuple[str, ...]) -> str:
-    if key not in d:
-        return default
-    if d[key] not in allowed:
-        raise ConfigError(
-            _join(path, key), f"must be one of {', '.join(allowed)}, got {d[key]!r}"
-        )
-    return d[key]
-
-
-def _gain6(d: dict, key: str, path: str, default: tuple[float, ...]) -> tuple[float, ...]:
+def _gain6(d: Mapping[str, Any], key: str, path: str,
+           default: tuple[float, ...]) -> tuple[float, ...]:
     """A positive gain: one number (all 6 axes), ``[k_pos, k_rot]`` or 6 numbers."""
     if key not in d:
         return default
     v = d[key]
-    p = _join(path, key)
+    p = cr.join(path, key)
     vals = [v] if not isinstance(v, (list, tuple)) else list(v)
     if len(vals) not in (1, 2, 6):
         raise ConfigError(p, f"must be a number, [k_pos, k_rot] or 6 numbers, got {v!r}")
-    xs = [_number(x, _join(p, i)) for i, x in enumerate(vals)]
+    xs = [_R.number(x, cr.join(p, i)) for i, x in enumerate(vals)]
     for i, x in enumerate(xs):
         if x <= 0.0:
-            raise ConfigError(_join(p, i), f"must be > 0, got {x!r}")
+            raise ConfigError(cr.join(p, i), f"must be > 0, got {x!r}")
     if len(xs) == 1:
         xs = xs * 6
     elif len(xs) == 2:
@@ -127,12 +74,11 @@ class FailSafeConfig:
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "failsafe") -> FailSafeConfig:
-        d = _mapping(d, path)
-        _check_keys(d, {"tracking_timeout_s", "max_tick_s"}, path)
-        mt = None
-        if d.get("max_tick_s") is not None:
-            mt = _positive(d, "max_tick_s", path, 0.0)
-        return cls(_positive(d, "tracking_timeout_s", path, 0.1), mt)
+        d = _mapping(d, path, ("tracking_timeout_s", "max_tick_s"))
+        mt = d.get("max_tick_s")
+        if mt is not None:
+            mt = _R.number(mt, cr.join(path, "max_tick_s"), gt=0.0)
+        return cls(_R.get_float(d, "tracking_timeout_s", path, 0.1, gt=0.0), mt)
 
 
 @dataclass(frozen=True)
@@ -150,13 +96,12 @@ class NoneConfig:
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "controller") -> NoneConfig:
-        d = _mapping(d, path)
-        _check_keys(d, {"type", "period_s", "ee_gain", "damping", "failsafe"}, path)
+        d = _mapping(d, path, ("type", "period_s", "ee_gain", "damping", "failsafe"))
         return cls(
-            period_s=_positive(d, "period_s", path, 0.004),
+            period_s=_R.get_float(d, "period_s", path, 0.004, gt=0.0),
             ee_gain=_gain6(d, "ee_gain", path, DEFAULT_EE_GAIN),
-            damping=_nonnegative(d, "damping", path, 0.0),
-            failsafe=FailSafeConfig.from_config(d.get("failsafe"), _join(path, "failsafe")),
+            damping=_R.get_float(d, "damping", path, 0.0, ge=0.0),
+            failsafe=FailSafeConfig.from_config(d.get("failsafe"), cr.join(path, "failsafe")),
         )
 
 
@@ -178,13 +123,12 @@ class EvasionConfig:
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "evasion") -> EvasionConfig:
-        d = _mapping(d, path)
-        _check_keys(d, {"k_v", "self_kinetic", "sf_sources", "csf_floor"}, path)
+        d = _mapping(d, path, ("k_v", "self_kinetic", "sf_sources", "csf_floor"))
         return cls(
-            k_v=_positive(d, "k_v", path, 0.05),
-            self_kinetic=_boolean(d, "self_kinetic", path, True),
-            sf_sources=_choice(d, "sf_sources", path, "all", ("all", "human")),
-            csf_floor=_positive(d, "csf_floor", path, 1e-6),
+            k_v=_R.get_float(d, "k_v", path, 0.05, gt=0.0),
+            self_kinetic=_R.get_bool(d, "self_kinetic", path, True),
+            sf_sources=_R.get_choice(d, "sf_sources", path, ("all", "human"), "all"),
+            csf_floor=_R.get_float(d, "csf_floor", path, 1e-6, gt=0.0),
         )
 
 
@@ -199,14 +143,10 @@ class RelaxationConfig:
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "relaxation") -> RelaxationConfig:
-        d = _mapping(d, path)
-        _check_keys(d, {"enabled", "delta", "eps"}, path)
-        eps = 0.2
-        if "eps" in d:
-            eps = _number(d["eps"], _join(path, "eps"))
-            if not 0.0 < eps < 1.0:
-                raise ConfigError(_join(path, "eps"), f"must be in (0, 1), got {d['eps']!r}")
-        return cls(_boolean(d, "enabled", path, True), _positive(d, "delta", path, 2.0), eps)
+        d = _mapping(d, path, ("enabled", "delta", "eps"))
+        eps = _R.get_float(d, "eps", path, 0.2, gt=0.0, lt=1.0)
+        enabled = _R.get_bool(d, "enabled", path, True)
+        return cls(enabled, _R.get_float(d, "delta", path, 2.0, gt=0.0), eps)
 
 
 @dataclass(frozen=True)
@@ -227,11 +167,20 @@ class RecoveryConfig:
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "recovery") -> RecoveryConfig:
-        d = _mapping(d, path)
         keys = [f.name for f in cls.__dataclass_fields__.values() if f.name != "enabled"]
-        _check_keys(d, {"enabled", *keys}, path)
-        vals = {k: _positive(d, k, path, getattr(cls, k)) for k in keys}
-        return cls(enabled=_boolean(d, "enabled", path, True), **vals)
+        d = _mapping(d, path, ("enabled", *keys))
+        vals = {k: _R.get_float(d, k, path, getattr(cls, k), gt=0.0) for k in keys}
+        return cls(enabled=_R.get_bool(d, "enabled", path, True), **vals)
+
+
+#: The records nested in pinv's and hqp's parameters, by key.
+_NESTED = {"evasion": EvasionConfig, "relaxation": RelaxationConfig, "recovery": RecoveryConfig,
+           "failsafe": FailSafeConfig}
+
+
+def _nested(d: Mapping[str, Any], path: str) -> dict[str, Any]:
+    """The nested records of ``d``, each from its own key (absent or None: defaults)."""
+    return {k: rec.from_config(d.get(k), cr.join(path, k)) for k, rec in _NESTED.items()}
 
 
 @dataclass(frozen=True)
@@ -252,18 +201,12 @@ class PinvConfig:
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "controller") -> PinvConfig:
-        d = _mapping(d, path)
-        _check_keys(d, {"type", "period_s", "ee_gain", "damping", "evasion", "relaxation",
-                        "recovery", "failsafe"}, path)
+        d = _mapping(d, path, ("type", "period_s", "ee_gain", "damping", *_NESTED))
         return cls(
-            period_s=_positive(d, "period_s", path, 0.004),
+            period_s=_R.get_float(d, "period_s", path, 0.004, gt=0.0),
             ee_gain=_gain6(d, "ee_gain", path, DEFAULT_EE_GAIN),
-            damping=_nonnegative(d, "damping", path, 0.0),
-            evasion=EvasionConfig.from_config(d.get("evasion"), _join(path, "evasion")),
-            relaxation=RelaxationConfig.from_config(d.get("relaxation"),
-                                                    _join(path, "relaxation")),
-            recovery=RecoveryConfig.from_config(d.get("recovery"), _join(path, "recovery")),
-            failsafe=FailSafeConfig.from_config(d.get("failsafe"), _join(path, "failsafe")),
+            damping=_R.get_float(d, "damping", path, 0.0, ge=0.0),
+            **_nested(d, path),
         )
 
 
@@ -291,30 +234,30 @@ class TaskSpec:
     def from_config(cls, d: Any, path: str) -> TaskSpec:
         if isinstance(d, str):
             d = {"type": d}
-        d = _mapping(d, path)
-        _check_keys(d, {"type", "weight", "gain", "arms", "target"}, path)
+        d = _mapping(d, path, ("type", "weight", "gain", "arms", "target"))
         if "type" not in d:
-            raise ConfigError(_join(path, "type"), f"missing; one of {', '.join(TASK_TYPES)}")
-        typ = _choice(d, "type", path, "", TASK_TYPES)
+            raise ConfigError(cr.join(path, "type"), f"missing; one of {', '.join(TASK_TYPES)}")
+        typ = _R.choice(d["type"], cr.join(path, "type"), TASK_TYPES)
         arms = None
         if d.get("arms") is not None:
             a = d["arms"]
             if isinstance(a, str):
                 a = [a]
             if not isinstance(a, list) or not all(isinstance(x, str) for x in a) or not a:
-                raise ConfigError(_join(path, "arms"), f"must be a list of arm names, got {a!r}")
+                raise ConfigError(cr.join(path, "arms"), f"must be a list of arm names, got {a!r}")
             arms = tuple(a)
         target: str | tuple[float, ...] = "neutral"
         if "target" in d:
             t = d["target"]
             if isinstance(t, list):
-                target = tuple(_number(x, _join(_join(path, "target"), i)) for i, x in enumerate(t))
+                tp = cr.join(path, "target")
+                target = tuple(_R.number(x, cr.join(tp, i)) for i, x in enumerate(t))
             elif t != "neutral":
-                raise ConfigError(_join(path, "target"),
+                raise ConfigError(cr.join(path, "target"),
                                   f"must be 'neutral' or a list of joint values, got {t!r}")
         default_gain = 1.0 if typ != "repulsion_cartesian" else 0.05
-        return cls(typ, _positive(d, "weight", path, 1.0), _positive(d, "gain", path, default_gain),
-                   arms, target)
+        weight = _R.get_float(d, "weight", path, 1.0, gt=0.0)
+        return cls(typ, weight, _R.get_float(d, "gain", path, default_gain, gt=0.0), arms, target)
 
 
 DEFAULT_LEVELS: tuple[tuple[TaskSpec, ...], ...] = (
@@ -328,12 +271,12 @@ def _levels(v: Any, path: str) -> tuple[tuple[TaskSpec, ...], ...]:
         raise ConfigError(path, f"must be a non-empty list of levels (lists of tasks), got {v!r}")
     levels = []
     for i, lv in enumerate(v):
-        p = _join(path, i)
+        p = cr.join(path, i)
         if isinstance(lv, (dict, str)):
             lv = [lv]
         if not isinstance(lv, list) or not lv:
             raise ConfigError(p, f"a level must be a non-empty list of tasks, got {lv!r}")
-        levels.append(tuple(TaskSpec.from_config(t, _join(p, j)) for j, t in enumerate(lv)))
+        levels.append(tuple(TaskSpec.from_config(t, cr.join(p, j)) for j, t in enumerate(lv)))
     # strict dominance of EE tasks over repulsion: every ee_pose above every repulsion
     ee_levels = [i for i, lv in enumerate(levels) for t in lv if t.type == "ee_pose"]
     rep_levels = [i for i, lv in enumerate(levels) for t in lv if t.type in REPULSION_TYPES]
@@ -346,7 +289,7 @@ def _levels(v: Any, path: str) -> tuple[tuple[TaskSpec, ...], ...]:
             if t.type == "ee_pose":
                 key = ",".join(t.arms) if t.arms else "*"
                 if key in seen or (seen and (key == "*" or "*" in seen)):
-                    raise ConfigError(_join(_join(path, i), j),
+                    raise ConfigError(cr.join(cr.join(path, i), j),
                                       "each arm may have only one ee_pose task")
                 seen.add(key)
     return tuple(levels)
@@ -387,41 +330,30 @@ class HqpConfig:
     def from_config(cls, d: dict | None, path: str = "controller") -> HqpConfig:
         from kssf_qp.controllers.backends.registry import available_backends
 
-        d = _mapping(d, path)
-        _check_keys(d, {"type", "period_s", "ee_gain", "levels", "backend", "position_margin",
-                        "position_gain", "velocity_scale", "regularization", "eps_abs",
-                        "max_iter", "shortcut", "evasion", "relaxation", "recovery",
-                        "failsafe"}, path)
+        d = _mapping(d, path, ("type", "period_s", "ee_gain", "levels", "backend",
+                               "position_margin", "position_gain", "velocity_scale",
+                               "regularization", "eps_abs", "max_iter", "shortcut", *_NESTED))
         backend = d.get("backend", "proxsuite")
         names = available_backends()
         if backend not in names:
-            raise ConfigError(_join(path, "backend"),
+            raise ConfigError(cr.join(path, "backend"),
                               f"unknown or unavailable backend {backend!r}; available: "
                               f"{', '.join(names)}")
-        for k in ("position_gain", "velocity_scale"):
-            if k in d:
-                x = _number(d[k], _join(path, k))
-                if not 0.0 < x <= 1.0:
-                    raise ConfigError(_join(path, k), f"must be in (0, 1], got {d[k]!r}")
-        max_iter = d.get("max_iter", 200)
-        if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
-            raise ConfigError(_join(path, "max_iter"), f"must be an integer >= 1, got {max_iter!r}")
-        levels = _levels(d["levels"], _join(path, "levels")) if "levels" in d else DEFAULT_LEVELS
+        position_gain = _R.get_float(d, "position_gain", path, 1.0, gt=0.0, le=1.0)
+        velocity_scale = _R.get_float(d, "velocity_scale", path, 1.0, gt=0.0, le=1.0)
+        max_iter = _R.get_int(d, "max_iter", path, 200, ge=1)
+        levels = _levels(d["levels"], cr.join(path, "levels")) if "levels" in d else DEFAULT_LEVELS
         return cls(
-            period_s=_positive(d, "period_s", path, 0.004),
+            period_s=_R.get_float(d, "period_s", path, 0.004, gt=0.0),
             ee_gain=_gain6(d, "ee_gain", path, DEFAULT_EE_GAIN),
             levels=levels,
             backend=backend,
-            position_margin=_nonnegative(d, "position_margin", path, 0.01),
-            position_gain=float(d.get("position_gain", 1.0)),
-            velocity_scale=float(d.get("velocity_scale", 1.0)),
-            regularization=_nonnegative(d, "regularization", path, 1e-9),
-            eps_abs=_positive(d, "eps_abs", path, 1e-7),
+            position_margin=_R.get_float(d, "position_margin", path, 0.01, ge=0.0),
+            position_gain=position_gain,
+            velocity_scale=velocity_scale,
+            regularization=_R.get_float(d, "regularization", path, 1e-9, ge=0.0),
+            eps_abs=_R.get_float(d, "eps_abs", path, 1e-7, gt=0.0),
             max_iter=max_iter,
-            shortcut=_boolean(d, "shortcut", path, True),
-            evasion=EvasionConfig.from_config(d.get("evasion"), _join(path, "evasion")),
-            relaxation=RelaxationConfig.from_config(d.get("relaxation"),
-                                                    _join(path, "relaxation")),
-            recovery=RecoveryConfig.from_config(d.get("recovery"), _join(path, "recovery")),
-            failsafe=FailSafeConfig.from_config(d.get("failsafe"), _join(path, "failsafe")),
+            shortcut=_R.get_bool(d, "shortcut", path, True),
+            **_nested(d, path),
         )
