@@ -251,7 +251,7 @@ def fill_rows(t_level, t_code, t_arm, t_slot, t_nrows, t_weight, t_gain, t_vec,
                 for j in range(n):
                     A[k, s + i, j] = ee_J[a, i, j]
         elif c == CODE_CART_REP:
-            P = cp_J.shape[0]
+            P = t_nrows[t] // 3  # == cp_J.shape[0], checked by the caller
             g = t_gain[t]
             for p in range(P):
                 for i in range(3):

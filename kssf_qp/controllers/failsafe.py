@@ -8,7 +8,9 @@ its reason, the controller carries on with the next tick) when
 * a source marked valid carries non-finite numbers (``T_wl``, ``v_o``, ``omega``) and
   its last valid state is older than ``tracking_timeout_s`` (or there is none); until
   then the last valid state is held -- reason ``"stale source <name>"``;
-* the kinematics hand non-finite numbers -- ``"non-finite kinematics"``;
+* the kinematics hand non-finite numbers -- ``"non-finite kinematics"`` (q, or the
+  numbers pinv uses); a non-finite number in a task's rows of the compiled hqp cascade
+  (e.g. a NaN Jacobian) -- ``"non-finite task data on level <k>"``;
 * an end-effector target is non-finite -- ``"non-finite target <arm>"``;
 * the evasive displacements are non-finite -- ``"non-finite evasion"``;
 * a QP level does not solve -- ``"solver: <detail>"``;

@@ -82,6 +82,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from kssf_qp.controllers._finite import all_finite
 from kssf_qp.controllers.backends import SolverSettings, make_level_solver
 from kssf_qp.controllers.base import ControlInput, ControlOutput, input_q
 from kssf_qp.controllers.config import HqpConfig, TaskSpec
@@ -198,6 +199,9 @@ class _Program:
                 self.arm[i], self.gain[i] = a, gain
                 self.vec[i, :len(vec)] = vec
         self.ident_flag = [bool(t.identity_jacobian) for _, t in tasks]
+        #: rows of the Cartesian repulsion tasks (3 per control point): the tick's cp_J
+        #: must match, else the kernel would read past it
+        self.cart_rows = sorted({t.n_rows for _, t in tasks if t.kernel_code == CODE_CART_REP})
         self.lev_rows = np.array(rows, dtype=np.int64)
         self.lev_ident = np.array(ident, dtype=np.int64)
         self.dims = np.array(dims, dtype=np.int64)
@@ -274,9 +278,14 @@ class Cascade:
         self._par = np.array([regularization, relax, 1.0 if shortcut else 0.0])
 
     def reset(self) -> None:
-        """Forget the last tick's null-space bases (the compiled path aligns to them)."""
+        """Forget what carries over between ticks: the last tick's null-space bases (the
+        compiled path aligns to them) and the level solvers' warm starts."""
         if self._prog is not None:
             self._prog.Nprev[:] = 0.0
+        for s in self.solvers:
+            reset = getattr(s, "reset", None)
+            if reset is not None:
+                reset()
 
     def _shortcut(self, H: np.ndarray, g: np.ndarray, C: np.ndarray | None,
                   lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
@@ -324,6 +333,9 @@ class Cascade:
         if ta is None:
             ta = (tick_arrays(ctx, self.arms, self.n) if ctx is not None
                   else _EMPTY_TICK.get(self.n) or _empty_tick(self.n))
+        if p.cart_rows and [3 * ta.cp_J.shape[0]] != p.cart_rows:
+            return CascadeResult(None, [], f"Cartesian repulsion has {p.cart_rows} rows, the "
+                                           f"kinematics {ta.cp_J.shape[0]} control points")
         if p.python:
             p.fill_python_rows(ctx)
         self.degraded = 0
@@ -527,6 +539,8 @@ class HqpController:
         if screened.reason is not None:
             return self._stop(inp, screened.reason, t0)
         q = input_q(inp)
+        if not all_finite(q):  # (a NaN in q would drop a position bound in the box)
+            return self._stop(inp, "non-finite kinematics", t0)
         ev = self.evasion.compute(kin, screened.sources, screened.stacked)
         if not ev.finite:
             return self._stop(inp, "non-finite evasion", t0)

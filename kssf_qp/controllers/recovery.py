@@ -117,7 +117,10 @@ class ArmRecovery:
         if res not in (Result.Working, Result.Finished):
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = R, p
-            self._p, self._R, self._v, self._a = p, R, np.zeros(6), np.zeros(6)
+            if np.isfinite(p).all() and np.isfinite(R).all():
+                self._p, self._R, self._v, self._a = p, R, np.zeros(6), np.zeros(6)
+            else:  # a non-finite state (e.g. one corrupted pose) is not kept: the next
+                self.reset()  # tick starts again from the actual pose, as the first does
             return Reference(T, np.zeros(6), False)
         out = self._out
         pos = np.asarray(out.new_position)

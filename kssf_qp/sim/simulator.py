@@ -104,8 +104,9 @@ class Simulation:
         """One untimed tick at ``t = 0`` from ``q0`` before the loop: it compiles or loads
         the numba kernels and builds the controller's caches (pair layouts, QP objects),
         a one-time start-up cost that would otherwise land on tick 0's ``tick_us`` (and
-        count as a deadline miss). The controller is reset afterwards, so the run starts
-        afresh; sources' ``state(t)`` is a function of t, so the call leaves no trace."""
+        count as a deadline miss). The controller is reset afterwards (caches stay, state and
+        solver warm starts go), so the run starts afresh; sources' ``state(t)`` is a
+        function of t, so the call leaves no trace."""
         q = self.q0.copy()
         self.controller.reset(q.copy())
         kin = self.robot.kinematics(q, np.zeros(self.robot.n))

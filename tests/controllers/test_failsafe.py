@@ -147,3 +147,68 @@ def test_nonfinite_qdot_is_stopped(name):
     assert out.reason.startswith(("non-finite", "solver")), out.reason
     out = ctrl.step(ControlInput(0.004, kin, tgt, [_human(0.0)], q=q))
     assert not out.stopped and ctrl.failsafe.protective_stops == 1
+
+
+def test_nonfinite_q_is_stopped_even_if_no_task_reads_q():
+    """A NaN in ControlInput.q with finite kinematics: hqp stops ("non-finite kinematics")
+    even when no task row depends on q (no posture) -- the NaN would otherwise only reach
+    the position box, where a compiled min/max would silently drop that joint's limit."""
+    from kssf_qp.controllers.factory import build_controller
+
+    robot = panda()
+    levels = [[{"type": "ee_pose"}], [{"type": "repulsion_joint"},
+                                      {"type": "damping", "weight": 0.01}]]
+    ctrl = build_controller("hqp", robot, {"levels": levels, "failsafe": {"max_tick_s": 10.0}},
+                            "test")
+    q = robot.q_neutral.copy()
+    ctrl.reset(q)
+    kin = robot.kinematics(q)
+    tgt = {"arm": EETarget(kin.ee_pose("arm").copy())}
+    assert not ctrl.step(ControlInput(0.0, kin, tgt, [], q=q)).stopped
+    bad = q.copy()
+    bad[0] = np.nan
+    out = ctrl.step(ControlInput(DT, kin, tgt, [], q=bad))
+    assert out.stopped and out.reason == "non-finite kinematics" and np.all(out.qdot == 0)
+    assert not ctrl.step(ControlInput(2 * DT, kin, tgt, [], q=q)).stopped
+
+
+class _NanPoseKin:
+    """A Kinematics whose EE pose is non-finite (one corrupted state)."""
+
+    def __init__(self, kin):
+        self._kin = kin
+
+    def __getattr__(self, name):
+        return getattr(self._kin, name)
+
+    def ee_pose(self, arm):
+        return np.full((4, 4), np.nan)
+
+    @property
+    def ee_poses(self):
+        return np.full(np.shape(self._kin.ee_poses), np.nan)
+
+
+@pytest.mark.parametrize("name", ["pinv", "hqp"])
+def test_one_corrupted_pose_on_the_first_tick_does_not_latch(name):
+    """A non-finite EE pose on the first tick after reset (the trajectory generator seeds
+    from the actual pose there) stops that tick only; the generator does not keep the
+    non-finite state, and the arm then reaches its target."""
+    robot = panda()
+    ctrl = _make(name, robot)
+    q = robot.q_neutral.copy()
+    ctrl.reset(q)
+    target = robot.kinematics(q).ee_pose("arm").copy()
+    target[:3, 3] += [0.03, -0.03, 0.03]
+    stopped = []
+    for k in range(400):
+        kin = robot.kinematics(q)
+        out = ctrl.step(ControlInput(k * DT, _NanPoseKin(kin) if k == 0 else kin,
+                                     {"arm": EETarget(target)}, [], q=q))
+        if out.stopped:
+            stopped.append(k)
+        assert np.all(np.isfinite(out.qdot)), k
+        q = q + DT * out.qdot
+    assert stopped == [0], stopped[:5]
+    err = np.linalg.norm(robot.kinematics(q).ee_pose("arm")[:3, 3] - target[:3, 3])
+    assert err < 1e-3, err

@@ -33,6 +33,7 @@ class LevelSolver(Protocol):
     ``H`` (n, n) symmetric PSD, ``g`` (n,), ``C`` (n_in, n), ``l``/``u`` (n_in,) (all
     ``None`` when ``n_in == 0``), ``lb``/``ub`` (n,) (``None`` for a solver built without
     a box). Never raises on a failed solve: returns ``QPResult(None, False, status, it)``.
+    A solver that keeps a warm start across calls also has ``reset()`` (drop it).
     """
 
     n: int

@@ -38,6 +38,10 @@ class ProxsuiteLevelSolver:
             s.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         self._initialised = False
 
+    def reset(self) -> None:
+        """Drop the warm start: the next solve initialises the QP afresh."""
+        self._initialised = False
+
     def solve(self, H, g, C, l, u, lb, ub) -> QPResult:
         if self.n_in == 0:
             C = l = u = None
