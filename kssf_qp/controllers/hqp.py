@@ -82,12 +82,12 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from kssf_qp.controllers._finite import all_finite
 from kssf_qp.controllers.backends import SolverSettings, make_level_solver
-from kssf_qp.controllers.base import ControlInput, ControlOutput, input_q
+from kssf_qp.controllers.base import ControlInput, ControlOutput
 from kssf_qp.controllers.config import HqpConfig, TaskSpec
 from kssf_qp.controllers.evasion import Evasion
 from kssf_qp.controllers.failsafe import FailSafe
+from kssf_qp.controllers.front import SafetyFront
 from kssf_qp.controllers.limits import Box, PositionLimit, VelocityLimit, intersect
 from kssf_qp.controllers.references import EEReferences
 from kssf_qp.controllers.relaxation import Relaxation
@@ -448,6 +448,8 @@ class HqpController:
         rc = cfg.relaxation
         self.relaxation = Relaxation(rc.delta, rc.eps, rc.enabled)
         self.refs = EEReferences(self.arms, cfg.recovery, cfg.period_s)
+        self.front = SafetyFront(self.failsafe, self.evasion, self.relaxation, self.refs,
+                                 self.arms)
         self.vel_limit = VelocityLimit(robot.qdot_max, cfg.velocity_scale)
         self.pos_limit = PositionLimit(robot.q_min, robot.q_max, cfg.position_margin,
                                        cfg.position_gain, cfg.period_s)
@@ -535,19 +537,10 @@ class HqpController:
     def step(self, inp: ControlInput) -> ControlOutput:
         t0 = time.perf_counter()
         kin = inp.kin
-        screened = self.failsafe.screen_sources(inp.t, inp.sources)
-        if screened.reason is not None:
-            return self._stop(inp, screened.reason, t0)
-        q = input_q(inp)
-        if not all_finite(q):  # (a NaN in q would drop a position bound in the box)
-            return self._stop(inp, "non-finite kinematics", t0)
-        ev = self.evasion.compute(kin, screened.sources, screened.stacked)
-        if not ev.finite:
-            return self._stop(inp, "non-finite evasion", t0)
-        m = {a: self.relaxation(ev.sf[a]) for a in self.arms}
-        refs = self.refs.compute(kin, inp.targets, m, self._qdot_prev)
-        if refs.reason is not None:
-            return self._stop(inp, refs.reason, t0, m=m, sf=ev.sf, dp0=ev.dp0)
+        f = self.front(inp, self._qdot_prev)
+        if f.reason is not None:
+            return self._stop(inp, f.reason, t0, **SafetyFront.stop_fields(f))
+        q, ev, m, refs = f.q, f.ev, f.m, f.refs
         lb, ub = self.bounds(q)
         ta = self._tick_arrays(kin, q, refs, m, ev) if self.cascade.use_numba else None
         ctx = None

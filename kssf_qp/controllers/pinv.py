@@ -27,12 +27,12 @@ from typing import Any
 
 import numpy as np
 
-from kssf_qp.controllers._finite import all_finite
 from kssf_qp.controllers.base import ControlInput, ControlOutput
 from kssf_qp.controllers.clik import ClikCommand
 from kssf_qp.controllers.config import PinvConfig
 from kssf_qp.controllers.evasion import Evasion
 from kssf_qp.controllers.failsafe import FailSafe
+from kssf_qp.controllers.front import SafetyFront
 from kssf_qp.controllers.references import EEReferences
 from kssf_qp.controllers.relaxation import Relaxation
 
@@ -55,6 +55,8 @@ class PinvController:
         rc = self.cfg.relaxation
         self.relaxation = Relaxation(rc.delta, rc.eps, rc.enabled)
         self.refs = EEReferences(self.arms, self.cfg.recovery, self.cfg.period_s)
+        self.front = SafetyFront(self.failsafe, self.evasion, self.relaxation, self.refs,
+                                 self.arms)
         self._qdot_prev = np.zeros(self.n)
         self.clik = ClikCommand(self.arms, self.n, self.gain, self.cfg.damping)
 
@@ -70,18 +72,10 @@ class PinvController:
     def step(self, inp: ControlInput) -> ControlOutput:
         t0 = time.perf_counter()
         kin = inp.kin
-        screened = self.failsafe.screen_sources(inp.t, inp.sources)
-        if screened.reason is not None:
-            return self._stop(inp, screened.reason, t0)
-        if not all_finite(kin.cp_positions):
-            return self._stop(inp, "non-finite kinematics", t0)
-        ev = self.evasion.compute(kin, screened.sources, screened.stacked)
-        if not ev.finite:
-            return self._stop(inp, "non-finite evasion", t0)
-        m = {a: self.relaxation(ev.sf[a]) for a in self.arms}
-        refs = self.refs.compute(kin, inp.targets, m, self._qdot_prev)
-        if refs.reason is not None:
-            return self._stop(inp, refs.reason, t0, m=m, sf=ev.sf, dp0=ev.dp0)
+        f = self.front(inp, self._qdot_prev)
+        if f.reason is not None:
+            return self._stop(inp, f.reason, t0, **SafetyFront.stop_fields(f))
+        ev, m, refs = f.ev, f.m, f.refs
         qdot = self.clik(kin, refs.pose, refs.twist, m, ev.qdot0)  # eq. 13 with M
         if qdot is None:
             return self._stop(inp, "non-finite kinematics", t0, m=m, sf=ev.sf, dp0=ev.dp0)
