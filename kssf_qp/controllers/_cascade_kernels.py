@@ -290,9 +290,40 @@ def _all_finite(H, g):
 
 
 @numba.njit(cache=True, nogil=True)
-def run_levels(k0, resume, par, tint, tflt, tvec, levint, q, ee_T, ee_J, ref_T, ref_tw, m,
-               cp_J, dp0, qdot0, A, b, w, Ib, Iw, lb, ub, work, Nprev, xs, z, info):
-    """Levels ``k0 ..`` of the cascade of ``hqp.Cascade`` (module docstring of ``hqp.py``).
+def program_layout(n, K, T, R, M, V):
+    """Section boundaries of a cascade program's three flat arrays (n joints, K levels,
+    T tasks, R general rows and M identity tasks per level at most, V task vector length):
+
+    * ``ints`` (int64): header ``(n, K, T, R, M, V)`` | task table (T, 5) | level table
+      (3, K) | ``info`` (1,);
+    * ``flts``: ``par`` (3,) | task weights and gains (T, 2) | task vectors (T, V);
+    * ``buf``: ``A`` (K, R, n) | ``b`` (K, R) | ``w`` (K, R) | ``Ib`` (K, M, n) | ``Iw``
+      (K, M, n) | ``work`` (3 n^2 + 5 n,) | ``Nprev`` (K, n^2) | ``xs`` (K, n) | ``z`` (n,).
+
+    Returns the three tuples of boundaries (first 0 ... last = the array's length)."""
+    ints = (6, 6 + 5 * T, 6 + 5 * T + 3 * K, 7 + 5 * T + 3 * K)
+    oi = (0, ints[0], ints[1], ints[2], ints[3])
+    of = (0, 3, 3 + 2 * T, 3 + 2 * T + T * V)
+    sizes = (K * R * n, K * R, K * R, K * M * n, K * M * n, 3 * n * n + 5 * n, K * n * n,
+             K * n, n)
+    o0 = 0
+    o1 = o0 + sizes[0]
+    o2 = o1 + sizes[1]
+    o3 = o2 + sizes[2]
+    o4 = o3 + sizes[3]
+    o5 = o4 + sizes[4]
+    o6 = o5 + sizes[5]
+    o7 = o6 + sizes[6]
+    o8 = o7 + sizes[7]
+    o9 = o8 + sizes[8]
+    return oi, of, (o0, o1, o2, o3, o4, o5, o6, o7, o8, o9)
+
+
+@numba.njit(cache=True, nogil=True)
+def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0, qdot0,
+               lb, ub):
+    """Levels ``k0 ..`` of the cascade of ``hqp.Cascade`` (module docstring of ``hqp.py``),
+    on a program packed into ``ints``, ``flts``, ``buf`` (:func:`program_layout`).
 
     ``k0 == 0`` and not ``resume``: first the compiled tasks' rows (:func:`fill_rows` with
     the task table ``tint`` (T, 5) = level, code, arm, slot, rows; ``tflt`` (T, 2) =
@@ -312,8 +343,23 @@ def run_levels(k0, resume, par, tint, tflt, tvec, levint, q, ee_T, ee_J, ref_T, 
     ``resume`` True and the solver's answer in ``z`` (zeros: keep the higher levels'
     solution); ``NONFINITE`` with ``info[0] = k`` if level k's objective is not finite.
     """
-    n = q.shape[0]
-    K = levint.shape[1]
+    n, K, T, R, M, V = ints[0], ints[1], ints[2], ints[3], ints[4], ints[5]
+    oi, of, ob = program_layout(n, K, T, R, M, V)
+    tint = ints[oi[1]:oi[2]].reshape((T, 5))
+    levint = ints[oi[2]:oi[3]].reshape((3, K))
+    info = ints[oi[3]:oi[4]]
+    par = flts[of[0]:of[1]]
+    tflt = flts[of[1]:of[2]].reshape((T, 2))
+    tvec = flts[of[2]:of[3]].reshape((T, V))
+    A = buf[ob[0]:ob[1]].reshape((K, R, n))
+    b = buf[ob[1]:ob[2]].reshape((K, R))
+    w = buf[ob[2]:ob[3]].reshape((K, R))
+    Ib = buf[ob[3]:ob[4]].reshape((K, M, n))
+    Iw = buf[ob[4]:ob[5]].reshape((K, M, n))
+    work = buf[ob[5]:ob[6]]
+    Nprev = buf[ob[6]:ob[7]].reshape((K, n * n))
+    xs = buf[ob[7]:ob[8]].reshape((K, n))
+    z = buf[ob[8]:ob[9]]
     lam, relax, use_shortcut = par[0], par[1], par[2] != 0.0
     oH, og, oHz, ogz, oN, olo, ohi, ox = work_offsets(n)
     H = work[oH:og].reshape((n, n))

@@ -164,25 +164,53 @@ class _Program:
     Task t: ``level``, ``code`` (``Task.kernel_code``), ``arm``, ``slot`` (first row in
     the level's general rows, or the index among its ``A = I`` tasks), ``nrows``,
     ``weight``, ``gain``, ``vec`` (``Task.kernel_params``). Buffers: ``A`` (K, R, n),
-    ``b``/``w`` (K, R), ``Ib``/``Iw`` (K, I, n); ``H`` (n, n), ``g`` (n,); flat
-    ``Hz`` (n*n,), ``gz`` (n,), ``N`` (n*n,), ``Nprev`` (K, n*n) each level's basis of the
-    last tick; ``lo``/``hi``/``x``/``z`` (n,); ``xs`` (K, n).
+    ``b``/``w`` (K, R), ``Ib``/``Iw`` (K, M, n); ``H`` (n, n), ``g`` (n,); per level
+    ``Hz[k]`` (d, d), ``gz[k]`` (d,), ``N[k]`` (n, d); ``Nprev`` (K, n*n) each level's basis
+    of the last tick; ``lo``/``hi``/``x``/``z`` (n,); ``xs`` (K, n). All are views into the
+    three flat arrays ``ints``, ``flts``, ``buf`` the kernel takes
+    (``_cascade_kernels.program_layout``).
     """
 
     def __init__(self, levels: list[list[Task]], dims: list[int], n: int, arms: list[str]):
         K = len(levels)
         tasks = [(k, t) for k, lv in enumerate(levels) for t in lv]
         T = len(tasks)
-        self.level = np.zeros(T, dtype=np.int64)
-        self.code = np.zeros(T, dtype=np.int64)
-        self.arm = np.zeros(T, dtype=np.int64)
-        self.slot = np.zeros(T, dtype=np.int64)
-        self.nrows = np.zeros(T, dtype=np.int64)
-        self.weight = np.zeros(T)
-        self.gain = np.zeros(T)
-        self.vec = np.zeros((T, max(n, 6)))
         rows, ident = [0] * K, [0] * K
+        for k, t in tasks:
+            if t.identity_jacobian:
+                ident[k] += 1
+            else:
+                rows[k] += t.n_rows
+        R, M, V = max([*rows, 1]), max([*ident, 1]), max(n, 6)
+        # everything the kernel reads lives in three flat arrays (``ints``, ``flts``, ``buf``;
+        # layout ``_cascade_kernels.program_layout``): each array argument costs dispatch
+        # time; the attributes below are views into them
+        oi, of, ob = _ck.program_layout(n, K, T, R, M, V)
+        self.ints = np.zeros(oi[-1], dtype=np.int64)
+        self.flts = np.zeros(of[-1])
+        self.buf = np.zeros(ob[-1])
+        self.ints[:6] = (n, K, T, R, M, V)
+        ii, ff, bb = self.ints, self.flts, self.buf
+        self.tint = ii[oi[1]:oi[2]].reshape(T, 5)  # level, code, arm, slot, rows per task
+        self.levint = ii[oi[2]:oi[3]].reshape(3, K)  # rows, identity tasks, dims per level
+        self.info = ii[oi[3]:oi[4]]
+        self.par = ff[of[0]:of[1]]  # lam, relax, shortcut (set by Cascade)
+        self.tflt = ff[of[1]:of[2]].reshape(T, 2)  # weight, gain per task
+        self.vec = ff[of[2]:of[3]].reshape(T, V)
+        self.A = bb[ob[0]:ob[1]].reshape(K, R, n)
+        self.b, self.w = bb[ob[1]:ob[2]].reshape(K, R), bb[ob[2]:ob[3]].reshape(K, R)
+        self.Ib = bb[ob[3]:ob[4]].reshape(K, M, n)
+        self.Iw = bb[ob[4]:ob[5]].reshape(K, M, n)
+        self.work = bb[ob[5]:ob[6]]  # H, g, Hz, gz, N, lo, hi, x (work_offsets)
+        self.Nprev = bb[ob[6]:ob[7]].reshape(K, n * n)  # last tick's null-space bases
+        self.xs = bb[ob[7]:ob[8]].reshape(K, n)
+        self.z = bb[ob[8]:ob[9]]
+        self.level, self.code, self.arm, self.slot, self.nrows = (self.tint[:, j]
+                                                                  for j in range(5))
+        self.weight, self.gain = self.tflt[:, 0], self.tflt[:, 1]
+        self.lev_rows, self.lev_ident, self.dims = self.levint
         self.python: list[tuple[int, Task]] = []  # tasks whose rows come from Task.rows
+        rows, ident = [0] * K, [0] * K
         for i, (k, t) in enumerate(tasks):
             self.level[i], self.code[i], self.nrows[i] = k, t.kernel_code, t.n_rows
             self.weight[i] = t.weight
@@ -198,23 +226,12 @@ class _Program:
                 a, gain, vec = t.kernel_params(arms, n)
                 self.arm[i], self.gain[i] = a, gain
                 self.vec[i, :len(vec)] = vec
+        self.lev_rows[:], self.lev_ident[:], self.dims[:] = rows, ident, dims
         self.ident_flag = [bool(t.identity_jacobian) for _, t in tasks]
         #: rows of the Cartesian repulsion tasks (3 per control point): the tick's cp_J
         #: must match, else the kernel would read past it
         self.cart_rows = sorted({t.n_rows for _, t in tasks if t.kernel_code == CODE_CART_REP})
-        self.lev_rows = np.array(rows, dtype=np.int64)
-        self.lev_ident = np.array(ident, dtype=np.int64)
-        self.dims = np.array(dims, dtype=np.int64)
-        # the packed forms the kernel takes (fewer arguments: each costs dispatch time)
-        self.tint = np.ascontiguousarray(np.stack(
-            [self.level, self.code, self.arm, self.slot, self.nrows], axis=1).reshape(T, 5))
-        self.tflt = np.ascontiguousarray(np.stack([self.weight, self.gain], axis=1).reshape(T, 2))
-        self.levint = np.ascontiguousarray(np.stack([self.lev_rows, self.lev_ident, self.dims]))
-        R, M = max([*rows, 1]), max([*ident, 1])
-        self.A, self.b, self.w = np.zeros((K, R, n)), np.zeros((K, R)), np.zeros((K, R))
-        self.Ib, self.Iw = np.zeros((K, M, n)), np.zeros((K, M, n))
         nn = n * n
-        self.work = np.zeros(3 * nn + 5 * n)  # H, g, Hz, gz, N, lo, hi, x (work_offsets)
         wk = self.work
         self.H, self.g = wk[:nn].reshape(n, n), wk[nn:nn + n]
         self.Hz = [wk[nn + n:nn + n + d * d].reshape(d, d) for d in dims]  # per level
@@ -222,10 +239,6 @@ class _Program:
         self.N = [wk[2 * nn + 2 * n:2 * nn + 2 * n + n * d].reshape(n, d) for d in dims]
         self.lo, self.hi = wk[3 * nn + 2 * n:3 * nn + 3 * n], wk[3 * nn + 3 * n:3 * nn + 4 * n]
         self.x = wk[3 * nn + 4 * n:]
-        self.Nprev = np.zeros((K, nn))  # last tick's null-space basis of each level
-        self.z = np.zeros(n)
-        self.xs = np.zeros((K, n))
-        self.info = np.zeros(1, dtype=np.int64)
 
     def fill_python_rows(self, ctx: TickContext) -> None:
         for i, t in self.python:
@@ -275,7 +288,8 @@ class Cascade:
         self._lamI = regularization * np.eye(n)
         self.use_numba = _ck is not None if use_numba is None else (use_numba and _ck is not None)
         self._prog = _Program(self.levels, self.dims, n, self.arms) if self.use_numba else None
-        self._par = np.array([regularization, relax, 1.0 if shortcut else 0.0])
+        if self._prog is not None:
+            self._prog.par[:] = (regularization, relax, 1.0 if shortcut else 0.0)
 
     def reset(self) -> None:
         """Forget what carries over between ticks: the last tick's null-space bases (the
@@ -341,12 +355,9 @@ class Cascade:
         self.degraded = 0
         n = self.n
         k, resume = 0, False
-        par = self._par
         while True:
-            st = _ck.run_levels(k, resume, par, p.tint, p.tflt, p.vec, p.levint, ta.q, ta.ee_T,
-                                ta.ee_J, ta.ref_T, ta.ref_tw, ta.m, ta.cp_J, ta.dp0, ta.qdot0,
-                                p.A, p.b, p.w, p.Ib, p.Iw, lb, ub, p.work, p.Nprev, p.xs, p.z,
-                                p.info)
+            st = _ck.run_levels(k, resume, p.ints, p.flts, p.buf, ta.q, ta.ee_T, ta.ee_J,
+                                ta.ref_T, ta.ref_tw, ta.m, ta.cp_J, ta.dp0, ta.qdot0, lb, ub)
             if st == _ck.DONE:
                 break
             k = int(p.info[0])
