@@ -30,6 +30,11 @@ non-positive Cholesky pivot) the kernels return :data:`FALLBACK` and leave ``J``
 itself, so the singular cases keep the reference's exact semantics. Non-finite ``J`` or
 ``v`` give :data:`NONFINITE` (the controller stops). The numpy reference is
 ``clik.py`` with ``use_numba=False`` (``KSSF_QP_NO_NUMBA=1``), tested against these.
+
+numba's disk cache is invalidated by changes to this file only: after editing
+``_cascade_kernels.pose_error6`` (compiled into :func:`clik_tick`), delete this module's
+``__pycache__/*.nbi|*.nbc`` entries (the compiled-vs-numpy tests in
+``tests/controllers/test_clik_kernels.py`` fail on a stale cache).
 """
 
 from __future__ import annotations
