@@ -1,7 +1,11 @@
 """proxsuite (ProxQP dense) level solver: one ``proxqp.dense.QP`` per level, created once
 with fixed sizes (n variables, n_in two-sided inequalities, optional box), then
 ``update`` + warm start from the previous tick's solution every tick. After a failure
-the next solve re-initialises the QP (cold start) so a bad iterate is not reused.
+the next solve starts on a new QP object (cold start), so a bad iterate is not reused.
+The preconditioner is recomputed at every update of a QP with constraint rows: a lower
+level's constraint matrix (its null-space basis) changes from tick to tick, and a stale
+equilibration made ProxQP run into its iteration cap on well-posed 2-variable levels.
+(A box-only level 1 keeps the one from its first solve.)
 Only ``PROXQP_SOLVED`` counts as success.
 """
 
@@ -22,11 +26,16 @@ class ProxsuiteLevelSolver:
     def __init__(self, n: int, n_in: int, box: bool, settings: SolverSettings):
         self.n, self.n_in, self.box = int(n), int(n_in), bool(box)
         self.settings = settings
-        self._qp = proxqp.dense.QP(self.n, 0, self.n_in, self.box)
-        s = self._qp.settings
-        s.eps_abs = settings.eps_abs
+        self._qp = self._new_qp()
+        self._initialised = False
+
+    def _new_qp(self):
+        """A fresh ``proxqp.dense.QP`` with this solver's settings."""
+        qp = proxqp.dense.QP(self.n, 0, self.n_in, self.box)
+        s = qp.settings
+        s.eps_abs = self.settings.eps_abs
         s.eps_rel = 0.0
-        s.max_iter = settings.max_iter
+        s.max_iter = self.settings.max_iter
         s.max_iter_in = 50  # cap the inner loop too, else a cap is no cap
         s.verbose = False
         # every level QP of the cascade is feasible by construction (the previous level's
@@ -34,13 +43,21 @@ class ProxsuiteLevelSolver:
         # false positives on these thin feasible sets, so it is effectively disabled:
         # a genuinely infeasible QP ends as MAX_ITER_REACHED, still a failed solve.
         s.eps_primal_inf = 1e-14
-        if settings.warm_start:
+        if self.settings.warm_start:
             s.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        return qp
+
+    def _fail(self) -> None:
+        """After a failed solve: a new QP object, initialised afresh at the next solve.
+        (Re-initialising the same object kept the failed iterate as its warm start, and
+        every later solve failed too: 1,369 of 1,370 level-2 solves in a randomized
+        Baxter run.)"""
+        self._qp = self._new_qp()
         self._initialised = False
 
     def reset(self) -> None:
-        """Drop the warm start: the next solve initialises the QP afresh."""
-        self._initialised = False
+        """Drop the warm start: the next solve initialises a fresh QP."""
+        self._fail()
 
     def solve(self, H, g, C, l, u, lb, ub) -> QPResult:
         if self.n_in == 0:
@@ -60,15 +77,16 @@ class ProxsuiteLevelSolver:
                 self._initialised = True
             elif self.box:
                 qp.update(H=H, g=g, C=C, l=l, u=u, l_box=lb, u_box=ub,
-                          update_preconditioner=False)
+                          update_preconditioner=self.n_in > 0)
             else:
-                qp.update(H=H, g=g, C=C, l=l, u=u, update_preconditioner=False)
+                qp.update(H=H, g=g, C=C, l=l, u=u, update_preconditioner=self.n_in > 0)
             qp.solve()
         except (ValueError, RuntimeError, TypeError) as exc:
-            self._initialised = False
+            self._fail()
             return QPResult(None, False, f"proxsuite raised {exc}", -1)
         info = qp.results.info
         if info.status != _OK or not np.isfinite(qp.results.x).all():
-            self._initialised = False
-            return QPResult(None, False, str(info.status).split(".")[-1], int(info.iter))
+            status, iters = str(info.status).split(".")[-1], int(info.iter)
+            self._fail()
+            return QPResult(None, False, status, iters)
         return QPResult(qp.results.x.copy(), True, "solved", int(info.iter))
