@@ -11,8 +11,11 @@ the readable reference path (``KSSF_QP_NO_NUMBA=1``, tested against these kernel
 * :func:`shortcut` -- Cholesky ``H = L L^T``; if ``min diag L > 1e-6 max diag L`` the
   unconstrained minimiser ``x = -H^{-1} g`` (two triangular solves) is returned when it
   satisfies ``lo - 1e-12 <= C x <= hi + 1e-12`` (``C = I`` when it has no rows);
-* :func:`null_update` -- ``N_k = N_{k-1} null(A_k N_{k-1})``: the ``d_next`` right
-  singular vectors of ``A_k N_{k-1}`` with the smallest singular values (full SVD).
+* :func:`null_basis` -- ``N_k = N_{k-1} null(A_k N_{k-1})`` from a Householder QR,
+  turned toward the last tick's basis (the same subspace as the SVD of the numpy path,
+  ``hqp.null_space_svd``);
+* :func:`small_qp` -- exact solve of a level with <= 2 free variables;
+* :func:`run_levels` -- all of it for every level of a tick in one call.
 
 Shapes: ``H`` (d, d), ``g`` (d,), ``A`` (r, d), ``N`` (n, d), ``C`` (m, d) or (0, d).
 Compiled on first call and cached on disk.
@@ -143,22 +146,6 @@ def shortcut(H, g, C, lo, hi, x):
                 return False
         return True
     return _feasible(C, x, lo, hi, d)
-
-
-@numba.njit(cache=True, nogil=True)
-def null_update(A, N, d_next):
-    """``N @ Z`` (n, d_next), Z the ``d_next`` smallest right singular directions of
-    ``A @ N`` (A (r, n), N (n, d)); with N of 0 columns, N stands for the identity."""
-    if N.shape[1] == 0:
-        M = np.ascontiguousarray(A)
-    else:
-        M = A @ N
-    vt = np.linalg.svd(M, full_matrices=True)[2]
-    d = vt.shape[0]
-    Z = np.ascontiguousarray(vt[d - d_next:].T)
-    if N.shape[1] == 0:
-        return Z
-    return N @ Z
 
 
 # ---------------------------------------------------------------------------------------
@@ -453,7 +440,7 @@ def null_basis(A, N, d_next, prev, out):
     ``d_next = d - r`` (the nominal dimension). Householder QR of ``M^T = (A N)^T`` (d, r)
     gives ``Q`` (d, d) whose last ``d - r`` columns span ``null(M)`` (exactly when M has
     full row rank; at a rank drop a subspace of it, conservative like the SVD choice of
-    :func:`null_update`). The basis is then turned toward ``prev`` (n, d_next), the last
+    ``hqp.null_space_svd``). The basis is then turned toward ``prev`` (n, d_next), the last
     tick's basis of this level: ``prev`` projected onto the new subspace and
     re-orthonormalised (modified Gram-Schmidt), so that a slowly moving subspace gets a
     slowly moving basis (warm starts in z stay meaningful). If the projection degenerates

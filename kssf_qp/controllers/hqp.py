@@ -111,6 +111,18 @@ except ImportError:  # pragma: no cover - numba is a dependency
     _ck = None
 
 
+def null_space_svd(A: np.ndarray, N: np.ndarray | None, d_next: int) -> np.ndarray:
+    """``N @ Z`` (n, d_next), ``Z`` the ``d_next`` right singular directions of ``A N`` with
+    the smallest singular values (full SVD): an orthonormal basis of the part of
+    ``range(N)`` that ``A`` (r, n) annihilates (nominal dimension; conservative at a rank
+    drop). ``N`` None or of 0 columns stands for the identity."""
+    ident = N is None or N.shape[1] == 0
+    M = A if ident else A @ N
+    Vt = np.linalg.svd(M, full_matrices=True)[2]
+    Z = Vt[Vt.shape[0] - d_next:].T  # (d, d_next)
+    return Z if ident else N @ Z
+
+
 class CascadeResult(NamedTuple):
     """``qdot`` (n,) the lowest solved level's solution (None on failure);
     ``level_x``: per solved level its solution (a list, or a (K, n) array on the compiled
@@ -140,7 +152,7 @@ class TickArrays(NamedTuple):
 
 def tick_arrays(ctx: TickContext, arms: list[str], n: int) -> TickArrays:
     """:class:`TickArrays` gathered from a :class:`TickContext` (the generic path; the
-    controller passes its own preassembled arrays as ``ctx.arrays``)."""
+    controller passes its own preassembled arrays to ``Cascade.solve``)."""
     A = len(arms)
     kin = ctx.kin
     ee_T, ee_J = np.zeros((A, 4, 4)), np.zeros((A, 6, n))
@@ -342,8 +354,6 @@ class Cascade:
         Python only for a level that needs the solver."""
         p = self._prog
         ta = arrays
-        if ta is None and ctx is not None:
-            ta = ctx.arrays
         if ta is None:
             ta = (tick_arrays(ctx, self.arms, self.n) if ctx is not None
                   else _EMPTY_TICK.get(self.n) or _empty_tick(self.n))
@@ -422,11 +432,7 @@ class Cascade:
             xs.append(x)
             if k + 1 < len(self.levels):
                 A_k = np.concatenate(A_rows, axis=0) if len(A_rows) > 1 else A_rows[0]
-                M = A_k if N is None else A_k @ N
-                d_next = self.dims[k + 1]
-                Vt = np.linalg.svd(M, full_matrices=True)[2]
-                Z = Vt[Vt.shape[0] - d_next:].T  # (d, d_next) smallest singular directions
-                N = Z if N is None else N @ Z
+                N = null_space_svd(A_k, N, self.dims[k + 1])
         return CascadeResult(x, xs, None)
 
 
@@ -557,7 +563,7 @@ class HqpController:
         ctx = None
         if self._needs_context:
             ctx = TickContext(kin=kin, q=q, ee_ref=refs.pose, ee_ref_twist=refs.twist, m=m,
-                              dp0=ev.dp0, qdot0=ev.qdot0, arrays=ta)
+                              dp0=ev.dp0, qdot0=ev.qdot0)
         res = self.cascade.solve(ctx, lb, ub, ta)
         self.degraded_levels += self.cascade.degraded
         self.last_cascade = res

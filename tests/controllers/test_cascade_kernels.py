@@ -8,7 +8,7 @@ import pytest
 
 from kssf_qp.controllers import _cascade_kernels as ck
 from kssf_qp.controllers.backends import SolverSettings
-from kssf_qp.controllers.hqp import Cascade
+from kssf_qp.controllers.hqp import Cascade, null_space_svd
 from kssf_qp.controllers.tasks import Task, TaskRows
 
 
@@ -93,7 +93,7 @@ def test_shortcut_rejects_indefinite_and_nan():
                            np.ones(2), x)  # pivot ratio 3e-7 < 1e-6: ill conditioned
 
 
-def test_null_update_spans_the_smallest_singular_directions():
+def test_null_space_svd_spans_the_smallest_singular_directions():
     """Projector ``N N^T`` equals the one from numpy's SVD; ``A N = 0`` at full rank."""
     rng = np.random.default_rng(14)
     for trial in range(30):
@@ -103,7 +103,7 @@ def test_null_update_spans_the_smallest_singular_directions():
         if trial % 3 == 0:  # rank deficient: a repeated row
             A[-1] = A[0]
         N0 = np.zeros((n, 0))
-        N1 = ck.null_update(A, N0, n - r)
+        N1 = null_space_svd(A, N0, n - r)
         Vt = np.linalg.svd(A, full_matrices=True)[2]
         Z = Vt[n - (n - r):].T
         err = np.abs(N1 @ N1.T - Z @ Z.T).max()
@@ -114,7 +114,7 @@ def test_null_update_spans_the_smallest_singular_directions():
         r2 = int(rng.integers(1, n - r + 1))
         A2 = rng.standard_normal((r2, n))
         d2 = max(n - r - r2, 0)
-        N2 = ck.null_update(A2, N1, d2)
+        N2 = null_space_svd(A2, N1, d2)
         Vt2 = np.linalg.svd(A2 @ N1, full_matrices=True)[2]
         N2_ref = N1 @ Vt2[Vt2.shape[0] - d2:].T
         err = np.abs(N2 @ N2.T - N2_ref @ N2_ref.T).max()
@@ -295,7 +295,7 @@ def test_nonfinite_rows_fail_the_cascade():
 
 def test_null_basis_spans_the_svd_null_space_and_follows_prev():
     """``null_basis`` (Householder QR + alignment) spans the same subspace as the SVD
-    reference ``null_update`` (equal projectors), is orthonormal, annihilates ``A N``,
+    reference ``hqp.null_space_svd`` (equal projectors), is orthonormal, annihilates ``A N``,
     returns ``prev`` itself when ``prev`` already spans the subspace, and stays close to
     it when the rows move a little (continuity)."""
     rng = np.random.default_rng(31)
@@ -308,7 +308,7 @@ def test_null_basis_spans_the_svd_null_space_and_follows_prev():
         if trial % 5 == 0 and r > 1:  # rank drop: a repeated row
             A[-1] = A[0]
         dn = d - r
-        ref = ck.null_update(A, np.ascontiguousarray(N), dn)
+        ref = null_space_svd(A, N, dn)
         out = np.full((n, dn), np.nan)
         ck.null_basis(A, np.ascontiguousarray(N), dn, np.zeros((n, dn)), out)
         assert np.abs(out.T @ out - np.eye(dn)).max() < 1e-12, trial

@@ -114,25 +114,20 @@ def test_nonfinite_field_gives_stop_not_nan():
     assert not out.stopped
 
 
-class _NanJacobianKin:
-    """Wraps a Kinematics and makes the EE Jacobian non-finite (a corrupted state)."""
+class _CorruptKin:
+    """Wraps a Kinematics and makes one of its EE quantities non-finite, in the per-arm
+    method (``ee_pose`` / ``ee_jacobian``) and in the stacked attribute (``ee_poses`` /
+    ``ee_jacobians``) alike: one corrupted state."""
 
-    def __init__(self, kin):
-        self._kin = kin
+    def __init__(self, kin, method: str):
+        self._kin, self._method = kin, method
 
     def __getattr__(self, name):
+        if name == self._method + "s":  # the stacked form
+            return np.full(np.shape(getattr(self._kin, name)), np.nan)
+        if name == self._method:
+            return lambda arm: np.full(np.shape(getattr(self._kin, name)(arm)), np.nan)
         return getattr(self._kin, name)
-
-    def ee_jacobian(self, arm):
-        J = np.array(self._kin.ee_jacobian(arm))
-        J[0, 0] = np.nan
-        return J
-
-    @property
-    def ee_jacobians(self):  # the stacked form (robot.Kinematics) is corrupted alike
-        J = np.array(self._kin.ee_jacobians)
-        J[:, 0, 0] = np.nan
-        return J
 
 
 @pytest.mark.parametrize("name", ["pinv", "hqp"])
@@ -142,7 +137,7 @@ def test_nonfinite_qdot_is_stopped(name):
     q = robot.q_neutral.copy()
     kin = robot.kinematics(q)
     tgt = {"arm": EETarget(kin.ee_pose("arm").copy())}
-    out = ctrl.step(ControlInput(0.0, _NanJacobianKin(kin), tgt, [_human(0.0)], q=q))
+    out = ctrl.step(ControlInput(0.0, _CorruptKin(kin, "ee_jacobian"), tgt, [_human(0.0)], q=q))
     assert out.stopped and np.all(out.qdot == 0), out.reason
     assert out.reason.startswith(("non-finite", "solver")), out.reason
     out = ctrl.step(ControlInput(0.004, kin, tgt, [_human(0.0)], q=q))
@@ -172,23 +167,6 @@ def test_nonfinite_q_is_stopped_even_if_no_task_reads_q():
     assert not ctrl.step(ControlInput(2 * DT, kin, tgt, [], q=q)).stopped
 
 
-class _NanPoseKin:
-    """A Kinematics whose EE pose is non-finite (one corrupted state)."""
-
-    def __init__(self, kin):
-        self._kin = kin
-
-    def __getattr__(self, name):
-        return getattr(self._kin, name)
-
-    def ee_pose(self, arm):
-        return np.full((4, 4), np.nan)
-
-    @property
-    def ee_poses(self):
-        return np.full(np.shape(self._kin.ee_poses), np.nan)
-
-
 @pytest.mark.parametrize("name", ["pinv", "hqp"])
 def test_one_corrupted_pose_on_the_first_tick_does_not_latch(name):
     """A non-finite EE pose on the first tick after reset (the trajectory generator seeds
@@ -203,7 +181,7 @@ def test_one_corrupted_pose_on_the_first_tick_does_not_latch(name):
     stopped = []
     for k in range(400):
         kin = robot.kinematics(q)
-        out = ctrl.step(ControlInput(k * DT, _NanPoseKin(kin) if k == 0 else kin,
+        out = ctrl.step(ControlInput(k * DT, _CorruptKin(kin, "ee_pose") if k == 0 else kin,
                                      {"arm": EETarget(target)}, [], q=q))
         if out.stopped:
             stopped.append(k)

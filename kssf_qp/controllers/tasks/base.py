@@ -38,8 +38,7 @@ class TickContext:
     ``ee_ref_twist``: arm -> (6,) reference twist [m/s, rad/s]; ``m``: arm -> relaxation
     scalar; ``dp0`` (P, 3): summed evasive displacements per control point (world);
     ``qdot0`` (n,): joint-space evasive velocity ``sum_S k_v J_{S,v}^T dp0`` [rad/s] (a
-    relaxed EE task blends toward ``J qdot0``, see ``hqp.py``); ``arrays``: optional
-    stacked copy of these for the compiled cascade (``hqp.TickArrays``).
+    relaxed EE task blends toward ``J qdot0``, see ``hqp.py``).
     """
 
     kin: Any
@@ -49,8 +48,6 @@ class TickContext:
     m: dict[str, float] = field(default_factory=dict)
     dp0: np.ndarray | None = None
     qdot0: np.ndarray | None = None
-    #: the same data stacked for the compiled cascade (``hqp.TickArrays``), or None
-    arrays: Any = None
 
 
 class Task:
