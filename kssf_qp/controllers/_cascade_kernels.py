@@ -308,7 +308,7 @@ def program_layout(n, K, T, R, M, V):
 
 @numba.njit(cache=True, nogil=True)
 def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0, qdot0,
-               lb, ub):
+               lb, ub, G, hc, cz, lz, uz):
     """Levels ``k0 ..`` of the cascade of ``hqp.Cascade`` (module docstring of ``hqp.py``),
     on a program packed into ``ints``, ``flts``, ``buf`` (:func:`program_layout`).
 
@@ -324,11 +324,18 @@ def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_
     on 1/0). ``work`` (3 n^2 + 5 n,) holds ``H`` (n, n), ``g``, ``Hz`` (d, d), ``gz``,
     ``N`` (n, d), ``lo``, ``hi``, ``x`` in this order (:func:`work_offsets`).
 
+    General rows ``G qdot <= hc`` (``G`` (M, n), ``hc`` (M,), M may be 0) hold on every
+    level: level 1 checks them in its shortcut; on level k >= 2 the level's constraint
+    matrix is ``C = [N; G N]`` (n + M, d) with bounds ``lz = [lo; -inf]``, ``uz = [hi; hc
+    - G x]``, written into ``cz`` (flat, at least (n + M) d), ``lz``, ``uz`` (n + M,), and
+    the shortcut and :func:`small_qp` see all of them.
+
     Returns ``DONE``; ``NEED_SOLVE`` with ``info[0] = k`` when level k needs the solver:
-    level 1 reads ``(H, g, lb, ub)``, level k >= 2 ``(Hz, gz, N, lo, hi)`` (``lo``/``hi``
-    the rows' bounds widened by ``relax``); the caller then calls again with ``k0 = k``,
-    ``resume`` True and the solver's answer in ``z`` (zeros: keep the higher levels'
-    solution); ``NONFINITE`` with ``info[0] = k`` if level k's objective is not finite.
+    level 1 reads ``(H, g, lb, ub)`` (and ``G``, ``hc``), level k >= 2 ``(Hz, gz, N, lo,
+    hi)`` -- with general rows ``(Hz, gz, C, lz, uz)`` -- (bounds widened by ``relax``);
+    the caller then calls again with ``k0 = k``, ``resume`` True and the solver's answer
+    in ``z`` (zeros: keep the higher levels' solution); ``NONFINITE`` with ``info[0] =
+    k`` if level k's objective is not finite.
     """
     n, K, T, R, M, V = ints[0], ints[1], ints[2], ints[3], ints[4], ints[5]
     oi, of, ob = program_layout(n, K, T, R, M, V)
@@ -359,6 +366,7 @@ def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_
                   tflt[:, 1], tvec, q, ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0, qdot0, A, b,
                   w, Ib, Iw)
     noC = np.zeros((0, n))
+    Mg = G.shape[0]
     for k in range(k0, K):
         r = levint[0, k]
         ni = levint[1, k]
@@ -370,7 +378,8 @@ def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_
                 info[0] = k
                 return NONFINITE
             if k == 0:
-                if use_shortcut and shortcut(H, g, noC, lb, ub, z[:n]):
+                if use_shortcut and shortcut(H, g, noC, lb, ub, z[:n]) and (
+                        Mg == 0 or _rows_ok(G, hc, z[:n])):
                     _clip_into(z[:n], lb, ub, x)
                 else:
                     info[0] = 0
@@ -382,13 +391,19 @@ def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_
                 for j in range(n):
                     lo[j] = lb[j] - x[j]
                     hi[j] = ub[j] - x[j]
-                if use_shortcut and shortcut(Hz, gz, N, lo, hi, z[:d]):
+                if Mg == 0:
+                    C, cl, cu = N, lo, hi
+                else:
+                    C = cz[:(n + Mg) * d].reshape((n + Mg, d))
+                    cl, cu = lz[:n + Mg], uz[:n + Mg]
+                    _stack_rows(N, G, hc, x, lo, hi, C, cl, cu)
+                if use_shortcut and shortcut(Hz, gz, C, cl, cu, z[:d]):
                     _apply_step(x, N, z[:d], lb, ub)
                 else:
-                    for j in range(n):
-                        lo[j] -= relax
-                        hi[j] += relax
-                    if use_shortcut and d <= 2 and small_qp(Hz, gz, N, lo, hi, z[:d]):
+                    for j in range(cl.shape[0]):
+                        cl[j] -= relax
+                        cu[j] += relax
+                    if use_shortcut and d <= 2 and small_qp(Hz, gz, C, cl, cu, z[:d]):
                         _apply_step(x, N, z[:d], lb, ub)
                     else:
                         info[0] = k
@@ -410,6 +425,41 @@ def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_
             work[oN:oN + n * dn] = Nn.ravel()
             Nprev[k + 1, :n * dn] = Nn.ravel()
     return DONE
+
+
+@numba.njit(cache=True, nogil=True)
+def _rows_ok(G, hc, x):
+    """``G x <= hc + 1e-12`` row by row (False on NaN)."""
+    for i in range(G.shape[0]):
+        s = 0.0
+        for j in range(G.shape[1]):
+            s += G[i, j] * x[j]
+        if not s <= hc[i] + 1e-12:
+            return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _stack_rows(N, G, hc, x, lo, hi, C, cl, cu):
+    """A null-space level's constraint rows with general rows: ``C = [N; G N]`` (n + M,
+    d), ``cl = [lo; -inf]``, ``cu = [hi; hc - G x]``."""
+    n, d = N.shape
+    for i in range(n):
+        for a in range(d):
+            C[i, a] = N[i, a]
+        cl[i] = lo[i]
+        cu[i] = hi[i]
+    for r in range(G.shape[0]):
+        gx = 0.0
+        for j in range(n):
+            gx += G[r, j] * x[j]
+        for a in range(d):
+            s = 0.0
+            for j in range(n):
+                s += G[r, j] * N[j, a]
+            C[n + r, a] = s
+        cl[n + r] = -np.inf
+        cu[n + r] = hc[r] - gx
 
 
 @numba.njit(cache=True, nogil=True)

@@ -88,7 +88,13 @@ from kssf_qp.controllers.config import HqpConfig, TaskSpec
 from kssf_qp.controllers.evasion import Evasion
 from kssf_qp.controllers.failsafe import FailSafe
 from kssf_qp.controllers.front import SafetyFront
-from kssf_qp.controllers.limits import Box, PositionLimit, VelocityLimit, intersect
+from kssf_qp.controllers.limits import (
+    Box,
+    Constraint,
+    PositionLimit,
+    VelocityLimit,
+    intersect,
+)
 from kssf_qp.controllers.references import EEReferences
 from kssf_qp.controllers.relaxation import Relaxation
 from kssf_qp.controllers.tasks import (
@@ -275,7 +281,8 @@ class Cascade:
     def __init__(self, levels: list[list[Task]], n: int, backend: str,
                  settings: SolverSettings, regularization: float, shortcut: bool = True,
                  relax: float = 1e-7, use_numba: bool | None = None,
-                 arms: list[str] | None = None):
+                 arms: list[str] | None = None, row_backend: str = "daqp",
+                 slack_mu: float = 1e-4, slack_tol: float = 1e-4):
         levels = [lv for lv in levels if lv]
         self.shortcut = shortcut
         self.relax = relax
@@ -298,6 +305,20 @@ class Cascade:
                 self.solvers.append(make_level_solver(backend, d, n, False, settings))
             d = max(d - sum(t.n_rows for t in lv), 0)
         self._lamI = regularization * np.eye(n)
+        # levels that carry general rows (safety constraints) go to ``row_backend``: their
+        # row count changes from tick to tick (see ``backends/daqp_backend.py``)
+        self.row_backend = row_backend
+        self.row_solvers = [make_level_solver(row_backend, n if k == 0 else d, 0, k == 0,
+                                              settings) for k, d in enumerate(self.dims)]
+        self.slack_solver = make_level_solver(row_backend, n, 0, True, settings)
+        self.slack_mu = slack_mu
+        self.slack_tol = slack_tol
+        #: of the last solve: the largest slack the top level needed (0: every row held),
+        #: the number of general rows
+        self.last_slack = 0.0
+        self.last_rows = 0
+        self._cap = 0
+        self._cz = self._lz = self._uz = np.zeros(0)
         self.use_numba = _ck is not None if use_numba is None else (use_numba and _ck is not None)
         self._prog = _Program(self.levels, self.dims, n, self.arms) if self.use_numba else None
         if self._prog is not None:
@@ -332,15 +353,73 @@ class Cascade:
         return None
 
     def solve(self, ctx: TickContext | None, lb: np.ndarray, ub: np.ndarray,
-              arrays: TickArrays | None = None) -> CascadeResult:
-        """Solve the cascade for the tick ``ctx`` and the box ``lb <= qdot <= ub`` (n,).
+              arrays: TickArrays | None = None,
+              constraint: Constraint | None = None) -> CascadeResult:
+        """Solve the cascade for the tick ``ctx``, the box ``lb <= qdot <= ub`` (n,) and the
+        general rows ``constraint`` (``G qdot <= h``, on every level; None or 0 rows: none).
 
         ``arrays``: the tick's data already stacked (:class:`TickArrays`) for the compiled
         path; then ``ctx`` is only read by tasks without a kernel code (may be None if
-        there are none)."""
+        there are none). With rows, the top level first finds the least violation
+        (:meth:`slack_stage`); :attr:`last_slack` reports it."""
+        self.last_slack = 0.0
+        self.last_rows = 0
+        G = h = None
+        if constraint is not None and constraint.m:
+            h = self.slack_stage(constraint, lb, ub)
+            if h is None:
+                return CascadeResult(None, [], "solver: slack level failed")
+            G = np.ascontiguousarray(constraint.G, dtype=float)
+            self.last_rows = constraint.m
         if self.use_numba:
-            return self._solve_numba(ctx, lb, ub, arrays)
-        return self._solve_numpy(ctx, lb, ub)
+            return self._solve_numba(ctx, lb, ub, arrays, G, h)
+        return self._solve_numpy(ctx, lb, ub, G, h)
+
+    def slack_stage(self, c: Constraint, lb: np.ndarray, ub: np.ndarray) -> np.ndarray | None:
+        """The top level of a cascade with general rows: the least-violating command.
+
+        Rows with ``slack_weight`` w > 0 that ``qdot = 0`` violates (h < 0) get a slack
+        ``s >= 0``; ``min sum w s^2 + mu |qdot|^2  s.t.  G qdot <= h + E s, lb <= qdot <=
+        ub`` gives the smallest violation any command in the box must accept (mu =
+        ``slack_mu`` small: the slack dominates). Returns the bounds every level must then
+        satisfy: ``h`` itself when no slack is needed (no violated row, or s = 0), else ``h
+        + s* + slack_tol`` on the softened rows (the tolerance keeps the lower levels'
+        feasible set from being a single point). None when the solve failed."""
+        G, h, w = c
+        soft = (w > 0.0) & (h < 0.0)
+        if not soft.any():
+            return np.asarray(h, dtype=float)
+        n = self.n
+        idx = np.flatnonzero(soft)
+        mv = idx.size
+        H = np.zeros((n + mv, n + mv))
+        H[np.arange(n), np.arange(n)] = 2.0 * self.slack_mu
+        H[n + np.arange(mv), n + np.arange(mv)] = 2.0 * w[idx]
+        A = np.zeros((h.shape[0], n + mv))
+        A[:, :n] = G
+        A[idx, n + np.arange(mv)] = -1.0
+        lo = np.concatenate((lb, np.zeros(mv)))
+        hi = np.concatenate((ub, np.full(mv, np.inf)))
+        res = self.slack_solver.solve(H, np.zeros(n + mv), A, np.full(h.shape[0], -np.inf),
+                                      np.asarray(h, dtype=float), lo, hi)
+        if not res.ok:
+            return None
+        sv = np.maximum(res.x[n:], 0.0)
+        heff = np.array(h, dtype=float)
+        need = sv > 1e-9
+        if need.any():
+            heff[idx[need]] += sv[need] + self.slack_tol
+            self.last_slack = float(sv.max())
+        return heff
+
+    def _row_buffers(self, M: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Work space for a null-space level with M general rows (grown as needed)."""
+        if M > self._cap:
+            self._cap = max(M, 2 * self._cap, 16)
+            n = self.n
+            self._cz = np.zeros((n + self._cap) * n)
+            self._lz, self._uz = np.zeros(n + self._cap), np.zeros(n + self._cap)
+        return self._cz, self._lz, self._uz
 
     @property
     def needs_context(self) -> bool:
@@ -349,7 +428,8 @@ class Cascade:
         return not self.use_numba or bool(self._prog.python)
 
     def _solve_numba(self, ctx: TickContext | None, lb: np.ndarray, ub: np.ndarray,
-                     arrays: TickArrays | None = None) -> CascadeResult:
+                     arrays: TickArrays | None = None, G: np.ndarray | None = None,
+                     h: np.ndarray | None = None) -> CascadeResult:
         """:meth:`_solve_numpy` in one compiled call (``_cascade_kernels.run_levels``), back in
         Python only for a level that needs the solver."""
         p = self._prog
@@ -364,10 +444,15 @@ class Cascade:
             p.fill_python_rows(ctx)
         self.degraded = 0
         n = self.n
+        if G is None:
+            G, h = _NO_ROWS.get(n) or _no_rows(n)
+        M = G.shape[0]
+        cz, lz, uz = self._row_buffers(M)
         k, resume = 0, False
         while True:
             st = _ck.run_levels(k, resume, p.ints, p.flts, p.buf, ta.q, ta.ee_T, ta.ee_J,
-                                ta.ref_T, ta.ref_tw, ta.m, ta.cp_J, ta.dp0, ta.qdot0, lb, ub)
+                                ta.ref_T, ta.ref_tw, ta.m, ta.cp_J, ta.dp0, ta.qdot0, lb, ub,
+                                G, h, cz, lz, uz)
             if st == _ck.DONE:
                 break
             k = int(p.info[0])
@@ -375,13 +460,22 @@ class Cascade:
                 return CascadeResult(None, p.xs[:k].copy(),
                                      f"non-finite task data on level {k + 1}")
             if k == 0:
-                res = self.solvers[0].solve(p.H, p.g, None, None, None, lb, ub)
+                if M:
+                    res = self.row_solvers[0].solve(p.H, p.g, G, _neg_inf(M), h, lb, ub)
+                else:
+                    res = self.solvers[0].solve(p.H, p.g, None, None, None, lb, ub)
                 if not res.ok:
                     return CascadeResult(None, [], f"solver: level 1 {res.status}")
                 p.z[:n] = res.x
             else:
                 d = self.dims[k]
-                res = self.solvers[k].solve(p.Hz[k], p.gz[k], p.N[k], p.lo, p.hi, None, None)
+                if M:
+                    C = cz[:(n + M) * d].reshape(n + M, d)
+                    res = self.row_solvers[k].solve(p.Hz[k], p.gz[k], C, lz[:n + M],
+                                                    uz[:n + M], None, None)
+                else:
+                    res = self.solvers[k].solve(p.Hz[k], p.gz[k], p.N[k], p.lo, p.hi, None,
+                                                None)
                 if res.ok:
                     p.z[:d] = res.x
                 else:  # keep the higher levels' solution: feasible, optimal for them
@@ -391,8 +485,11 @@ class Cascade:
         xs = p.xs.copy()
         return CascadeResult(xs[-1], xs, None)
 
-    def _solve_numpy(self, ctx: TickContext, lb: np.ndarray, ub: np.ndarray) -> CascadeResult:
-        """The readable reference implementation (``KSSF_QP_NO_NUMBA=1``)."""
+    def _solve_numpy(self, ctx: TickContext, lb: np.ndarray, ub: np.ndarray,
+                     G: np.ndarray | None = None, h: np.ndarray | None = None) -> CascadeResult:
+        """The readable reference implementation (``KSSF_QP_NO_NUMBA=1``); ``G``, ``h``:
+        general rows ``G qdot <= h`` on every level (None: none)."""
+        M = 0 if G is None else G.shape[0]
         x = None
         N = None  # (n, d) null-space basis of all higher rows
         xs = []
@@ -409,7 +506,14 @@ class Cascade:
                 A_rows.append(A)
             if k == 0:
                 x0 = self._shortcut(H, g, None, lb, ub) if self.shortcut else None
-                if x0 is None:
+                if x0 is not None and M and not np.all(G @ x0 <= h + 1e-12):
+                    x0 = None
+                if x0 is None and M:
+                    res = self.row_solvers[0].solve(H, g, G, _neg_inf(M), h, lb, ub)
+                    if not res.ok:
+                        return CascadeResult(None, xs, f"solver: level 1 {res.status}")
+                    x0 = res.x
+                elif x0 is None:
                     res = self.solvers[0].solve(H, g, None, None, None, lb, ub)
                     if not res.ok:
                         return CascadeResult(None, xs, f"solver: level 1 {res.status}")
@@ -419,10 +523,15 @@ class Cascade:
                 Hz = N.T @ H @ N
                 gz = N.T @ (H @ x + g)
                 lo, hi = lb - x, ub - x
-                z = self._shortcut(Hz, gz, N, lo, hi) if self.shortcut else None
+                C = N
+                if M:  # the general rows in the level's variable: G N z <= h - G x
+                    C = np.vstack((N, G @ N))
+                    lo = np.concatenate((lo, _neg_inf(M)))
+                    hi = np.concatenate((hi, h - G @ x))
+                z = self._shortcut(Hz, gz, C, lo, hi) if self.shortcut else None
                 if z is None:
-                    res = self.solvers[k].solve(Hz, gz, N, lo - self.relax, hi + self.relax,
-                                                None, None)
+                    solver = self.row_solvers[k] if M else self.solvers[k]
+                    res = solver.solve(Hz, gz, C, lo - self.relax, hi + self.relax, None, None)
                     if res.ok:
                         z = res.x
                     else:  # keep the higher levels' solution: feasible, optimal for them
@@ -434,6 +543,19 @@ class Cascade:
                 A_k = np.concatenate(A_rows, axis=0) if len(A_rows) > 1 else A_rows[0]
                 N = null_space_svd(A_k, N, self.dims[k + 1])
         return CascadeResult(x, xs, None)
+
+
+def _neg_inf(M: int) -> np.ndarray:
+    return np.full(M, -np.inf)
+
+
+def _no_rows(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``G`` (0, n), ``h`` (0,) for a tick without general rows."""
+    _NO_ROWS[n] = (np.zeros((0, n)), np.zeros(0))
+    return _NO_ROWS[n]
+
+
+_NO_ROWS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
 
 def _empty_tick(n: int) -> TickArrays:

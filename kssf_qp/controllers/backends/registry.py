@@ -1,6 +1,8 @@
 """Names of the available QP backends and the level-solver factory.
 
-``"proxsuite"`` (default, persistent dense ProxQP) if proxsuite imports, and
+``"proxsuite"`` (default, persistent dense ProxQP) if proxsuite imports, ``"daqp"``
+(dual active set, any row count: the solver of the levels with safety rows) if daqp
+imports, and
 ``"qpsolvers-<solver>"`` for every solver qpsolvers reports installed (e.g.
 ``qpsolvers-osqp``, ``qpsolvers-proxqp``). An unknown name raises
 :class:`~kssf_qp.errors.SolverError` listing the valid ones.
@@ -23,11 +25,22 @@ def _proxsuite_ok() -> bool:
     return True
 
 
+@lru_cache(maxsize=1)
+def _daqp_ok() -> bool:
+    try:
+        import daqp  # noqa: F401
+    except ImportError:  # pragma: no cover
+        return False
+    return True
+
+
 def available_backends() -> list[str]:
     """Backend names usable on this machine, default first."""
     from kssf_qp.controllers.backends.qpsolvers_backend import PREFIX, installed_solvers
 
     names = ["proxsuite"] if _proxsuite_ok() else []
+    if _daqp_ok():
+        names.append("daqp")
     return names + [PREFIX + s for s in installed_solvers()]
 
 
@@ -43,6 +56,10 @@ def make_level_solver(name: str, n: int, n_in: int, box: bool,
         from kssf_qp.controllers.backends.proxsuite_backend import ProxsuiteLevelSolver
 
         return ProxsuiteLevelSolver(n, n_in, box, settings)
+    if name == "daqp":
+        from kssf_qp.controllers.backends.daqp_backend import DaqpLevelSolver
+
+        return DaqpLevelSolver(n, n_in, box, settings)
     from kssf_qp.controllers.backends.qpsolvers_backend import PREFIX, QpsolversLevelSolver
 
     return QpsolversLevelSolver(n, n_in, box, settings, name[len(PREFIX):])
