@@ -282,7 +282,7 @@ class Cascade:
                  settings: SolverSettings, regularization: float, shortcut: bool = True,
                  relax: float = 1e-7, use_numba: bool | None = None,
                  arms: list[str] | None = None, row_backend: str = "daqp",
-                 slack_mu: float = 1e-4, slack_tol: float = 1e-4):
+                 slack_mu: float = 1e-6, slack_tol: float = 1e-4):
         levels = [lv for lv in levels if lv]
         self.shortcut = shortcut
         self.relax = relax
@@ -382,8 +382,8 @@ class Cascade:
         ``s >= 0``; ``min sum w s^2 + mu |qdot|^2  s.t.  G qdot <= h + E s, lb <= qdot <=
         ub`` gives the smallest violation any command in the box must accept (mu =
         ``slack_mu`` small: the slack dominates). Returns the bounds every level must then
-        satisfy: ``h`` itself when no slack is needed (no violated row, or s = 0), else ``h
-        + s* + slack_tol`` on the softened rows (the tolerance keeps the lower levels'
+        satisfy: ``h`` itself when no slack is needed (no violated row, or s below 1e-6),
+        else ``h + s* + slack_tol`` on the softened rows (the tolerance keeps the lower levels'
         feasible set from being a single point). None when the solve failed."""
         G, h, w = c
         soft = (w > 0.0) & (h < 0.0)
@@ -406,7 +406,7 @@ class Cascade:
             return None
         sv = np.maximum(res.x[n:], 0.0)
         heff = np.array(h, dtype=float)
-        need = sv > 1e-9
+        need = sv > 1e-6  # below: the trade-off with mu |qdot|^2, not an infeasibility
         if need.any():
             heff[idx[need]] += sv[need] + self.slack_tol
             self.last_slack = float(sv.max())
