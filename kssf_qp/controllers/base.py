@@ -73,7 +73,10 @@ class ControlOutput:
     Extensions: ``protective_stops`` (running count since reset), ``ee_ref``: arm name ->
     the (4, 4) end-effector reference pose actually tracked this tick (the on-line
     trajectory generator output when recovery is on, else the target), ``solve_time_s``:
-    time spent inside the controller [s].
+    time spent inside the controller [s]; ``constraint_rows``: hard safety rows this tick
+    (hqp), ``constraint_slack``: the largest slack the rows needed (0: all held),
+    ``fallback``: the solve failed or ran out of its budget and the last command, scaled
+    into the box, was sent instead (counted, not a stop).
     """
 
     qdot: np.ndarray
@@ -85,6 +88,9 @@ class ControlOutput:
     protective_stops: int = 0
     ee_ref: dict[str, np.ndarray] = field(default_factory=dict)
     solve_time_s: float = 0.0
+    constraint_rows: int = 0
+    constraint_slack: float = 0.0
+    fallback: bool = False
 
 
 @runtime_checkable

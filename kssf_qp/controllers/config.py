@@ -210,6 +210,130 @@ class PinvConfig:
         )
 
 
+SOURCE_KINDS = ("obstacle", "human", "self")
+
+
+def _kinds(d: Mapping[str, Any], key: str, path: str, default: tuple[str, ...],
+           allowed: tuple[str, ...] = SOURCE_KINDS) -> tuple[str, ...]:
+    """A list of source kinds (a subset of ``allowed``, no repeats)."""
+    if key not in d:
+        return default
+    v = d[key]
+    p = cr.join(path, key)
+    if isinstance(v, str):
+        v = [v]
+    if not isinstance(v, list) or not v:
+        raise ConfigError(p, f"must be a non-empty list of source kinds ({', '.join(allowed)}), "
+                             f"got {v!r}")
+    out = tuple(_R.choice(x, cr.join(p, i), allowed) for i, x in enumerate(v))
+    if len(set(out)) != len(out):
+        raise ConfigError(p, f"lists a source kind twice: {v!r}")
+    return out
+
+
+@dataclass(frozen=True)
+class DistanceConstraintConfig:
+    """Velocity-damper distance constraints (``limits/distance.py``): for every pair of a
+    robot capsule and a source (box, or the other arm's capsule) closer than ``d_i`` [m],
+    the row ``n^T (J_w qdot - v_s) >= -xi (d - d_s) / (d_i - d_s)``: the distance ``d``
+    may shrink at most at ``xi`` [m/s] at the edge of the influence zone, linearly less
+    closer in, and not at all at the safety distance ``d_s`` [m] (0 < d_s < d_i). ``v_s``
+    is the source's velocity at its witness point from its tracked twist. ``sources``:
+    which kinds (obstacle, human, self = the other arm). ``slack_weight`` > 0: the cost of
+    softening a row no command can meet (source faster than the arm can escape)."""
+
+    enabled: bool = True
+    d_s: float = 0.05
+    d_i: float = 0.30
+    xi: float = 1.0
+    sources: tuple[str, ...] = SOURCE_KINDS
+    slack_weight: float = 1e4
+
+    @classmethod
+    def from_config(cls, d: dict | None, path: str = "distance") -> DistanceConstraintConfig:
+        d = _mapping(d, path, ("enabled", "d_s", "d_i", "xi", "sources", "slack_weight"))
+        d_s = _R.get_float(d, "d_s", path, cls.d_s, ge=0.0)
+        d_i = _R.get_float(d, "d_i", path, cls.d_i, gt=0.0)
+        if not d_i > d_s:
+            raise ConfigError(cr.join(path, "d_i"), f"must be > d_s ({d_s:g}), got {d_i:g}")
+        return cls(
+            enabled=_R.get_bool(d, "enabled", path, True),
+            d_s=d_s, d_i=d_i,
+            xi=_R.get_float(d, "xi", path, cls.xi, gt=0.0),
+            sources=_kinds(d, "sources", path, SOURCE_KINDS),
+            slack_weight=_R.get_float(d, "slack_weight", path, cls.slack_weight, gt=0.0),
+        )
+
+
+@dataclass(frozen=True)
+class FieldBarrierConfig:
+    """A control barrier on the safety field at the control points
+    (``limits/field_barrier.py``): ``h = CSF - c >= 0`` kept by ``dh/dt >= -alpha h``
+    [1/s], with ``c = gamma (radius_m^2 + tr Cov)`` per source, so that for the static
+    field ``h >= 0`` is exactly ``|r - m1| >= radius_m`` (the control point stays
+    ``radius_m`` [m] from the source's centroid). Rows only for pairs whose control point
+    is within ``radius_m + influence_m`` [m] of the centroid. ``sources``: obstacle,
+    human. ``kinetic``: barrier on eq. 6's field instead of the static one (eq. 7; its
+    gradient can point toward a fast source, so off by default)."""
+
+    enabled: bool = False
+    radius_m: float = 0.25
+    alpha: float = 5.0
+    influence_m: float = 0.4
+    sources: tuple[str, ...] = ("obstacle", "human")
+    slack_weight: float = 1e4
+    kinetic: bool = False
+
+    @classmethod
+    def from_config(cls, d: dict | None, path: str = "field_barrier") -> FieldBarrierConfig:
+        d = _mapping(d, path, ("enabled", "radius_m", "alpha", "influence_m", "sources",
+                               "slack_weight", "kinetic"))
+        return cls(
+            enabled=_R.get_bool(d, "enabled", path, cls.enabled),
+            radius_m=_R.get_float(d, "radius_m", path, cls.radius_m, gt=0.0),
+            alpha=_R.get_float(d, "alpha", path, cls.alpha, gt=0.0),
+            influence_m=_R.get_float(d, "influence_m", path, cls.influence_m, gt=0.0),
+            sources=_kinds(d, "sources", path, cls.sources, ("obstacle", "human")),
+            slack_weight=_R.get_float(d, "slack_weight", path, cls.slack_weight, gt=0.0),
+            kinetic=_R.get_bool(d, "kinetic", path, cls.kinetic),
+        )
+
+
+#: constraint types of hqp's ``constraints:`` block: key -> config record (the classes
+#: that build the rows are registered in ``limits/registry.py``)
+CONSTRAINT_CONFIGS = {"distance": DistanceConstraintConfig, "field_barrier": FieldBarrierConfig}
+
+
+@dataclass(frozen=True)
+class ConstraintsConfig:
+    """hqp's hard safety constraints (rows on every level, ``limits/``): one record per
+    type of :data:`CONSTRAINT_CONFIGS`; ``solver``: the QP backend of the levels that carry
+    rows (default ``daqp``, an active-set method; see ``backends/daqp_backend.py``)."""
+
+    distance: DistanceConstraintConfig = field(default_factory=DistanceConstraintConfig)
+    field_barrier: FieldBarrierConfig = field(default_factory=FieldBarrierConfig)
+    solver: str = "daqp"
+
+    @classmethod
+    def from_config(cls, d: dict | None, path: str = "constraints") -> ConstraintsConfig:
+        from kssf_qp.controllers.backends.registry import available_backends
+
+        d = _mapping(d, path, (*CONSTRAINT_CONFIGS, "solver"))
+        solver = d.get("solver", "daqp")
+        names = available_backends()
+        if solver not in names:
+            raise ConfigError(cr.join(path, "solver"),
+                              f"unknown or unavailable backend {solver!r}; available: "
+                              f"{', '.join(names)}")
+        recs = {k: rec.from_config(d.get(k), cr.join(path, k))
+                for k, rec in CONSTRAINT_CONFIGS.items()}
+        return cls(solver=solver, **recs)
+
+    def enabled(self) -> list[tuple[str, Any]]:
+        """``(type, config)`` of every enabled constraint type."""
+        return [(k, getattr(self, k)) for k in CONSTRAINT_CONFIGS if getattr(self, k).enabled]
+
+
 TASK_TYPES = ("ee_pose", "repulsion_cartesian", "repulsion_joint", "posture", "damping")
 REPULSION_TYPES = ("repulsion_cartesian", "repulsion_joint")
 
@@ -307,7 +431,8 @@ class HqpConfig:
     ``regularization`` >= 0: ``lam |qdot|^2`` added to every level (keeps Hessians PD);
     ``eps_abs`` solver tolerance; ``max_iter`` iteration cap; ``shortcut``: skip the
     solver when a level's unconstrained minimiser is feasible, and solve levels with
-    <= 2 free variables by exact active-set enumeration (both exact; see ``hqp.py``).
+    <= 2 free variables by exact active-set enumeration (both exact; see ``hqp.py``);
+    ``constraints``: the hard safety rows (:class:`ConstraintsConfig`).
     """
 
     period_s: float = 0.004
@@ -321,6 +446,7 @@ class HqpConfig:
     eps_abs: float = 1e-7
     max_iter: int = 200
     shortcut: bool = True
+    constraints: ConstraintsConfig = field(default_factory=ConstraintsConfig)
     evasion: EvasionConfig = field(default_factory=EvasionConfig)
     relaxation: RelaxationConfig = field(default_factory=RelaxationConfig)
     recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
@@ -332,7 +458,8 @@ class HqpConfig:
 
         d = _mapping(d, path, ("type", "period_s", "ee_gain", "levels", "backend",
                                "position_margin", "position_gain", "velocity_scale",
-                               "regularization", "eps_abs", "max_iter", "shortcut", *_NESTED))
+                               "regularization", "eps_abs", "max_iter", "shortcut",
+                               "constraints", *_NESTED))
         backend = d.get("backend", "proxsuite")
         names = available_backends()
         if backend not in names:
@@ -355,5 +482,7 @@ class HqpConfig:
             eps_abs=_R.get_float(d, "eps_abs", path, 1e-7, gt=0.0),
             max_iter=max_iter,
             shortcut=_R.get_bool(d, "shortcut", path, True),
+            constraints=ConstraintsConfig.from_config(d.get("constraints"),
+                                                      cr.join(path, "constraints")),
             **_nested(d, path),
         )

@@ -32,6 +32,7 @@ class Front(NamedTuple):
     m: dict[str, float] | None
     refs: Any
     reason: str | None
+    sources: list | None = None  # the screened source states (held / valid)
 
 
 class SafetyFront:
@@ -57,7 +58,7 @@ class SafetyFront:
             return Front(q, ev, None, None, "non-finite evasion")
         m = {a: self.relaxation(ev.sf[a]) for a in self.arms}
         refs = self.refs.compute(inp.kin, inp.targets, m, qdot_prev)
-        return Front(q, ev, m, refs, refs.reason)
+        return Front(q, ev, m, refs, refs.reason, screened.sources)
 
     @staticmethod
     def stop_fields(f: Front) -> dict:

@@ -91,10 +91,13 @@ from kssf_qp.controllers.front import SafetyFront
 from kssf_qp.controllers.limits import (
     Box,
     Constraint,
+    ConstraintTick,
     PositionLimit,
     VelocityLimit,
     intersect,
+    stack,
 )
+from kssf_qp.controllers.limits.registry import build_constraints
 from kssf_qp.controllers.references import EEReferences
 from kssf_qp.controllers.relaxation import Relaxation
 from kssf_qp.controllers.tasks import (
@@ -545,6 +548,18 @@ class Cascade:
         return CascadeResult(x, xs, None)
 
 
+def _scaled_into(v: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    """``s v`` with the largest ``s`` in [0, 1] that keeps it in ``[lb, ub]`` (when the box
+    contains 0; else the box point nearest to it)."""
+    s = 1.0
+    for j in range(v.shape[0]):
+        if v[j] > ub[j] > 0.0:
+            s = min(s, ub[j] / v[j])
+        elif v[j] < lb[j] < 0.0:
+            s = min(s, lb[j] / v[j])
+    return np.minimum(np.maximum(s * v, lb), ub)
+
+
 def _neg_inf(M: int) -> np.ndarray:
     return np.full(M, -np.inf)
 
@@ -597,7 +612,12 @@ class HqpController:
                   for i, lv in enumerate(cfg.levels)]
         self.ee_tasks = [t for lv in levels for t in lv if isinstance(t, EEPoseTask)]
         self.cascade = Cascade(levels, n, cfg.backend, settings, cfg.regularization,
-                               cfg.shortcut, arms=self.arms)
+                               cfg.shortcut, arms=self.arms,
+                               row_backend=cfg.constraints.solver)
+        #: the hard safety rows (``limits/``, built from ``constraints:``)
+        self.constraints = build_constraints(robot, cfg.constraints)
+        self.fallbacks = 0  # ticks that sent the scaled last command (failed row solve)
+        self.has_constraints = bool(self.constraints)
         self._needs_context = self.cascade.needs_context
         self._qdot_prev = np.zeros(n)
         A = len(self.arms)
@@ -641,6 +661,7 @@ class HqpController:
         self.refs.reset()
         self._qdot_prev = np.zeros(self.n)
         self.degraded_levels = 0
+        self.fallbacks = 0
 
     def _stop(self, inp: ControlInput, reason: str, t0: float, **kw) -> ControlOutput:
         self._qdot_prev = np.zeros(self.n)
@@ -686,14 +707,37 @@ class HqpController:
         if self._needs_context:
             ctx = TickContext(kin=kin, q=q, ee_ref=refs.pose, ee_ref_twist=refs.twist, m=m,
                               dp0=ev.dp0, qdot0=ev.qdot0)
-        res = self.cascade.solve(ctx, lb, ub, ta)
+        cons = None
+        if self.constraints:
+            cons = self.constraint_rows(kin, q, f.sources)
+            if not (np.isfinite(cons.G).all() and not np.isnan(cons.h).any()):
+                return self._stop(inp, "non-finite constraint rows", t0, m=m, sf=ev.sf,
+                                  dp0=ev.dp0)
+        res = self.cascade.solve(ctx, lb, ub, ta, cons)
         self.degraded_levels += self.cascade.degraded
         self.last_cascade = res
+        fallback = False
         if res.qdot is None:
-            return self._stop(inp, res.reason or "solver", t0, m=m, sf=ev.sf, dp0=ev.dp0)
-        # (the compiled cascade returns qdot already clipped into the box)
-        qdot = res.qdot if ta is not None else np.minimum(np.maximum(res.qdot, lb), ub)
+            if cons is None or not cons.m or not (res.reason or "").startswith("solver"):
+                return self._stop(inp, res.reason or "solver", t0, m=m, sf=ev.sf, dp0=ev.dp0)
+            # a solve with safety rows failed (iteration budget, or no command in the box
+            # meets the softened rows): the last command scaled into the box, counted
+            qdot = _scaled_into(self._qdot_prev, lb, ub)
+            fallback = True
+            self.fallbacks += 1
+        else:
+            # (the compiled cascade returns qdot already clipped into the box)
+            qdot = res.qdot if ta is not None else np.minimum(np.maximum(res.qdot, lb), ub)
         out = self.failsafe.finish(inp.t, qdot, inp.tick_elapsed_s, t0, self.arms, m=m,
                                    sf=ev.sf, dp0=ev.dp0, ee_ref=refs.pose)
+        if cons is not None:
+            out.constraint_rows = cons.m
+            out.constraint_slack = self.cascade.last_slack
+            out.fallback = fallback and not out.stopped
         self._qdot_prev = out.qdot
         return out
+
+    def constraint_rows(self, kin: Any, q: np.ndarray, sources: list) -> Constraint:
+        """The tick's hard safety rows ``G qdot <= h``, every enabled type stacked."""
+        tick = ConstraintTick(kin, q, sources, self.cfg.period_s)
+        return stack([c.compute_qp_inequalities(tick) for c in self.constraints], self.n)

@@ -21,6 +21,11 @@ made-up number.
 ``relaxed_time_s``             time with m < 1 on any arm [s] (same ticks)
 ``protective_stops``           ticks on which the fail-safe commanded qdot = 0
 ``nonfinite_commands``         ticks on which the controller returned a non-finite qdot
+``constraint_slack_ticks``     ticks on which the hard safety rows had to be softened (no
+                               command in the box met them all; hqp with constraints)
+``constraint_slack_max``       the largest softening of a row [m/s for distance rows]
+``constraint_fallbacks``       ticks on which the solve with safety rows failed and the last
+                               command scaled into the box was sent (not a stop)
 ``ticks``, ``duration_s``      number of ticks and simulated time [s]
 =============================  =============================================================
 """
@@ -48,6 +53,9 @@ METRIC_NAMES = (
     "relaxed_time_s",
     "protective_stops",
     "nonfinite_commands",
+    "constraint_slack_ticks",
+    "constraint_slack_max",
+    "constraint_fallbacks",
     "ticks",
     "duration_s",
 )
@@ -64,7 +72,7 @@ def _nanmin_or_none(x: np.ndarray) -> float | None:
 
 
 def compute_metrics(run: dict, *, q_min, q_max, qdot_max, period_s: float,
-                    has_relaxation: bool) -> dict:
+                    has_relaxation: bool, has_constraints: bool = False) -> dict:
     """Metrics of one run from its arrays (the keys of a ``run.npz``, see recorder)."""
     q, qdot = run["q"], run["qdot"]
     ticks = int(q.shape[0])
@@ -77,6 +85,9 @@ def compute_metrics(run: dict, *, q_min, q_max, qdot_max, period_s: float,
     rot_err = np.asarray(run["ee_rot_err"], dtype=float)
     # m of a protectively stopped tick is not the relaxation's: leave those ticks out
     m = np.asarray(run["m"], dtype=float)[~np.asarray(run["stopped"], dtype=bool)]
+    # the constraint metrics apply to controllers with hard safety rows (hqp)
+    cons = has_constraints and "slack" in run
+    slack = np.asarray(run["slack"], dtype=float) if cons else None
     metrics = {
         "min_distance_human_m": _nanmin_or_none(run["d_human"]),
         "min_distance_obstacle_m": _nanmin_or_none(run["d_obstacle"]),
@@ -98,6 +109,10 @@ def compute_metrics(run: dict, *, q_min, q_max, qdot_max, period_s: float,
         ),
         "protective_stops": int(np.asarray(run["stopped"]).sum()),
         "nonfinite_commands": int(np.asarray(run["nonfinite"]).sum()),
+        "constraint_slack_ticks": (int((slack > 0.0).sum()) if slack is not None else None),
+        "constraint_slack_max": (float(slack.max()) if slack is not None and slack.size
+                                 else None),
+        "constraint_fallbacks": (int(np.asarray(run["fallback"]).sum()) if cons else None),
         "ticks": ticks,
         "duration_s": float(ticks * period_s),
     }

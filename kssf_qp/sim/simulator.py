@@ -135,6 +135,9 @@ class Simulation:
             "tick_us": np.zeros(T),
             "stopped": np.zeros(T, dtype=bool),
             "nonfinite": np.zeros(T, dtype=bool),
+            "slack": np.zeros(T),
+            "fallback": np.zeros(T, dtype=bool),
+            "constraint_rows": np.zeros(T, dtype=np.int32),
             "source_T": np.zeros((T, S, 4, 4)),
             "dp0": np.zeros((T, P, 3)),
             "cp_pos": np.zeros((T, P, 3)),
@@ -168,6 +171,9 @@ class Simulation:
             rec["tick_us"][k] = tick_us
             rec["stopped"][k] = bool(out.stopped) or nonfinite
             rec["nonfinite"][k] = nonfinite
+            rec["slack"][k] = out.constraint_slack
+            rec["fallback"][k] = out.fallback
+            rec["constraint_rows"][k] = out.constraint_rows
             for i, arm in enumerate(arms):
                 rec["m"][k, i] = out.m.get(arm, 1.0)
                 rec["sf"][k, i] = out.sf.get(arm, 0.0)
@@ -199,6 +205,7 @@ class Simulation:
         metrics = compute_metrics(
             rec, q_min=robot.q_min, q_max=robot.q_max, qdot_max=robot.qdot_max,
             period_s=dt, has_relaxation=getattr(self.controller, "has_relaxation", False),
+            has_constraints=bool(getattr(self.controller, "has_constraints", False)),
         )
         meta = {**self.describe(),
                 "controller": getattr(self.controller, "name", type(self.controller).__name__),
