@@ -16,6 +16,11 @@ expressed in the world frame at the world origin). Everything else follows:
   on the link, ``v = v0 + w x p``, and the angular velocity ``omega = w`` (eqs. 3-4 need the
   link source's ``v_o`` = velocity of its frame origin and ``omega``, world frame).
 
+* the capsules of ``robot.capsules`` (:mod:`kssf_qp.robot.capsules`): their segment ends
+  (stored in their joint frames) in the world, and the LOCAL_WORLD_ALIGNED Jacobian
+  ``[S_j (Jv + E(o) Jw); S_j Jw]`` of their joint's origin o, from which the distance
+  constraints build the Jacobian of any witness point.
+
 Control points are stored relative to their parent joint frame (Pinocchio's
 ``model.inertias[j].lever`` convention), link-source and end-effector frames as placements
 relative to their parent joint. The arrays handed out are read-only. Units: m, rad, s.
@@ -78,6 +83,9 @@ class _Derived(NamedTuple):
     ls_w: np.ndarray  # (L,3) [rad/s]
     ee_T: np.ndarray  # (A,4,4)
     ee_J: np.ndarray  # (A,6,n) LOCAL_WORLD_ALIGNED [v; omega]
+    cap_E: np.ndarray  # (C,2,3) capsule segment ends [m]
+    cap_o: np.ndarray  # (C,3) origin of each capsule's joint frame [m]
+    cap_J: np.ndarray  # (C,6,n) LOCAL_WORLD_ALIGNED [v; omega] of that origin
 
 
 def _joint_poses(R9t: np.ndarray) -> np.ndarray:
@@ -103,7 +111,12 @@ def _derive_numpy(plan: KinematicsPlan, T_u: np.ndarray, J: np.ndarray, qdot) ->
     Te = T_u[plan.ee_u] @ plan.ee_M
     Je = J[None] * plan.ee_mask[:, None, :]  # (A,6,n)
     Je[:, :3] += _cross_matrices(Te[:, :3, 3]) @ Je[:, 3:]
-    return _Derived(T_u, p, Jp, Jp @ qdot, Tl, v_o, w, Te, Je)
+    Tc = T_u[plan.cap_u]  # capsules: ends R p + t, Jacobian of the joint origin t
+    E = np.einsum("cij,ckj->cki", Tc[:, :3, :3], plan.cap_ends) + Tc[:, None, :3, 3]
+    o = np.ascontiguousarray(Tc[:, :3, 3])
+    Jc = J[None] * plan.cap_mask[:, None, :]
+    Jc[:, :3] += _cross_matrices(o) @ Jc[:, 3:]
+    return _Derived(T_u, p, Jp, Jp @ qdot, Tl, v_o, w, Te, Je, E, o, Jc)
 
 
 if numba is not None:
@@ -147,10 +160,11 @@ if numba is not None:
     def _derive_kernel(raw, J, q, qdot, itab, ftab, out):  # pragma: no cover - compiled
         """The module docstring's formulas, written into ``out``, the flat buffer of
         :attr:`KinematicsPlan.layout` (q, qdot, cp_p, cp_J, cp_v, ls_T, ls_v, ls_w, ee_T,
-        ee_J, each C-ordered, one after the other). ``raw`` (njoints,12) rows [R
-        column-major, t] of data.oMi, ``J`` (6,n) data.J. ``itab`` = [U, P, L, A, joints
-        (U), cp_u (P), ls_u (L), ee_u (A)], ``ftab`` = [cp_off (P,3), ls_M (L,4,4), ee_M
-        (A,4,4), cp_mask (P,n), ls_mask (L,n), ee_mask (A,n)] flattened
+        ee_J, cap_E, cap_o, cap_J, each C-ordered, one after the other). ``raw``
+        (njoints,12) rows [R column-major, t] of data.oMi, ``J`` (6,n) data.J. ``itab`` =
+        [U, P, L, A, joints (U), cp_u (P), ls_u (L), ee_u (A), cap_u (C)], ``ftab`` =
+        [cp_off (P,3), ls_M (L,4,4), ee_M (A,4,4), cp_mask (P,n), ls_mask (L,n), ee_mask
+        (A,n), cap_ends (C,2,3), cap_mask (C,n)] flattened
         (:meth:`KinematicsPlan._tables`). Returns False, with ``out`` only partly
         written, when q or qdot has a non-finite entry."""
         n = J.shape[1]
@@ -163,11 +177,15 @@ if numba is not None:
         i_cp = 4 + U  # itab offsets (joint row of table entry x: itab[4 + itab[i_x + x]])
         i_ls = i_cp + P
         i_ee = i_ls + L
+        i_cap = i_ee + A
+        C = itab.shape[0] - i_cap
         f_lsM = 3 * P  # ftab offsets (cp_off at 0)
         f_eeM = f_lsM + 16 * L
         f_cpm = f_eeM + 16 * A
         f_lsm = f_cpm + P * n
         f_eem = f_lsm + L * n
+        f_cape = f_eem + A * n
+        f_capm = f_cape + 6 * C
         o_cpp = 2 * n  # out offsets
         o_cpJ = o_cpp + 3 * P
         o_cpv = o_cpJ + 3 * P * n
@@ -176,6 +194,9 @@ if numba is not None:
         o_lsw = o_lsv + 3 * L
         o_eeT = o_lsw + 3 * L
         o_eeJ = o_eeT + 16 * A
+        o_capE = o_eeJ + 6 * n * A
+        o_capo = o_capE + 6 * C
+        o_capJ = o_capo + 3 * C
         for c in range(P):  # p = R off + t; J_p; v = J_p qdot
             j = itab[4 + itab[i_cp + c]]
             x, y, z = ftab[3 * c], ftab[3 * c + 1], ftab[3 * c + 2]
@@ -214,6 +235,23 @@ if numba is not None:
             m = f_eem + n * a
             e = o_eeJ + 6 * n * a
             _point_jacobian(J, out[o + 3], out[o + 7], out[o + 11], ftab, m, qdot, out, e, -1)
+            for r3 in range(3, 6):
+                for k in range(n):
+                    out[e + r3 * n + k] = ftab[m + k] * J[r3, k]
+        for c in range(C):  # capsule ends R p + t, origin t, [J_p at t; S_j Jw]
+            j = itab[4 + itab[i_cap + c]]
+            for e2 in range(2):
+                f = f_cape + 6 * c + 3 * e2
+                x, y, z = ftab[f], ftab[f + 1], ftab[f + 2]
+                o = o_capE + 6 * c + 3 * e2
+                out[o] = raw[j, 0] * x + raw[j, 3] * y + raw[j, 6] * z + raw[j, 9]
+                out[o + 1] = raw[j, 1] * x + raw[j, 4] * y + raw[j, 7] * z + raw[j, 10]
+                out[o + 2] = raw[j, 2] * x + raw[j, 5] * y + raw[j, 8] * z + raw[j, 11]
+            o = o_capo + 3 * c
+            out[o], out[o + 1], out[o + 2] = raw[j, 9], raw[j, 10], raw[j, 11]
+            m = f_capm + n * c
+            e = o_capJ + 6 * n * c
+            _point_jacobian(J, raw[j, 9], raw[j, 10], raw[j, 11], ftab, m, qdot, out, e, -1)
             for r3 in range(3, 6):
                 for k in range(n):
                     out[e + r3 * n + k] = ftab[m + k] * J[r3, k]
@@ -279,7 +317,9 @@ class KinematicsPlan:
             ee_joint.append(f.parentJoint)
             ee_M.append(f.placement.homogeneous)
 
-        uniq = sorted(set(cp_joint) | set(ls_joint) | set(ee_joint))
+        caps = robot.capsules
+        cap_joint = [int(j) for j in caps.joint_id]
+        uniq = sorted(set(cp_joint) | set(ls_joint) | set(ee_joint) | set(cap_joint))
         self.joints = uniq
         pos = {j: i for i, j in enumerate(uniq)}
         mask = np.zeros((len(uniq), self.n))
@@ -298,6 +338,9 @@ class KinematicsPlan:
         self.cp_mask = _ro(mask[self.cp_u])  # (P, n)
         self.ls_mask = _ro(mask[self.ls_u])  # (L, n)
         self.ee_mask = _ro(mask[self.ee_u])  # (A, n)
+        self.cap_u = _ro(np.array([pos[j] for j in cap_joint], dtype=np.int64))
+        self.cap_ends = _ro(np.stack([caps.p0_l, caps.p1_l], axis=1).reshape(-1, 2, 3))
+        self.cap_mask = _ro(mask[self.cap_u].reshape(-1, self.n))  # (C, n)
         self.P, self.L = len(cp_joint), len(ls_joint)
         self._joints_arr = _ro(np.array(uniq, dtype=np.int64))
         self._zero = _ro(np.zeros(self.n))
@@ -326,9 +369,10 @@ class KinematicsPlan:
         arrays (one argument each: every array argument costs the numba dispatch ~60 ns)."""
         U, P, L, A = len(self.joints), self.P, self.L, len(self.arm_names)
         itab = np.concatenate(
-            [[U, P, L, A], self._joints_arr, self.cp_u, self.ls_u, self.ee_u]
+            [[U, P, L, A], self._joints_arr, self.cp_u, self.ls_u, self.ee_u, self.cap_u]
         ).astype(np.int64)
-        parts = [self.cp_off, self.ls_M, self.ee_M, self.cp_mask, self.ls_mask, self.ee_mask]
+        parts = [self.cp_off, self.ls_M, self.ee_M, self.cp_mask, self.ls_mask, self.ee_mask,
+                 self.cap_ends, self.cap_mask]  # fmt: skip
         ftab = np.concatenate([np.ravel(a) for a in parts]).astype(float)
         return _ro(itab), _ro(ftab)
 
@@ -336,11 +380,11 @@ class KinematicsPlan:
         """Structured dtype of one state's float64 buffer: the fields named in
         :data:`_FIELDS`, C-ordered, one after the other (the kernel's ``out``). A 0-d array
         of it over the buffer hands out each field as an ndarray view."""
-        n, P, L, A = self.n, self.P, self.L, len(self.arm_names)
+        n, P, L, A, C = self.n, self.P, self.L, len(self.arm_names), len(self.cap_u)
         shapes = {
             "q": (n,), "qdot": (n,), "cp_p": (P, 3), "cp_J": (P, 3, n), "cp_v": (P, 3),
             "ls_T": (L, 4, 4), "ls_v": (L, 3), "ls_w": (L, 3), "ee_T": (A, 4, 4),
-            "ee_J": (A, 6, n),
+            "ee_J": (A, 6, n), "cap_E": (C, 2, 3), "cap_o": (C, 3), "cap_J": (C, 6, n),
         }  # fmt: skip
         names, formats, offsets, off = [], [], [], 0
         for name in _FIELDS:
@@ -411,7 +455,8 @@ class KinematicsPlan:
 
 
 #: fields of a state's buffer, in memory order (``_Derived`` without T_u, after q, qdot)
-_FIELDS = ("q", "qdot", "cp_p", "cp_J", "cp_v", "ls_T", "ls_v", "ls_w", "ee_T", "ee_J")
+_FIELDS = ("q", "qdot", "cp_p", "cp_J", "cp_v", "ls_T", "ls_v", "ls_w", "ee_T", "ee_J",
+           "cap_E", "cap_o", "cap_J")  # fmt: skip
 
 
 def _finite_np(q: np.ndarray, qdot: np.ndarray) -> bool:
@@ -435,7 +480,11 @@ class Kinematics:
     ``link_poses`` (L,4,4) ``T_wl`` of each link source's frame; ``link_v_o`` (L,3) [m/s]
     velocity of that frame's origin; ``link_omega`` (L,3) [rad/s];
     ``ee_poses`` (A,4,4) ``T_we`` and ``ee_jacobians`` (A,6,n) of the arms' end-effector
-    frames, in ``robot.arms`` order (index access for loops over arms).
+    frames, in ``robot.arms`` order (index access for loops over arms);
+    ``capsule_endpoints`` (C,2,3) [m] the segment ends of ``robot.capsules``,
+    ``capsule_origins`` (C,3) [m] the origin of each capsule's joint frame and
+    ``capsule_jacobians`` (C,6,n) its LOCAL_WORLD_ALIGNED Jacobian ``[v; omega]`` (a point
+    w rigid with the capsule moves with ``J_v - skew(w - o) J_omega``).
     Methods: ``ee_pose(arm)`` (4,4) ``T_we``; ``ee_jacobian(arm)`` (6,n) LOCAL_WORLD_ALIGNED
     ``[v; omega]`` of the EE frame; ``ee_velocity(arm)`` (6,); ``arm`` is a name or an
     ``Arm``.
@@ -446,6 +495,9 @@ class Kinematics:
     __slots__ = (
         "_buf",
         "_plan",
+        "capsule_endpoints",
+        "capsule_jacobians",
+        "capsule_origins",
         "cp_jacobians",
         "cp_positions",
         "cp_velocities",
@@ -467,6 +519,9 @@ class Kinematics:
         self.link_omega = buf["ls_w"]
         self.ee_poses = buf["ee_T"]
         self.ee_jacobians = buf["ee_J"]
+        self.capsule_endpoints = buf["cap_E"]
+        self.capsule_origins = buf["cap_o"]
+        self.capsule_jacobians = buf["cap_J"]
 
     @property
     def q(self) -> np.ndarray:

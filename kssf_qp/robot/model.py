@@ -57,7 +57,8 @@ class RobotModel:
     Attributes (all arrays read-only): ``name``; ``n`` controlled joints; ``joint_names``
     (n,); ``q_min``, ``q_max`` (n,) [rad]; ``qdot_max`` (n,) [rad/s]; ``q_neutral`` (n,)
     [rad]; ``arms``; ``control_points``; ``link_sources``; ``self_collision``;
-    ``pin_model``, ``collision_model``, ``visual_model`` (reduced); ``config`` (the validated
+    ``pin_model``, ``collision_model``, ``visual_model`` (reduced); ``capsules`` (lazy,
+    :mod:`kssf_qp.robot.capsules`); ``config`` (the validated
     YAML); ``urdf_path``; ``full_model`` (unreduced, for reference); ``link_meshes``
     (a :class:`LinkMesh` per link source, in its frame); ``field_cache`` (the
     :class:`LinkFieldCache` used, with its hit/build counters; None without fields).
@@ -242,6 +243,7 @@ class RobotModel:
         self.arms: list[Arm] = arms
         self.self_collision: dict[str, list[int]] = self._build_self_collision(cfg)
         self._kin_plan = None  # built lazily by kinematics()
+        self._capsules = None  # fitted lazily by the capsules property
 
     # ------------------------------------------------------------------------------------
     @classmethod
@@ -461,6 +463,16 @@ class RobotModel:
     def random_q(self, rng: np.random.Generator) -> np.ndarray:
         """A configuration (n,) drawn uniformly within [q_min, q_max]."""
         return rng.uniform(self.q_min, self.q_max)
+
+    @property
+    def capsules(self):
+        """The :class:`~kssf_qp.robot.capsules.CapsuleSet` containing the moving collision
+        geometry (fitted on first use, a fraction of a second)."""
+        if self._capsules is None:
+            from kssf_qp.robot.capsules import fit_capsules
+
+            self._capsules = fit_capsules(self)
+        return self._capsules
 
     def kinematics(self, q, qdot=None):
         """Run Pinocchio once for ``(q, qdot)`` and return a :class:`Kinematics`."""

@@ -174,7 +174,8 @@ def test_unknown_arm_is_rejected(baxter):
 def _all_outputs(kin, robot):
     out = [kin.cp_positions, kin.cp_jacobians, kin.cp_velocities, kin.link_poses,
            kin.link_v_o, kin.link_omega, kin.q, kin.qdot, kin.ee_poses,
-           kin.ee_jacobians]  # fmt: skip
+           kin.ee_jacobians, kin.capsule_endpoints, kin.capsule_origins,
+           kin.capsule_jacobians]  # fmt: skip
     for arm in robot.arms:
         out += [kin.ee_pose(arm.name), kin.ee_jacobian(arm.name), kin.ee_velocity(arm.name)]
     return out
@@ -214,11 +215,14 @@ def test_snapshot_survives_later_states_with_bulk_reads(baxter):
 
 def test_output_shapes_and_dtypes(robot):
     n, P, L, A = robot.n, len(robot.control_points), len(robot.link_sources), len(robot.arms)
+    C = robot.capsules.C
     kin = robot.kinematics(robot.q_neutral, np.ones(n))
     shapes = {
         "q": (n,), "qdot": (n,), "cp_positions": (P, 3), "cp_jacobians": (P, 3, n),
         "cp_velocities": (P, 3), "link_poses": (L, 4, 4), "link_v_o": (L, 3),
         "link_omega": (L, 3), "ee_poses": (A, 4, 4), "ee_jacobians": (A, 6, n),
+        "capsule_endpoints": (C, 2, 3), "capsule_origins": (C, 3),
+        "capsule_jacobians": (C, 6, n),
     }  # fmt: skip
     for name, shape in shapes.items():
         a = getattr(kin, name)
