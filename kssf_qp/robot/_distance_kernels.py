@@ -39,6 +39,7 @@ changes to this file only.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import NamedTuple
 
@@ -130,7 +131,7 @@ def capsule_box_np(a0, a1, r, T, h):
             cuts += [t for t in ((h[k] - A[k]) / D[k], (-h[k] - A[k]) / D[k]) if 0.0 < t < 1.0]
     cuts = sorted(cuts)
     best_f, best_t, inside = np.inf, 0.0, None
-    for ta, tb in zip(cuts[:-1], cuts[1:], strict=True):
+    for ta, tb in itertools.pairwise(cuts):
         pm = A + 0.5 * (ta + tb) * D
         side = np.where(pm > h, 1.0, np.where(pm < -h, -1.0, 0.0))
         if not side.any():
@@ -168,15 +169,15 @@ def capsule_box_np(a0, a1, r, T, h):
                     t = (icpt[j] - icpt[i]) / ds
                     if ta < t < tb:
                         cand.append(t)
-        vals = [np.max(icpt + slope * t) for t in cand]
+        vals = [np.max(np.abs(A + t * D) - h) for t in cand]
         t = cand[int(np.argmin(vals))]
         p = A + t * D
-        lin = icpt + slope * t
-        jm = int(np.argmax(lin))
-        k, s = jm % 3, (1.0 if jm < 3 else -1.0)
+        lin = np.abs(p) - h
+        k = int(np.argmax(lin))  # ties: the lowest axis, + for p_k = 0 (as the kernel)
+        s = 1.0 if p[k] >= 0.0 else -1.0
         n_b = np.zeros(3)
         n_b[k] = s
-        d = float(lin[jm]) - r
+        d = float(lin[k]) - r
         w_box = p.copy()
         w_box[k] = s * h[k]
     n = R @ n_b
@@ -199,14 +200,14 @@ class PairResult(NamedTuple):
 
 
 def distance_pairs_np(ends, radius, box_T, box_h, pairs, d_i) -> PairResult:
-    """The numpy reference of :func:`distance_pairs`: every (capsule, box) pair, then the
-    capsule pairs ``pairs`` (K,2) (robot capsule first), broad phase then ``d < d_i``."""
+    """The numpy reference of :func:`distance_pairs`: every (capsule, box) pair (box-major
+    order), then the capsule pairs ``pairs`` (K,2), broad phase then ``d < d_i``."""
     ends = np.asarray(ends, dtype=float).reshape(-1, 2, 3)
     mid = 0.5 * (ends[:, 0] + ends[:, 1])
     rad = 0.5 * np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1) + radius
     rows = []
-    for c in range(len(ends)):
-        for b in range(len(box_T)):
+    for b in range(len(box_T)):
+        for c in range(len(ends)):
             gap = np.linalg.norm(mid[c] - box_T[b][:3, 3]) - rad[c] - np.linalg.norm(box_h[b])
             if gap >= d_i:
                 continue
@@ -270,8 +271,10 @@ def segment_segment(p0x, p0y, p0z, p1x, p1y, p1z, q0x, q0y, q0z, q1x, q1y, q1z):
 def capsule_capsule(E, a, b, ra, rb, out, o):  # pragma: no cover - compiled
     """Capsule ``a`` (robot) vs capsule ``b``, endpoints ``E[a]``, ``E[b]`` (2,3): writes
     d, w_a (3), w_b (3), n (3) into ``out[o:o+10]``; returns d."""
-    a0x, a0y, a0z, a1x, a1y, a1z = E[a, 0, 0], E[a, 0, 1], E[a, 0, 2], E[a, 1, 0], E[a, 1, 1], E[a, 1, 2]
-    b0x, b0y, b0z, b1x, b1y, b1z = E[b, 0, 0], E[b, 0, 1], E[b, 0, 2], E[b, 1, 0], E[b, 1, 1], E[b, 1, 2]
+    a0x, a0y, a0z = E[a, 0, 0], E[a, 0, 1], E[a, 0, 2]
+    a1x, a1y, a1z = E[a, 1, 0], E[a, 1, 1], E[a, 1, 2]
+    b0x, b0y, b0z = E[b, 0, 0], E[b, 0, 1], E[b, 0, 2]
+    b1x, b1y, b1z = E[b, 1, 0], E[b, 1, 1], E[b, 1, 2]
     s, t = segment_segment(a0x, a0y, a0z, a1x, a1y, a1z, b0x, b0y, b0z, b1x, b1y, b1z)
     cax, cay, caz = a0x + s * (a1x - a0x), a0y + s * (a1y - a0y), a0z + s * (a1z - a0z)
     cbx, cby, cbz = b0x + t * (b1x - b0x), b0y + t * (b1y - b0y), b0z + t * (b1z - b0z)
