@@ -43,7 +43,8 @@ robot must move at ``xi``.
 Cost: one numba call per tick for the pairs and rows; the Python part copies each
 source's pose and twist into one packed array (three small assignments per source).
 :meth:`DistanceLimit.compute_qp_inequalities` leaves the tick's diagnostics in
-``n_pairs`` and ``min_distance`` (+inf when no pair is within ``d_i``).
+``n_pairs``, ``min_distance`` (+inf when no pair is within ``d_i``) and ``last_pairs``
+(the pair behind each row: indices, d, witness points, normal).
 """
 
 from __future__ import annotations
@@ -56,6 +57,7 @@ import numpy as np
 from kssf_qp.controllers.limits._distance_rows import SRC_COLS, damper_rows
 from kssf_qp.controllers.limits.constraint import Constraint, ConstraintTick
 from kssf_qp.errors import ConfigError, KssfError
+from kssf_qp.robot._distance_kernels import PairResult
 
 #: source kinds a DistanceLimit can use
 KINDS = ("obstacle", "human", "self")
@@ -124,6 +126,7 @@ class DistanceLimit:
         self._of = np.empty((0, 10))
         self.n_pairs = 0
         self.min_distance = math.inf
+        self._m = 0
 
     def _box(self, field) -> np.ndarray:
         hit = self._geo.get(id(field))
@@ -171,7 +174,7 @@ class DistanceLimit:
         S = self.pack_sources(tick.sources)
         size = len(self._radius) * len(S) + len(self._pairs)
         if size == 0:
-            self.n_pairs, self.min_distance = 0, math.inf
+            self.n_pairs, self.min_distance, self._m = 0, math.inf, 0
             return Constraint.empty(n)
         if len(self._oi) < size:
             self._oi = np.empty((size, 3), dtype=np.int64)
@@ -184,4 +187,13 @@ class DistanceLimit:
                                self._pairs, self.d_i, self.d_s, self.xi, self.slack_weight,
                                oi, of, G, h, w)  # fmt: skip
         self.n_pairs, self.min_distance = int(m), float(d_min)
+        self._m = int(m)
         return Constraint(G[:m], h[:m], w[:m])
+
+    @property
+    def last_pairs(self) -> PairResult:
+        """The pairs of the last :meth:`compute_qp_inequalities`, row k of the constraint
+        = pair k (views of scratch arrays that the next call overwrites)."""
+        m, oi, of = self._m, self._oi, self._of
+        return PairResult(oi[:m, 0], oi[:m, 1], oi[:m, 2], of[:m, 0], of[:m, 1:4],
+                          of[:m, 4:7], of[:m, 7:10])  # fmt: skip
