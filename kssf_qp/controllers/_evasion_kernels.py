@@ -24,6 +24,7 @@ import numba
 import numpy as np
 
 from kssf_qp.field._numba_kernel import csf_row
+from kssf_qp.field.evaluate import GAMMA, RADIUS
 
 #: :func:`evasion_tick` status codes (first entry of its return value).
 OK, NONFINITE_INPUT, NONFINITE_OUTPUT = 0, 1, 2
@@ -46,7 +47,7 @@ def _frames(T, vo, om, fr, row0):
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def evasion_tick(L, link_T, link_vo, link_om, ext_T, ext_vo, ext_om, cp_pos, cp_vel, cp_jac,
                  pairs, arm_of_cp, params, floor, k_v, sf_human, dp0_pairs, csf, dp0, sf,
-                 qdot0):
+                 qdot0, guard, self_range):
     """One tick of evasion; returns ``(status, n_floored, n_saturated)``.
 
     Inputs: link source poses/twists ``link_T (L, 4, 4)``, ``link_vo``, ``link_om (L, 3)``
@@ -55,7 +56,10 @@ def evasion_tick(L, link_T, link_vo, link_om, ext_T, ext_vo, ext_om, cp_pos, cp_
     ``pairs (K, 4)`` int: control point, source row, kinetic flag (0: static, ``v = 0``),
     human flag; ``arm_of_cp (P,)`` arm index; ``params (L + E, N_PARAMS)`` field rows;
     ``floor`` the CSF floor; ``k_v`` the gain of ``qdot0``; ``sf_human`` true: SF sums
-    human sources only.
+    human sources only; ``guard`` true: a kinetostatic gradient pointing toward the
+    source's centroid (``g . (r - m1) < 0``) is replaced by the static one ``2 gamma (r -
+    m1)``; ``self_range`` [m]: link-source pairs (``s < L``) with ``|r - m1| >
+    self_range`` contribute nothing (``inf``: all count).
 
     Per pair ``k`` (``c``, ``s`` = ``pairs[k, :2]``):
 
@@ -105,7 +109,7 @@ def evasion_tick(L, link_T, link_vo, link_om, ext_T, ext_vo, ext_om, cp_pos, cp_
             uy = ry - params[s, 1]
             uz = rz - params[s, 2]
             speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-            limit = params[s, 13] / (math.sqrt(ux * ux + uy * uy + uz * uz) + params[s, 14])
+            limit = params[s, GAMMA] / (math.sqrt(ux * ux + uy * uy + uz * uz) + params[s, RADIUS])
             if speed > limit:
                 f = limit / speed
                 vx *= f
@@ -115,6 +119,16 @@ def evasion_tick(L, link_T, link_vo, link_om, ext_T, ext_vo, ext_om, cp_pos, cp_
         bad += 0.0 * (rx + ry + rz + vx + vy + vz)
         val, gx, gy, gz = csf_row(params, s, rx, ry, rz, vx, vy, vz)
         csf[k] = val
+        ux = rx - params[s, 0]
+        uy = ry - params[s, 1]
+        uz = rz - params[s, 2]
+        if s < L and ux * ux + uy * uy + uz * uz > self_range * self_range:
+            for i in range(3):  # the other arm is out of the activation range
+                dp0_pairs[k, i] = 0.0
+            continue
+        if guard and pairs[k, 2] != 0 and gx * ux + gy * uy + gz * uz < 0.0:
+            g2 = 2.0 * params[s, GAMMA]  # the static gradient 2 gamma (r - m1)
+            gx, gy, gz = g2 * ux, g2 * uy, g2 * uz
         if val < floor:
             val = floor
             n_floored += 1

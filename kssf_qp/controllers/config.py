@@ -113,22 +113,33 @@ class EvasionConfig:
     [rad/s per (1/field unit) per m] -- with ``|dp0| = 1/CSF``; ``self_kinetic``: link
     sources use the kinetostatic field (eq. 6) if True, the static one (eq. 7) if False;
     ``sf_sources``: ``"all"`` sums every source into SF, ``"human"`` only human sources
-    (exp. 4 of the task files); ``csf_floor`` > 0 floors CSF in eq. 11.
+    (exp. 4 of the task files); ``csf_floor`` > 0 floors CSF in eq. 11;
+    ``gradient_guard``: replace a kinetostatic gradient that points toward the source by
+    the static one; ``self_range_m`` [m]: ignore link sources farther than this (None:
+    all, the paper's). Both off by default (``evasion.py``).
     """
 
     k_v: float = 0.05
     self_kinetic: bool = True
     sf_sources: str = "all"
     csf_floor: float = 1e-6
+    gradient_guard: bool = False
+    self_range_m: float | None = None
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "evasion") -> EvasionConfig:
-        d = _mapping(d, path, ("k_v", "self_kinetic", "sf_sources", "csf_floor"))
+        d = _mapping(d, path, ("k_v", "self_kinetic", "sf_sources", "csf_floor",
+                               "gradient_guard", "self_range_m"))
+        sr = d.get("self_range_m")
+        if sr is not None:
+            sr = _R.number(sr, cr.join(path, "self_range_m"), gt=0.0)
         return cls(
             k_v=_R.get_float(d, "k_v", path, 0.05, gt=0.0),
             self_kinetic=_R.get_bool(d, "self_kinetic", path, True),
             sf_sources=_R.get_choice(d, "sf_sources", path, ("all", "human"), "all"),
             csf_floor=_R.get_float(d, "csf_floor", path, 1e-6, gt=0.0),
+            gradient_guard=_R.get_bool(d, "gradient_guard", path, False),
+            self_range_m=sr,
         )
 
 

@@ -10,6 +10,15 @@ listed in ``robot.self_collision`` -- one tick computes
 
 with one batched ``FieldBank.evaluate`` call for all pairs, then
 
+Two options, both off by default (the paper's behaviour) and used by the shipped hqp
+settings: ``gradient_guard`` -- on the approach line of a fast source the kinetostatic
+gradient points *toward* the source although eq. 2 holds (see ``docs/``), so a reversed
+gradient (``g . (r - m1) < 0``) is replaced by the static one ``2 gamma (r - m1)``;
+``self_range_m`` -- the self-collision field never vanishes (``|dp0| = 1/CSF``), so link
+sources whose centroid is farther than this from a control point are left out (arms far
+apart do not push each other).
+
+
     dp0_S  = sum_l dp0_{S,l}                 (P, 3) world frame  [1/(field unit)]
     SF_arm = sum_{S in arm} |dp0_S|          (sec. 3.2; optionally human sources only)
     qdot0  = sum_S k_v J_{S,v}^T dp0_S       (n,) [rad/s]                      (eq. 12/13)
@@ -160,6 +169,8 @@ class Evasion:
         self.P = len(robot.control_points)
         self.L = len(robot.link_sources)
         self.n = int(robot.n)
+        #: self-collision activation range [m] (inf: the paper's, every pair counts)
+        self._self_range = np.inf if cfg.self_range_m is None else float(cfg.self_range_m)
         self._layout: _Layout | None = None
         self._zero_sf = {a: 0.0 for a in self.arms}
 
@@ -256,7 +267,7 @@ class Evasion:
             self.L, link[0], link[1], link[2], ext[0], ext[1], ext[2], kin.cp_positions,
             kin.cp_velocities, kin.cp_jacobians, lay.pairs, lay.arm_index, lay.params,
             cfg.csf_floor, cfg.k_v, cfg.sf_sources == "human", dp0_pairs, csf, dp0, lay.sf,
-            qdot0)
+            qdot0, cfg.gradient_guard, self._self_range)
         if status == _kern.NONFINITE_INPUT:
             return self._failed(K)
         sf = dict(zip(self.arms, lay.sf.tolist(), strict=True))
@@ -275,13 +286,19 @@ class Evasion:
         n_sat = lay.admissible(r, v)  # eq. 2
         ev = lay.bank.evaluate(lay.src, r, v)
         csf = np.asarray(ev.value, dtype=float)
-        g = np.asarray(ev.gradient, dtype=float)
+        g = np.array(ev.gradient, dtype=float)
+        u = r - lay.m1
+        if self.cfg.gradient_guard:  # reversed kinetostatic gradient -> the static one
+            rev = (lay.kinetic > 0) & (np.einsum("ki,ki->k", g, u) < 0.0)
+            g[rev] = 2.0 * lay.v_adm[rev, None] * u[rev]
+        off = (lay.src < self.L) & (np.einsum("ki,ki->k", u, u) > self._self_range ** 2)
         floored = csf < self.cfg.csf_floor
         n_floored = int(np.count_nonzero(floored))
         csf_used = np.maximum(csf, self.cfg.csf_floor) if n_floored else csf
         gn = np.sqrt(np.einsum("ki,ki->k", g, g))
         scale = 1.0 / (csf_used * np.maximum(gn, 1e-300))
         dp0_pairs = np.einsum("kij,kj->ki", R, g) * scale[:, None]  # eq. 11
+        dp0_pairs[off] = 0.0  # link sources beyond the self-collision activation range
         dp0 = lay.scatter @ dp0_pairs  # (P, 3)
         if self.cfg.sf_sources == "human":
             dp0_sf = lay.scatter @ (dp0_pairs * lay.human[:, None])
