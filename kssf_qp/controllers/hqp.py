@@ -385,8 +385,8 @@ class Cascade:
         ``s >= 0``; ``min sum w s^2 + mu |qdot|^2  s.t.  G qdot <= h + E s, lb <= qdot <=
         ub`` gives the smallest violation any command in the box must accept (mu =
         ``slack_mu`` small: the slack dominates). Returns the bounds every level must then
-        satisfy: ``h`` itself when no slack is needed (no violated row, or s below 1e-6),
-        else ``h + s* + slack_tol`` on the softened rows (the tolerance keeps the lower levels'
+        satisfy: ``h`` itself when no slack is needed (no violated row, or s = 0), else ``h
+        + s* + slack_tol`` on the softened rows (the tolerance keeps the lower levels'
         feasible set from being a single point). None when the solve failed."""
         G, h, w = c
         soft = (w > 0.0) & (h < 0.0)
@@ -409,10 +409,13 @@ class Cascade:
             return None
         sv = np.maximum(res.x[n:], 0.0)
         heff = np.array(h, dtype=float)
-        need = sv > 1e-6  # below: the trade-off with mu |qdot|^2, not an infeasibility
+        need = sv > 0.0
         if need.any():
             heff[idx[need]] += sv[need] + self.slack_tol
-            self.last_slack = float(sv.max())
+            # a slack below 1e-6 is the trade-off with mu |qdot|^2, not an infeasibility
+            # (the row is still widened: it may be infeasible by that much)
+            smax = float(sv.max())
+            self.last_slack = smax if smax > 1e-6 else 0.0
         return heff
 
     def _row_buffers(self, M: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

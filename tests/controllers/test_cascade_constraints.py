@@ -157,7 +157,7 @@ def test_slack_level_softens_only_what_no_command_can_meet(use_numba):
     assert cas.last_slack == pytest.approx(0.5, abs=1e-6)
     # as far as the box allows, less the tolerance the lower levels get (slack_tol)
     assert 1.0 - cas.slack_tol - 1e-9 <= x[0] <= 1.0
-    assert x[1] <= -0.4 + 1e-9                             # met without slack
+    assert x[1] <= -0.4 + cas.slack_tol + 1e-9             # met (no slack counted)
     assert x[2] == pytest.approx(0.05, abs=1e-9)           # the task, row inactive
     # every row is feasible when a command exists: no slack
     c2 = Constraint(G[1:], h[1:], np.array([1e4, 0.0]))
