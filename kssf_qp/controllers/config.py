@@ -251,18 +251,23 @@ class DistanceConstraintConfig:
     closer in, and not at all at the safety distance ``d_s`` [m] (0 < d_s < d_i). ``v_s``
     is the source's velocity at its witness point from its tracked twist. ``sources``:
     which kinds (obstacle, human, self = the other arm). ``slack_weight`` > 0: the cost of
-    softening a row no command can meet (source faster than the arm can escape)."""
+    softening a row no command can meet (source faster than the arm can escape).
+    ``lookahead_s`` [s]: a tracked human is seen late (tracker latency plus up to one
+    frame: 0.05 + 0.033 s in the shipped files), so its distance is taken as the one
+    after approaching that long at its tracked velocity."""
 
     enabled: bool = True
     d_s: float = 0.05
-    d_i: float = 0.30
+    d_i: float = 0.40
     xi: float = 1.0
     sources: tuple[str, ...] = SOURCE_KINDS
     slack_weight: float = 1e4
+    lookahead_s: float = 0.1
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "distance") -> DistanceConstraintConfig:
-        d = _mapping(d, path, ("enabled", "d_s", "d_i", "xi", "sources", "slack_weight"))
+        d = _mapping(d, path, ("enabled", "d_s", "d_i", "xi", "sources", "slack_weight",
+                               "lookahead_s"))
         d_s = _R.get_float(d, "d_s", path, cls.d_s, ge=0.0)
         d_i = _R.get_float(d, "d_i", path, cls.d_i, gt=0.0)
         if not d_i > d_s:
@@ -273,6 +278,7 @@ class DistanceConstraintConfig:
             xi=_R.get_float(d, "xi", path, cls.xi, gt=0.0),
             sources=_kinds(d, "sources", path, SOURCE_KINDS),
             slack_weight=_R.get_float(d, "slack_weight", path, cls.slack_weight, gt=0.0),
+            lookahead_s=_R.get_float(d, "lookahead_s", path, cls.lookahead_s, ge=0.0),
         )
 
 

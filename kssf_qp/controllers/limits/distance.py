@@ -57,7 +57,7 @@ import numpy as np
 from kssf_qp.controllers.limits._distance_rows import SRC_COLS, damper_rows
 from kssf_qp.controllers.limits.constraint import Constraint, ConstraintTick
 from kssf_qp.errors import ConfigError, KssfError
-from kssf_qp.robot._distance_kernels import PairResult
+from kssf_qp.robot._distance_kernels import KIND_BOX, PairResult
 
 #: source kinds a DistanceLimit can use
 KINDS = ("obstacle", "human", "self")
@@ -95,7 +95,7 @@ class DistanceLimit:
 
     def __init__(self, robot, d_s: float, d_i: float, xi: float,
                  sources: Iterable[str] = KINDS, slack_weight: float = 1e4, *,
-                 path: str = "distance"):  # fmt: skip
+                 lookahead_s: float = 0.0, path: str = "distance"):  # fmt: skip
         key = (lambda k: f"{path}.{k}") if path else (lambda k: k)
         self.d_s = _number(d_s, key("d_s"), minimum=0.0)
         self.d_i = _number(d_i, key("d_i"), minimum=0.0, strict=True)
@@ -103,6 +103,7 @@ class DistanceLimit:
             raise ConfigError(key("d_i"), f"must be > d_s = {self.d_s:g}, got {self.d_i:g}")
         self.xi = _number(xi, key("xi"), minimum=0.0, strict=True)
         self.slack_weight = _number(slack_weight, key("slack_weight"), minimum=0.0)
+        self.lookahead_s = _number(lookahead_s, key("lookahead_s"), minimum=0.0)
         if isinstance(sources, str):
             raise ConfigError(key("sources"), f"must be a list of kinds, got {sources!r}")
         kinds = tuple(sources)
@@ -188,7 +189,27 @@ class DistanceLimit:
                                oi, of, G, h, w)  # fmt: skip
         self.n_pairs, self.min_distance = int(m), float(d_min)
         self._m = int(m)
+        if self.lookahead_s > 0.0 and m:
+            self._look_ahead(tick.sources, m, h, w)
         return Constraint(G[:m], h[:m], w[:m])
+
+    def _look_ahead(self, sources, m: int, h: np.ndarray, w: np.ndarray) -> None:
+        """Tracked (human) sources are seen ``lookahead_s`` late: their distance is taken
+        as ``d - lookahead_s max(n^T v_s, 0)``, the distance after they approach for that
+        long at their tracked velocity (receding sources are not credited)."""
+        human = np.array([s.kind == "human" for s in sources
+                          if s.valid and s.kind in self._box_kinds], dtype=bool)
+        if not human.any():
+            return
+        oi, of = self._oi[:m], self._of[:m]
+        box = oi[:, 2] == KIND_BOX
+        rows = np.flatnonzero(box & human[np.where(box, oi[:, 1], 0)])
+        if rows.size == 0:
+            return
+        scale = self.xi / (self.d_i - self.d_s)
+        approach = scale * (of[rows, 0] - self.d_s) - h[rows]  # n^T v_s of the rows
+        h[rows] -= scale * self.lookahead_s * np.maximum(approach, 0.0)
+        w[rows] = np.where(h[rows] < 0.0, self.slack_weight, 0.0)
 
     @property
     def last_pairs(self) -> PairResult:

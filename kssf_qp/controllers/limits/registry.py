@@ -15,7 +15,8 @@ from typing import Any
 def _distance(robot: Any, cfg: Any):
     from kssf_qp.controllers.limits.distance import DistanceLimit
 
-    return DistanceLimit(robot, cfg.d_s, cfg.d_i, cfg.xi, cfg.sources, cfg.slack_weight)
+    return DistanceLimit(robot, cfg.d_s, cfg.d_i, cfg.xi, cfg.sources, cfg.slack_weight,
+                         lookahead_s=cfg.lookahead_s)
 
 
 def _field_barrier(robot: Any, cfg: Any):
