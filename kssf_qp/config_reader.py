@@ -15,13 +15,16 @@ Every reader raises :class:`~kssf_qp.errors.ConfigError` whose ``path`` is the f
 and whose message says what is allowed: ``tasks/exp1.yaml: field.gamma: must be > 0, got -1``.
 A :class:`Reader` holds the message texts of one schema (the schemas' texts differ in small
 ways that their tests pin); the module-level ``get_float`` ... are the default reader's,
-which the task-file schema uses.
+which the task-file schema uses. An unknown key reads the same in every schema
+(:data:`UNKNOWN_KEY`): ``unknown key; allowed: a, b, c`` in the schema's order, with a
+close match offered first (``unknown key; did you mean 'gamma'? allowed: ...``).
 
 Layering: this module needs numpy and :mod:`kssf_qp.errors` only, so every layer may import it.
 """
 
 from __future__ import annotations
 
+import difflib
 import math
 import operator
 from collections.abc import Iterable, Mapping
@@ -36,6 +39,17 @@ _MISSING = object()
 _REAL = (int, float, np.integer, np.floating)
 _OPS = (">", ">=", "<", "<=")
 _HOLDS = {">": operator.gt, ">=": operator.ge, "<": operator.lt, "<=": operator.le}
+#: The one wording of an unknown key, in every schema (fields ``hint``, ``allowed``).
+UNKNOWN_KEY = "unknown key; {hint}allowed: {allowed}"
+
+
+def unknown_key(key: Any, allowed: Iterable[str]) -> str:
+    """The message of an unknown ``key`` among ``allowed`` (:data:`UNKNOWN_KEY`): the allowed
+    keys in the schema's order, with the closest one suggested when there is one."""
+    allowed = tuple(allowed)
+    close = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.75)
+    hint = f"did you mean {close[0]!r}? " if close else ""
+    return UNKNOWN_KEY.format(hint=hint, allowed=", ".join(allowed))
 
 
 def join(path: str, key: str | int) -> str:
@@ -96,8 +110,8 @@ class Reader:
 
     Templates are :meth:`str.format` strings with the fields ``raw`` (the value as given),
     ``value`` (it as a float), ``type`` (its type name), ``allowed`` (the allowed keys or
-    choices, joined by ``", "``), ``length``, ``unit`` and ``ge``. The defaults are the task
-    file's texts.
+    choices, joined by ``", "``, in the schema's order), ``length``, ``unit`` and ``ge``. The
+    defaults are the task file's texts. Unknown keys are :func:`unknown_key`'s (one wording).
     """
 
     #: a value that is not a mapping (fields ``type``, ``raw``; in check_keys ``allowed``)
@@ -106,10 +120,6 @@ class Reader:
     top: str = ""
     #: reject mapping keys that are not strings ("keys must be strings, got 1")
     string_keys: bool = False
-    #: a key not among the allowed ones (field ``allowed``)
-    unknown_key: str = "unknown key; allowed: {allowed}"
-    #: list the allowed keys sorted (True) or in the order given
-    sort_allowed: bool = True
     #: a required key that is absent
     missing_key: str = "is required"
     #: a value that is not a real number (fields ``raw``, ``type``)
@@ -146,7 +156,7 @@ class Reader:
         """``cfg`` if it is a mapping with only ``allowed`` keys (the first other key in the
         mapping's order is the error, which lists the allowed ones) and every ``required``."""
         allowed = tuple(allowed)
-        listed = ", ".join(sorted(allowed) if self.sort_allowed else allowed)
+        listed = ", ".join(allowed)
         if not isinstance(cfg, Mapping):
             raise ConfigError(path or self.top, self.not_mapping.format(
                 type=type(cfg).__name__, raw=cfg, allowed=listed))
@@ -154,7 +164,7 @@ class Reader:
             if self.string_keys:
                 self._string_key(key, path)
             if key not in allowed:
-                raise ConfigError(join(path, str(key)), self.unknown_key.format(allowed=listed))
+                raise ConfigError(join(path, str(key)), unknown_key(key, allowed))
         for key in required:
             if key not in cfg:
                 raise ConfigError(join(path, key), self.missing_key)

@@ -44,7 +44,7 @@ def test_in_file_puts_the_file_name_in_front():
 def test_check_keys_names_the_unknown_key_and_lists_the_allowed_ones():
     e = _error(cr.check_keys, {"gamma": 1, "gama": 2}, "field", ("weighting", "gamma"))
     assert e.path == "field.gama"
-    assert e.message == "unknown key; allowed: gamma, weighting"  # sorted by default
+    assert e.message == "unknown key; did you mean 'gamma'? allowed: weighting, gamma"
 
 
 def test_check_keys_reports_the_first_unknown_key_in_the_mapping_order():
@@ -64,12 +64,10 @@ def test_check_keys_missing_required_key_and_non_mapping():
 def test_a_reader_carries_its_schemas_wording():
     r = cr.Reader(
         not_mapping="must be a mapping with keys {allowed}; got {raw!r}",
-        unknown_key="unknown key; allowed keys: {allowed}",
-        sort_allowed=False,
         missing_key="required key is missing",
     )
     e = _error(r.check_keys, {"x": 1}, "pose", ("position", "rpy"))
-    assert e.message == "unknown key; allowed keys: position, rpy"
+    assert e.message == "unknown key; allowed: position, rpy"
     e = _error(r.check_keys, 3, "pose", ("rpy", "position"))
     assert e.message == "must be a mapping with keys rpy, position; got 3"
     e = _error(r.check_keys, {}, "h", ("t",), ("t",))

@@ -20,7 +20,6 @@ from kssf_qp.errors import ConfigError
 
 #: The controller schema's message texts.
 _R = cr.Reader(
-    unknown_key="unknown key; allowed keys are {allowed}",
     shown="{raw!r}",
     intervals=True,
     not_integer="must be an integer >= {ge}, got {raw!r}",

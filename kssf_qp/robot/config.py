@@ -122,8 +122,6 @@ def deep_merge(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[st
 _R = cr.Reader(
     top="<top>",
     string_keys=True,
-    unknown_key="unknown key; allowed: {allowed}",
-    sort_allowed=False,
     missing_key="required key missing",
     shown="{raw!r}",
     choice_error="must be one of {allowed}, got {raw!r}",

@@ -27,8 +27,6 @@ WEIGHTINGS = ("triangle", "area")
 #: The world layer's message texts.
 READER = Reader(
     not_mapping="must be a mapping with keys {allowed}; got {raw!r}",
-    unknown_key="unknown key; allowed keys: {allowed}",
-    sort_allowed=False,
     missing_key="required key is missing",
     not_number="must be a number, got {raw!r} ({type})",
     shown="{value}",

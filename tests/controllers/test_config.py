@@ -28,7 +28,7 @@ from .fakes import baxter
     ({"max_iter": 0}, "c.max_iter", ">= 1"),
     ({"recovery": {"max_linear_velocity": 0}}, "c.recovery.max_linear_velocity", "> 0"),
     ({"failsafe": {"tracking_timeout_s": -1}}, "c.failsafe.tracking_timeout_s", "> 0"),
-    ({"bogus": 1}, "c.bogus", "allowed keys"),
+    ({"bogus": 1}, "c.bogus", "unknown key; allowed: "),
 ])
 def test_hqp_config_errors(params, path, needle):
     with pytest.raises(ConfigError) as ei:

@@ -97,7 +97,7 @@ def test_box_from_config():
         ({"name": "b", "size": [0.1, 0.0, 0.1]}, "sources[3].size", "every entry must be > 0"),
         ({"name": "b"}, "sources[3].size", "missing"),
         ({"name": "b", "size": [1, 1, 1], "colour": "red"}, "sources[3].colour",
-         "allowed keys: type, name, kind, size, motion, kinetic"),
+         "allowed: type, name, kind, size, motion, kinetic"),
         ({"name": "b", "size": [1, 1, 1], "kind": "wall"}, "sources[3].kind",
          "obstacle, human, self"),
         ({"name": "b", "size": [1, 1, 1], "motion": {"type": "static", "pose": {"rpy": [0, 0]}}},
@@ -147,7 +147,7 @@ def test_mesh_source_errors(mesh_file, tmp_path):
     with pytest.raises(ConfigError) as info:
         MeshSource.from_config({"name": "p", "file": str(mesh_file), "scale": 0}, "sources[1]", 1.0)
     assert info.value.path == "sources[1].scale"
-    with pytest.raises(ConfigError, match="allowed keys"):
+    with pytest.raises(ConfigError, match="unknown key; allowed: "):
         MeshSource.from_config({"name": "p", "file": str(mesh_file), "size": 1}, "s", 1.0)
     with pytest.raises(ConfigError, match="SafetyField"):
         MeshSource("p", "obstacle", object(), Static(np.eye(4)))

@@ -173,7 +173,7 @@ def test_bad_body_inputs():
     with pytest.raises(ConfigError) as info:
         HumanBody.from_config({"sizes": {"hand_left": [1, 1]}}, "sources[2].body")
     assert info.value.path == "sources[2].body.sizes.hand_left"
-    with pytest.raises(ConfigError, match="allowed keys: stature_m, sizes"):
+    with pytest.raises(ConfigError, match="allowed: stature_m, sizes"):
         HumanBody.from_config({"height": 1.8}, "b")
     with pytest.raises(ConfigError, match="shape"):
         body = HumanBody()

@@ -172,7 +172,7 @@ def test_config_builds_each_kind_like_the_constructor():
     "cfg, path, text",
     [
         ({"type": "teleport"}, "src.motion.type", "static, constant_twist"),
-        ({"type": "static", "speed": 1}, "src.motion.speed", "allowed keys: type, pose"),
+        ({"type": "static", "speed": 1}, "src.motion.speed", "allowed: type, pose"),
         ({"type": "static", "pose": {"xyz": [0, 0, 0]}}, "src.motion.pose.xyz", "position, rpy"),
         ({"type": "static", "pose": {"position": [0, 0]}},
          "src.motion.pose.position", "shape (3,)"),

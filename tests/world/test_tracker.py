@@ -129,7 +129,7 @@ def test_settings_and_fault_validation():
             {"faults": [{"kind": "nan", "t_start": 2, "t_end": 1}]}, "h.tracker"
         )
     assert info.value.path == "h.tracker.faults[0].t_end"
-    with pytest.raises(ConfigError, match="allowed keys: rate_hz") as info:
+    with pytest.raises(ConfigError, match="allowed: rate_hz") as info:
         TrackerSettings.from_config({"fps": 30}, "h.tracker")
     assert info.value.path == "h.tracker.fps"
     with pytest.raises(ConfigError) as info:
