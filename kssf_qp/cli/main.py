@@ -27,6 +27,7 @@ COMMAND_MODULES = [
     "kssf_qp.cli.run_cmd",
     "kssf_qp.cli.bench_cmd",
     "kssf_qp.cli.reproduce_cmd",
+    "kssf_qp.cli.schema_cmd",
 ]
 
 

@@ -4,17 +4,23 @@ Each record has ``from_config(d: dict | None, path: str)``: ``d`` is the already
 YAML mapping (the lead's scenario layer parses the file), ``path`` the dotted key path
 of ``d`` in the file, used in every :class:`~kssf_qp.errors.ConfigError`
 (``controller.relaxation.eps: must be in (0, 1), got 1.5``). Unknown keys are rejected
-with the list of allowed ones. Units are SI and stated per field.
+with the list of allowed ones. Units are SI.
+
+Every field is written with :func:`~kssf_qp.schema.keys.key` (default, description, unit,
+bounds): the reference ``docs/TASKS.md`` and the JSON Schema are generated from these
+fields, and ``tests/test_schema.py`` checks them against ``from_config``. A new key is a
+new field written the same way (then ``kssf-qp schema task --markdown > docs/TASKS.md``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from kssf_qp import config_reader as cr
 from kssf_qp.errors import ConfigError
+from kssf_qp.schema.keys import key
 
 # --------------------------------------------------------------------------- helpers
 
@@ -56,20 +62,37 @@ def _gain6(d: Mapping[str, Any], key: str, path: str,
 
 DEFAULT_EE_GAIN = (10.0, 10.0, 10.0, 10.0, 10.0, 10.0)  # [1/s]
 
+
+def _ee_gain_key() -> Any:
+    return key(DEFAULT_EE_GAIN, "K_e, the gain of the end-effector pose error "
+               "(xdot = xdot_d + K_e e): one number (all six axes), [k_pos, k_rot] or six "
+               "numbers [x, y, z, rx, ry, rz]", type="number|vector2|vector6", unit="1/s",
+               gt=0, default_doc="10")
+
+
+def _period_key() -> Any:
+    return key(0.004, "control period; in a task file it is the task's period_s",
+               unit="s", gt=0)
+
+
+def _damping_key() -> Any:
+    return key(0.0, "damping of the pseudo-inverse J^+ (0: the plain pseudo-inverse)",
+               ge=0)
+
 # --------------------------------------------------------------------------- records
 
 
 @dataclass(frozen=True)
 class FailSafeConfig:
-    """Protective-stop settings shared by all controllers (see ``failsafe.py``).
+    """Protective-stop settings shared by all controllers (see ``failsafe.py``)."""
 
-    ``tracking_timeout_s`` [s]: a source whose data is non-finite keeps its last valid
-    state this long, then the robot stops until fresh data returns. ``max_tick_s`` [s]:
-    tick budget; ``None`` means the control period.
-    """
-
-    tracking_timeout_s: float = 0.1
-    max_tick_s: float | None = None
+    tracking_timeout_s: float = key(
+        0.1, "a source whose data is non-finite keeps its last valid state this long, then "
+        "the robot stops until fresh data returns", unit="s", gt=0)
+    max_tick_s: float | None = key(
+        None, "tick budget: a tick whose compute time exceeds it ends in a protective stop "
+        "(qdot = 0); raise it on a loaded machine or when embedding in a slower loop",
+        unit="s", gt=0, default_doc="the task's tick_budget_s (itself the control period)")
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "failsafe") -> FailSafeConfig:
@@ -82,16 +105,13 @@ class FailSafeConfig:
 
 @dataclass(frozen=True)
 class NoneConfig:
-    """The task-only CLIK baseline ``none``: ``qdot = J^+ (xdot_d + K_e e)``.
+    """The task-only CLIK baseline ``none``: ``qdot = J^+ (xdot_d + K_e e)``, no safety
+    field (the reference every other controller is compared with)."""
 
-    ``period_s`` [s] control period; ``ee_gain`` (6,) ``K_e`` diagonal [1/s];
-    ``damping`` [-] of the damped pseudo-inverse (0: the plain ``J^+``).
-    """
-
-    period_s: float = 0.004
-    ee_gain: tuple[float, ...] = DEFAULT_EE_GAIN
-    damping: float = 0.0
-    failsafe: FailSafeConfig = field(default_factory=FailSafeConfig)
+    period_s: float = _period_key()
+    ee_gain: tuple[float, ...] = _ee_gain_key()
+    damping: float = _damping_key()
+    failsafe: FailSafeConfig = key(doc="protective stops", factory=FailSafeConfig)
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "controller") -> NoneConfig:
@@ -106,19 +126,20 @@ class NoneConfig:
 
 @dataclass(frozen=True)
 class EvasionConfig:
-    """Evasive displacement settings (``evasion.py``).
+    """Evasive displacements (eqs. 11-12, ``evasion.py``): every control point moves away
+    from every source along the field's gradient, ``qdot0 = sum_S k_v J_{S,v}^T dp0``."""
 
-    ``k_v`` gain of ``qdot0 = sum_S k_v J_{S,v}^T dp0`` (eq. 12 divided by the period),
-    [rad/s per (1/field unit) per m] -- with ``|dp0| = 1/CSF``; ``self_kinetic``: link
-    sources use the kinetostatic field (eq. 6) if True, the static one (eq. 7) if False;
-    ``sf_sources``: ``"all"`` sums every source into SF, ``"human"`` only human sources
-    (exp. 4 of the task files); ``csf_floor`` > 0 floors CSF in eq. 11.
-    """
-
-    k_v: float = 0.05
-    self_kinetic: bool = True
-    sf_sources: str = "all"
-    csf_floor: float = 1e-6
+    k_v: float = key(
+        0.05, "gain of the evasive joint velocity qdot0 = sum_S k_v J_S^T dp0 (eq. 12 divided "
+        "by the period), with |dp0| = 1/CSF: larger k_v moves away sooner and harder",
+        unit="rad/s per (m * 1/field unit)", gt=0)
+    self_kinetic: bool = key(
+        True, "the robot's own link sources use the kinetostatic field (eq. 6); false: the "
+        "static field (eq. 7)")
+    sf_sources: str = key(
+        "all", "which sources count in SF, the level that drives the relaxation m: all, or "
+        "only the human's parts (evasion always uses every source)", allowed=("all", "human"))
+    csf_floor: float = key(1e-6, "floor of CSF in eq. 11 (keeps |dp0| = 1/CSF finite)", gt=0)
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "evasion") -> EvasionConfig:
@@ -133,36 +154,53 @@ class EvasionConfig:
 
 @dataclass(frozen=True)
 class RelaxationConfig:
-    """m(SF) of figs. 9-10 (``relaxation.py``): ``delta`` > 0 (Delta, same unit as SF),
-    ``eps`` in (0, 1); ``enabled`` False keeps m = 1."""
+    """Task relaxation m(SF) of figs. 9-10 (``relaxation.py``): m = 1 (the end-effector task
+    is executed) while SF <= (1 - eps) delta, m = 0 (the task is suspended, the arm only
+    evades) from SF >= (1 + eps) delta, a linear ramp between."""
 
-    enabled: bool = True
-    delta: float = 2.0
-    eps: float = 0.2
+    enabled: bool = key(True, "false: m = 1 always (the task is never relaxed)")
+    delta: float | str = key(
+        "auto", "the threshold Delta, in the unit of SF; auto: per arm, 2 x the arm's SF at "
+        "the first tick after reset (t = 0 of a run), at least 2, so the task is kept at rest "
+        "and relaxed once SF has grown by 1.6 x (eps 0.2)", type="number|string",
+        allowed=("auto",), gt=0)
+    eps: float = key(0.2, "half width of the ramp, relative to delta", gt=0, lt=1)
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "relaxation") -> RelaxationConfig:
         d = _mapping(d, path, ("enabled", "delta", "eps"))
         eps = _R.get_float(d, "eps", path, 0.2, gt=0.0, lt=1.0)
         enabled = _R.get_bool(d, "enabled", path, True)
-        return cls(enabled, _R.get_float(d, "delta", path, 2.0, gt=0.0), eps)
+        delta = d.get("delta", "auto")
+        if isinstance(delta, str):
+            if delta != "auto":
+                raise ConfigError(cr.join(path, "delta"),
+                                  f"must be a number > 0 or 'auto', got {delta!r}")
+        else:
+            delta = _R.number(delta, cr.join(path, "delta"), gt=0.0)
+        return cls(enabled, delta, eps)
 
 
 @dataclass(frozen=True)
 class RecoveryConfig:
-    """On-line trajectory generation of the EE reference (ruckig, fig. 12; ``recovery.py``).
+    """Task recovery after a relaxation (ruckig on-line trajectory generation, fig. 12;
+    ``recovery.py``): the end-effector reference returns to the target under these limits
+    per axis of the position and of the rotation vector."""
 
-    Limits per axis of the position [m/s, m/s^2, m/s^3] and of the rotation vector
-    [rad/s, rad/s^2, rad/s^3]. ``enabled`` False: the reference is the target itself.
-    """
-
-    enabled: bool = True
-    max_linear_velocity: float = 0.25  # ISO 10218 TCP speed quoted in sec. 4.1
-    max_linear_acceleration: float = 1.0
-    max_linear_jerk: float = 10.0
-    max_angular_velocity: float = 1.0
-    max_angular_acceleration: float = 4.0
-    max_angular_jerk: float = 40.0
+    enabled: bool = key(True, "false: the reference is the target itself")
+    max_linear_velocity: float = key(
+        0.25, "velocity limit of the reference's position (the ISO 10218 TCP speed quoted "
+        "in sec. 4.1)", unit="m/s", gt=0)
+    max_linear_acceleration: float = key(1.0, "acceleration limit of the reference's position",
+                                          unit="m/s^2", gt=0)
+    max_linear_jerk: float = key(10.0, "jerk limit of the reference's position",
+                                  unit="m/s^3", gt=0)
+    max_angular_velocity: float = key(1.0, "velocity limit of the reference's rotation vector",
+                                       unit="rad/s", gt=0)
+    max_angular_acceleration: float = key(4.0, "acceleration limit of the reference's "
+                                          "rotation vector", unit="rad/s^2", gt=0)
+    max_angular_jerk: float = key(40.0, "jerk limit of the reference's rotation vector",
+                                   unit="rad/s^3", gt=0)
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "recovery") -> RecoveryConfig:
@@ -184,19 +222,16 @@ def _nested(d: Mapping[str, Any], path: str) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class PinvConfig:
-    """The paper's controller (eq. 13 with m): see ``pinv.py``.
+    """The paper's controller, eq. 13 with the relaxation m:
+    ``qdot = J^+ m (xdot_d + K_e e) + (I - J^+ J) qdot0`` (``pinv.py``)."""
 
-    ``period_s`` [s]; ``ee_gain`` (6,) K_e diagonal [1/s]; ``damping`` of ``J^+``
-    (0: plain pseudo-inverse, the paper's).
-    """
-
-    period_s: float = 0.004
-    ee_gain: tuple[float, ...] = DEFAULT_EE_GAIN
-    damping: float = 0.0
-    evasion: EvasionConfig = field(default_factory=EvasionConfig)
-    relaxation: RelaxationConfig = field(default_factory=RelaxationConfig)
-    recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
-    failsafe: FailSafeConfig = field(default_factory=FailSafeConfig)
+    period_s: float = _period_key()
+    ee_gain: tuple[float, ...] = _ee_gain_key()
+    damping: float = _damping_key()
+    evasion: EvasionConfig = key(doc="evasive displacements", factory=EvasionConfig)
+    relaxation: RelaxationConfig = key(doc="task relaxation m(SF)", factory=RelaxationConfig)
+    recovery: RecoveryConfig = key(doc="task recovery", factory=RecoveryConfig)
+    failsafe: FailSafeConfig = key(doc="protective stops", factory=FailSafeConfig)
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "controller") -> PinvConfig:
@@ -215,19 +250,25 @@ REPULSION_TYPES = ("repulsion_cartesian", "repulsion_joint")
 
 @dataclass(frozen=True)
 class TaskSpec:
-    """One task of one HQP level.
+    """One task of an hqp priority level (a level may also be written as one task, and a
+    task as its type alone: ``levels: [ee_pose, [repulsion_joint, posture]]``)."""
 
-    ``type`` in :data:`TASK_TYPES`; ``weight`` > 0 within its level; ``gain`` [1/s]: the
-    posture gain, or ``k`` of the Cartesian repulsion target ``k dp0`` [m^2/s per 1/CSF
-    unit]; ``arms``: arms of an ``ee_pose`` task (None: all arms); ``target``: posture
-    target, ``"neutral"`` or a joint vector [rad].
-    """
-
-    type: str
-    weight: float = 1.0
-    gain: float = 1.0
-    arms: tuple[str, ...] | None = None
-    target: str | tuple[float, ...] = "neutral"
+    type: str = key(
+        doc="ee_pose: every arm's end effector tracks its target (6 rows per arm); "
+        "repulsion_cartesian: each control point's velocity follows gain * dp0; "
+        "repulsion_joint: qdot follows the evasive qdot0 of eq. 12; posture: qdot = "
+        "gain (target - q); damping: qdot = 0", allowed=TASK_TYPES, example="posture")
+    weight: float = key(1.0, "weight of this task among the tasks of its level", gt=0)
+    gain: float = key(
+        1.0, "posture: the gain [1/s]; repulsion_cartesian: k of the target velocity k dp0 "
+        "[m^2/s per 1/CSF unit]; unused by the other types", gt=0,
+        default_doc="1 (repulsion_cartesian: 0.05)")
+    arms: tuple[str, ...] | None = key(
+        None, "the arms of an ee_pose task (one name or a list)", type="string|names|null",
+        default_doc="every arm")
+    target: str | tuple[float, ...] = key(
+        "neutral", "posture target: neutral (the robot file's q_neutral) or one value per "
+        "controlled joint", type="string|vector", allowed=("neutral",), unit="rad")
 
     @classmethod
     def from_config(cls, d: Any, path: str) -> TaskSpec:
@@ -296,34 +337,37 @@ def _levels(v: Any, path: str) -> tuple[tuple[TaskSpec, ...], ...]:
 
 @dataclass(frozen=True)
 class HqpConfig:
-    """The task-priority QP controller (``hqp.py``).
+    """The task-priority QP controller (``hqp.py``): one QP per priority level, each solved
+    in the null space of the levels above, with hard joint position and velocity limits at
+    every level."""
 
-    ``levels``: priority levels, highest first, each a tuple of :class:`TaskSpec`;
-    ``backend``: a name of ``backends.registry.available_backends()``;
-    ``position_margin`` [rad] kept from the joint position limits; ``position_gain`` in
-    (0, 1]: fraction of the remaining distance to the limit allowed per period;
-    ``velocity_scale`` in (0, 1]: fraction of ``robot.qdot_max`` used as the bound;
-    ``regularization`` >= 0: ``lam |qdot|^2`` added to every level (keeps Hessians PD);
-    ``eps_abs`` solver tolerance; ``max_iter`` iteration cap; ``shortcut``: skip the
-    solver when a level's unconstrained minimiser is feasible, and solve levels with
-    <= 2 free variables by exact active-set enumeration (both exact; see ``hqp.py``).
-    """
-
-    period_s: float = 0.004
-    ee_gain: tuple[float, ...] = DEFAULT_EE_GAIN
-    levels: tuple[tuple[TaskSpec, ...], ...] = DEFAULT_LEVELS
-    backend: str = "proxsuite"
-    position_margin: float = 0.01
-    position_gain: float = 1.0
-    velocity_scale: float = 1.0
-    regularization: float = 1e-9
-    eps_abs: float = 1e-7
-    max_iter: int = 200
-    shortcut: bool = True
-    evasion: EvasionConfig = field(default_factory=EvasionConfig)
-    relaxation: RelaxationConfig = field(default_factory=RelaxationConfig)
-    recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
-    failsafe: FailSafeConfig = field(default_factory=FailSafeConfig)
+    period_s: float = _period_key()
+    ee_gain: tuple[float, ...] = _ee_gain_key()
+    levels: tuple[tuple[TaskSpec, ...], ...] = key(
+        DEFAULT_LEVELS, "priority levels, highest first; each a list of tasks (or one task); "
+        "every ee_pose task on a level above every repulsion task, one ee_pose task per arm",
+        type="list", default_doc="[[ee_pose], [repulsion_joint, {type: posture, weight: "
+        "0.01}]]")
+    backend: str = key("proxsuite", "QP solver of the levels: proxsuite, or "
+                       "qpsolvers-<solver> for a solver qpsolvers finds installed "
+                       "(qpsolvers-osqp, ...)")
+    position_margin: float = key(0.01, "margin kept from the joint position limits",
+                                 unit="rad", ge=0)
+    position_gain: float = key(1.0, "fraction of the remaining distance to a position limit "
+                               "that one period may cover", gt=0, le=1)
+    velocity_scale: float = key(1.0, "fraction of the robot's qdot_max used as the velocity "
+                                "bound", gt=0, le=1)
+    regularization: float = key(1e-9, "lambda of lambda |qdot|^2 added to every level (keeps "
+                                "its Hessian positive definite)", ge=0)
+    eps_abs: float = key(1e-7, "absolute tolerance of the QP solver", gt=0)
+    max_iter: int = key(200, "iteration cap of the QP solver per level", ge=1)
+    shortcut: bool = key(True, "skip the solver when a level's unconstrained minimiser is "
+                         "feasible, and solve levels with <= 2 free variables by exact "
+                         "active-set enumeration (both exact)")
+    evasion: EvasionConfig = key(doc="evasive displacements", factory=EvasionConfig)
+    relaxation: RelaxationConfig = key(doc="task relaxation m(SF)", factory=RelaxationConfig)
+    recovery: RecoveryConfig = key(doc="task recovery", factory=RecoveryConfig)
+    failsafe: FailSafeConfig = key(doc="protective stops", factory=FailSafeConfig)
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "controller") -> HqpConfig:

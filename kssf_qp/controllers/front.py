@@ -55,7 +55,7 @@ class SafetyFront:
         ev = self.evasion.compute(inp.kin, screened.sources, screened.stacked)
         if not ev.finite:
             return Front(q, ev, None, None, "non-finite evasion")
-        m = {a: self.relaxation(ev.sf[a]) for a in self.arms}
+        m = {a: self.relaxation(ev.sf[a], a) for a in self.arms}
         refs = self.refs.compute(inp.kin, inp.targets, m, qdot_prev)
         return Front(q, ev, m, refs, refs.reason)
 

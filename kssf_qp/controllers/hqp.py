@@ -517,6 +517,7 @@ class HqpController:
         self.failsafe.reset()
         self.cascade.reset()
         self.refs.reset()
+        self.relaxation.reset()
         self._qdot_prev = np.zeros(self.n)
         self.degraded_levels = 0
 

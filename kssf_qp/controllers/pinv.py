@@ -63,6 +63,7 @@ class PinvController:
     def reset(self, q0: np.ndarray) -> None:
         self.failsafe.reset()
         self.refs.reset()
+        self.relaxation.reset()
         self._qdot_prev = np.zeros(self.n)
 
     def _stop(self, inp: ControlInput, reason: str, t0: float, **kw) -> ControlOutput:
