@@ -1,4 +1,18 @@
 """kssf-qp: the kinetostatic safety field (Parigi Polverini, Zanchettin, Rocco, RCIM 2017)
-inside a task-priority QP controller for redundant robot arms."""
+inside a task-priority QP controller for redundant robot arms.
+
+``kssf_qp.TaskController.from_task(path, controller)`` is the entry point for one's own
+control loop (:mod:`kssf_qp.scenario.embedded`); it is imported on first use, so that
+``import kssf_qp`` stays light."""
 
 __version__ = "0.1.0"
+
+__all__ = ["TaskController", "__version__"]
+
+
+def __getattr__(name: str):
+    if name == "TaskController":
+        from kssf_qp.scenario.embedded import TaskController
+
+        return TaskController
+    raise AttributeError(f"module 'kssf_qp' has no attribute {name!r}")

@@ -14,8 +14,11 @@ from kssf_qp.sim.metrics import METRIC_NAMES
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("validate", help="check a task file and print what it builds",
-                       description="Validate a task file: schema, robot, sources, controllers.")
+    p = sub.add_parser("validate", help="check a task file and diagnose its scene",
+                       description="Validate a task file (schema, robot, sources, every "
+                                   "controller block) and diagnose its scene at t = 0: SF and "
+                                   "m per arm, the distance to each source, and warnings "
+                                   "(exit 0) for what is legal but probably not meant.")
     p.add_argument("task", type=Path, help="task YAML file")
     p.set_defaults(func=cmd_validate)
 
@@ -70,9 +73,11 @@ def _duration(value: float | None) -> float | None:
 
 def cmd_validate(args) -> int:
     from kssf_qp.scenario.build import build_simulation
+    from kssf_qp.scenario.diagnose import diagnose
 
     spec = load_task(args.task)
     sim = build_simulation(spec, spec.default_controller, duration_s=min(spec.duration_s, 0.1))
+    diag = diagnose(spec, sim)
     print(f"{args.task}: ok")
     print(f"  robot       {sim.robot.name} ({sim.robot.n} joints, arms: "
           f"{', '.join(a.name for a in sim.robot.arms)})")
@@ -90,7 +95,28 @@ def cmd_validate(args) -> int:
               "the neutral pose, or listed in the robot YAML)" + (":" if excluded else ""))
         for a, b in excluded:
             print(f"    {a} -- {b}")
+    print_diagnosis(diag)
     return 0
+
+
+def print_diagnosis(diag, stream=None) -> None:
+    """The scene at t = 0 and the warnings of :func:`~kssf_qp.scenario.diagnose.diagnose`."""
+    stream = stream or sys.stdout
+    stream.write(f"  checked     every controller block: {', '.join(diag.controllers)}\n")
+    stream.write("  at t = 0    (initial posture, one tick per controller)\n")
+    for r in diag.at_rest:
+        delta = ("relaxation off" if r.delta is None else
+                 f"delta {r.delta:.3g}{' (auto: 2 x SF at rest, >= 2)' if r.delta_auto else ''}"
+                 f", eps {r.eps:g}")
+        stream.write(f"    {r.controller:<5} {r.arm:<8} SF {r.sf:9.4g}   m {r.m:.2f}   {delta}\n")
+    for name, d in diag.distances.items():
+        stream.write(f"    distance to {name}: {d:.4g} m\n")
+    if diag.warnings:
+        stream.write(f"WARNINGS ({len(diag.warnings)}; the task runs, but check these):\n")
+        for w in diag.warnings:
+            stream.write(f"  warning: {w}\n")
+    else:
+        stream.write("  no warnings\n")
 
 
 def run_one(spec, controller: str, duration_s: float | None, *, label: str | None = None,

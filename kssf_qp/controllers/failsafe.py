@@ -19,10 +19,18 @@ its reason, the controller carries on with the next tick) when
   measured time > ``max_tick_s``, default the period) -- ``"tick overrun <us> us"``.
   The first tick after ``reset`` is exempt: it builds the caches (pair layout, QP
   objects, lazy imports) and is not representative of the loop.
+
+A stop is never silent: besides the counters (:attr:`FailSafe.protective_stops`, per kind
+:attr:`FailSafe.reasons`) and :attr:`FailSafe.log`, the first tick of every run of stopped
+ticks (and every change of reason within it) is a ``logging`` warning on the logger
+``kssf_qp.failsafe`` naming the time and the reason; the tick that moves again logs at
+INFO how many ticks were stopped. One line per episode, not per tick: a source lost for a
+second at 250 Hz is one warning, not 250.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from collections import Counter
@@ -36,6 +44,8 @@ from kssf_qp.controllers.config import FailSafeConfig
 
 #: at most this many (t, reason) entries are kept in :attr:`FailSafe.log`
 MAX_LOG = 1000
+#: the logger of protective stops (a warning when a run of stopped ticks begins)
+LOGGER = logging.getLogger("kssf_qp.failsafe")
 
 
 class ScreenedSources(NamedTuple):
@@ -79,6 +89,8 @@ class FailSafe:
         self.log: list[tuple[float, str]] = []
         self._last_valid: dict[str, tuple[float, Any]] = {}
         self._warm = False
+        self._episode: str | None = None  # the kind of stop of the current run of stops
+        self._episode_ticks = 0
 
     def screen_sources(self, t: float, sources: list[Any]) -> ScreenedSources:
         """Apply the tracker rules to the tick's sources (see the module docstring)."""
@@ -128,6 +140,10 @@ class FailSafe:
             reason = self.check_time(elapsed_before_s + time.perf_counter() - t0)
         if reason is not None:
             return self.stop(t, reason, len(qdot), arms, t0, m=m, sf=sf, dp0=dp0)
+        if self._episode is not None:
+            LOGGER.info("moving again at t = %.3f s after %d stopped ticks", t,
+                        self._episode_ticks)
+            self._episode = None
         return ControlOutput(
             qdot=qdot, m=m, sf=sf, dp0=dp0, stopped=False, reason=None,
             protective_stops=self.protective_stops, ee_ref=ee_ref,
@@ -135,10 +151,18 @@ class FailSafe:
         )
 
     def record_stop(self, t: float, reason: str) -> None:
+        """Count a stop, keep it in :attr:`log` and log a warning when it starts a run of
+        stopped ticks or changes its kind (module docstring)."""
         self.protective_stops += 1
-        self.reasons[reason.split(" ")[0]] += 1
+        kind = reason.split(" ")[0]
+        self.reasons[kind] += 1
         if len(self.log) < MAX_LOG:
             self.log.append((float(t), reason))
+        if kind != self._episode:
+            LOGGER.warning("protective stop at t = %.3f s: %s (qdot = 0; %d since reset)",
+                           t, reason, self.protective_stops)
+            self._episode, self._episode_ticks = kind, 0
+        self._episode_ticks += 1
 
     def stop(self, t: float, reason: str, n: int, arms: list[str], t0: float,
              m: dict[str, float] | None = None, sf: dict[str, float] | None = None,

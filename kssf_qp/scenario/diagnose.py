@@ -1,0 +1,131 @@
+"""What ``kssf-qp validate`` finds out about a task's scene at t = 0, beyond its syntax.
+
+:func:`diagnose` builds every controller block of the task (not only the default's: a bad
+``controllers.pinv`` fails here, not in ``run --controller pinv``), runs one tick of each
+field-based controller at t = 0 in the initial posture (SF, m and the relaxation threshold
+per arm), measures the smallest distance from the robot to each source at t = 0 (coal) and
+lists what is legal but probably not meant (:attr:`Diagnosis.warnings`):
+
+* m < 1 at rest: the task is relaxed from the first tick (a ``delta`` below the scene's SF
+  at rest divided by (1 - eps));
+* a source overlaps the robot at t = 0 (distance <= 0);
+* an arm has no redundancy for its task (no more joints than the task's 6 rows: the
+  evasion of eq. 13 acts in the task's null space, which is then empty);
+* a mesh source is open or non-manifold (:mod:`kssf_qp.field.mesh_topology`);
+* a controller stops the robot at t = 0 (a protective stop on the first tick).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from kssf_qp.scenario.task import CONTROLLER_NAMES, TaskSpec
+
+#: rows of an end-effector pose task (position and orientation)
+POSE_TASK_ROWS = 6
+
+
+@dataclass(frozen=True)
+class ArmAtRest:
+    """One arm under one controller at t = 0: ``sf`` (SF), ``m`` and the relaxation's
+    ``delta`` (None: no relaxation), ``delta_auto`` whether it was derived (``auto``)."""
+
+    controller: str
+    arm: str
+    sf: float
+    m: float
+    delta: float | None
+    delta_auto: bool
+    eps: float
+
+
+@dataclass
+class Diagnosis:
+    """The findings of :func:`diagnose`."""
+
+    controllers: list[str]
+    at_rest: list[ArmAtRest]
+    distances: dict[str, float]  # source name -> smallest distance to the robot at t = 0 [m]
+    warnings: list[str] = field(default_factory=list)
+
+
+def diagnose(spec: TaskSpec, sim) -> Diagnosis:
+    """Diagnose ``spec`` whose simulation (default controller) is ``sim``; a controller block
+    that does not build raises its :class:`~kssf_qp.errors.ConfigError` (file and key)."""
+    from kssf_qp.controllers.base import ControlInput
+    from kssf_qp.errors import ConfigError
+    from kssf_qp.scenario.build import _prefixed, make_controller
+
+    robot, q0, warnings = sim.robot, sim.q0, []
+    controllers = {}
+    for name in CONTROLLER_NAMES:
+        try:
+            controllers[name] = make_controller(spec, name, robot)
+        except ConfigError as exc:
+            raise _prefixed(spec, exc) from None
+    kin = robot.kinematics(q0, np.zeros(robot.n))
+    targets = {arm: traj(0.0) for arm, traj in sim.targets.items()}
+    states = [s.state(0.0) for s in sim.sources]
+    at_rest = []
+    for name, ctrl in controllers.items():
+        relax = getattr(ctrl, "relaxation", None)
+        ctrl.reset(q0.copy())
+        out = ctrl.step(ControlInput(t=0.0, kin=kin, targets=targets, sources=states, q=q0))
+        if out.stopped:
+            warnings.append(f"controllers.{name}: protective stop at t = 0 ({out.reason})")
+        if relax is None:
+            continue
+        for arm in (a.name for a in robot.arms):
+            sf, m = float(out.sf.get(arm, 0.0)), float(out.m.get(arm, 1.0))
+            delta = relax.delta_of(arm) if relax.enabled else None
+            at_rest.append(ArmAtRest(name, arm, sf, m, delta, relax.auto, relax.eps))
+            if m < 1.0:
+                need = sf / (1.0 - relax.eps)
+                warnings.append(
+                    f"controllers.{name}.relaxation: arm {arm} is relaxed at rest (m = {m:.2f}: "
+                    f"SF {sf:.3g} > (1 - eps) delta = {(1 - relax.eps) * delta:.3g}), so its "
+                    f"task is suspended from t = 0; use delta: auto, or delta > {need:.3g}")
+    distances = _distances(sim)
+    for src, d in distances.items():
+        if d <= 0.0:
+            warnings.append(f"source {src} overlaps the robot at t = 0 (distance {d:.3g} m)")
+    for arm in robot.arms:
+        if arm.name in sim.targets and len(arm.joint_idx) <= POSE_TASK_ROWS:
+            warnings.append(
+                f"arm {arm.name} has {len(arm.joint_idx)} joints for its {POSE_TASK_ROWS}-row "
+                "pose task: no redundancy, the evasion (in the task's null space) cannot act; "
+                "only the relaxation (m < 1) moves it away")
+    warnings += _mesh_warnings(sim.sources)
+    return Diagnosis(list(controllers), at_rest, distances, warnings)
+
+
+def _distances(sim) -> dict[str, float]:
+    from kssf_qp.robot.collision import CollisionChecker
+    from kssf_qp.sim.ground_truth import true_pose
+
+    if not sim.sources:
+        return {}
+    checker = (sim.ground_truth.checker if sim.ground_truth is not None
+               else CollisionChecker(sim.robot, [s.geometry() for s in sim.sources]))
+    d = checker.external_distances(sim.q0, [true_pose(s, 0.0) for s in sim.sources])
+    return {s.name: float(x) for s, x in zip(sim.sources, d, strict=True)}
+
+
+def _mesh_warnings(sources) -> list[str]:
+    from kssf_qp.field.mesh_topology import edge_topology
+
+    out = []
+    for s in sources:
+        g = s.geometry()
+        if g.kind != "mesh":
+            continue
+        t = edge_topology(g.vertices, g.faces)
+        if not t.closed:
+            out.append(f"source {s.name}: the mesh is open ({t.open_edges} of {t.edges} edges "
+                       "border one triangle only): no field where the surface is missing")
+        if not t.manifold:
+            out.append(f"source {s.name}: the mesh is non-manifold ({t.nonmanifold_edges} edges "
+                       "shared by 3 or more triangles): some surface counts twice in the field")
+    return out

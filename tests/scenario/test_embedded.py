@@ -1,0 +1,90 @@
+"""``kssf_qp.TaskController``: one's own loop gives the simulator's commands, and protective
+stops are counted and logged."""
+
+import logging
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import kssf_qp
+from kssf_qp.errors import ConfigError
+from kssf_qp.scenario import build_simulation, load_task
+
+TASK = Path(__file__).resolve().parents[2] / "tasks" / "panda_moving_obstacle.yaml"
+TICKS = 40
+
+
+@pytest.fixture(scope="module")
+def ctrl():
+    return kssf_qp.TaskController.from_task(TASK, "hqp")
+
+
+def test_a_users_loop_gives_the_simulators_commands(ctrl):
+    spec = load_task(TASK)
+    sim = build_simulation(spec, "hqp", duration_s=TICKS * spec.period_s, ground_truth=False)
+    ref = sim.run().arrays
+    ctrl.reset()
+    q, dt = ctrl.q0.copy(), ctrl.period_s
+    for k in range(TICKS):
+        qdot = ctrl.step(q, k * dt)
+        np.testing.assert_allclose(qdot, ref["qdot"][k], rtol=0, atol=1e-12)
+        q = q + qdot * dt
+    assert ctrl.last.m == {"arm": pytest.approx(ref["m"][-1, 0])}
+    assert ctrl.protective_stops == 0 and not ctrl.stop_reasons
+    assert ctrl.robot.n == 7 and set(ctrl.targets) == {"arm"}
+    np.testing.assert_allclose(ctrl.target("arm", 0.0).pose[:3, 3], ref["ee_pos_des"][0, 0])
+
+
+def test_the_targets_start_where_the_robot_is_and_can_be_replaced(ctrl):
+    q = ctrl.q0.copy()
+    q[0] += 0.1
+    ctrl.reset(q)
+    T = np.asarray(ctrl.robot.kinematics(q, np.zeros(7)).ee_pose("arm"))
+    np.testing.assert_allclose(ctrl.target("arm", 5.0).pose, T)  # hold: the pose at reset
+    goal = T.copy()
+    goal[2, 3] += 0.05
+    for k in range(200):                  # 0.8 s; recovery's limits: 0.25 m/s, 1 m/s^2
+        q = q + ctrl.step(q, k * ctrl.period_s, targets={"arm": goal}) * ctrl.period_s
+    z = ctrl.robot.kinematics(q, np.zeros(7)).ee_pose("arm")[2, 3]
+    assert abs(z - goal[2, 3]) < 5e-3     # the hand went up to the given target
+    with pytest.raises(ConfigError, match="q: must have 7 entries"):
+        ctrl.step(np.zeros(6), 0.0)
+
+
+def test_protective_stops_are_counted_and_logged_once_per_episode(ctrl, caplog):
+    ctrl.reset()
+    q, dt = ctrl.q0.copy(), ctrl.period_s
+    box = ctrl.sources[0]
+    caplog.set_level(logging.INFO, logger="kssf_qp.failsafe")
+    for k in range(12):
+        t = k * dt
+        state = box.state(t)
+        if 3 <= k < 8:                         # the tracker loses the box for 5 ticks
+            state = replace(state, valid=False)
+        qdot = ctrl.step(q, t, sources=[state])
+        assert (not np.any(qdot)) == (3 <= k < 8)
+    assert ctrl.protective_stops == 5 and ctrl.stop_reasons == {"invalid": 5}
+    assert ctrl.last.stopped is False
+    records = [(r.levelname, r.getMessage()) for r in caplog.records
+               if r.name == "kssf_qp.failsafe"]
+    assert records == [
+        ("WARNING", "protective stop at t = 0.012 s: invalid source box (qdot = 0; 1 since "
+                    "reset)"),
+        ("INFO", "moving again at t = 0.032 s after 5 stopped ticks"),
+    ]
+
+
+def test_a_tick_budget_too_small_for_the_machine_stops_and_says_why(caplog):
+    c = kssf_qp.TaskController.from_task(TASK, "pinv", tick_budget_s=1e-9)
+    c.reset()
+    caplog.set_level(logging.WARNING, logger="kssf_qp.failsafe")
+    for k in range(5):
+        c.step(c.q0, k * c.period_s)
+    assert c.protective_stops == 4 and c.stop_reasons == {"tick": 4}  # the first is exempt
+    warnings = [r.getMessage() for r in caplog.records if r.name == "kssf_qp.failsafe"]
+    assert len(warnings) == 1 and warnings[0].startswith("protective stop at t = 0.004 s: "
+                                                         "tick overrun")
+    with pytest.raises(ConfigError, match="tick_budget_s: must be > 0"):
+        kssf_qp.TaskController.from_task(TASK, "pinv", tick_budget_s=0)
