@@ -244,6 +244,145 @@ class PinvConfig:
         )
 
 
+SOURCE_KINDS = ("obstacle", "human", "self")
+
+
+def _kinds(d: Mapping[str, Any], key: str, path: str, default: tuple[str, ...],
+           allowed: tuple[str, ...] = SOURCE_KINDS) -> tuple[str, ...]:
+    """A list of source kinds (a subset of ``allowed``, no repeats)."""
+    if key not in d:
+        return default
+    v = d[key]
+    p = cr.join(path, key)
+    if isinstance(v, str):
+        v = [v]
+    if not isinstance(v, list) or not v:
+        raise ConfigError(p, f"must be a non-empty list of source kinds ({', '.join(allowed)}), "
+                             f"got {v!r}")
+    out = tuple(_R.choice(x, cr.join(p, i), allowed) for i, x in enumerate(v))
+    if len(set(out)) != len(out):
+        raise ConfigError(p, f"lists a source kind twice: {v!r}")
+    return out
+
+
+@dataclass(frozen=True)
+class DistanceConstraintConfig:
+    """Velocity-damper distance constraints (``limits/distance.py``): for every pair of a
+    robot capsule and a source (box, or the other arm's capsule) closer than ``d_i`` [m],
+    the row ``n^T (J_w qdot - v_s) >= -xi (d - d_s) / (d_i - d_s)``: the distance ``d``
+    may shrink at most at ``xi`` [m/s] at the edge of the influence zone, linearly less
+    closer in, and not at all at the safety distance ``d_s`` [m] (0 < d_s < d_i). ``v_s``
+    is the source's velocity at its witness point from its tracked twist. ``sources``:
+    which kinds (obstacle, human, self = the other arm). ``slack_weight`` > 0: the cost of
+    softening a row no command can meet (source faster than the arm can escape)."""
+
+    enabled: bool = key(True, "false: no distance rows")
+    d_s: float = key(0.05, "safety distance: a pair this close may not come closer", unit="m",
+                     ge=0)
+    d_i: float = key(0.30, "influence distance (> d_s): pairs farther apart get no row",
+                     unit="m", gt=0)
+    xi: float = key(1.0, "the speed at which a pair may close at the edge of the influence "
+                    "zone (linearly less closer in)", unit="m/s", gt=0)
+    sources: tuple[str, ...] = key(SOURCE_KINDS, "which kinds of source get rows (self: the "
+                                   "other arm's capsules)", type="string|names",
+                                   allowed=SOURCE_KINDS)
+    slack_weight: float = key(1e4, "cost of softening a row no command can meet (a source "
+                              "faster than the arm can escape)", gt=0)
+
+    @classmethod
+    def from_config(cls, d: dict | None, path: str = "distance") -> DistanceConstraintConfig:
+        d = _mapping(d, path, ("enabled", "d_s", "d_i", "xi", "sources", "slack_weight"))
+        d_s = _R.get_float(d, "d_s", path, cls.d_s, ge=0.0)
+        d_i = _R.get_float(d, "d_i", path, cls.d_i, gt=0.0)
+        if not d_i > d_s:
+            raise ConfigError(cr.join(path, "d_i"), f"must be > d_s ({d_s:g}), got {d_i:g}")
+        return cls(
+            enabled=_R.get_bool(d, "enabled", path, True),
+            d_s=d_s, d_i=d_i,
+            xi=_R.get_float(d, "xi", path, cls.xi, gt=0.0),
+            sources=_kinds(d, "sources", path, SOURCE_KINDS),
+            slack_weight=_R.get_float(d, "slack_weight", path, cls.slack_weight, gt=0.0),
+        )
+
+
+@dataclass(frozen=True)
+class FieldBarrierConfig:
+    """A control barrier on the safety field at the control points
+    (``limits/field_barrier.py``): ``h = CSF - c >= 0`` kept by ``dh/dt >= -alpha h``
+    [1/s], with ``c = gamma (radius_m^2 + tr Cov)`` per source, so that for the static
+    field ``h >= 0`` is exactly ``|r - m1| >= radius_m`` (the control point stays
+    ``radius_m`` [m] from the source's centroid). Rows only for pairs whose control point
+    is within ``radius_m + influence_m`` [m] of the centroid. ``sources``: obstacle,
+    human. ``kinetic``: barrier on eq. 6's field instead of the static one (eq. 7; its
+    gradient can point toward a fast source, so off by default)."""
+
+    enabled: bool = key(False, "true: field-barrier rows")
+    radius_m: float = key(0.25, "the distance from a source's centroid that a control point "
+                          "keeps (for the static field, h >= 0 is exactly that)", unit="m",
+                          gt=0)
+    alpha: float = key(5.0, "barrier rate: dh/dt >= -alpha h", unit="1/s", gt=0)
+    influence_m: float = key(0.4, "rows only for control points within radius_m + "
+                             "influence_m of a source's centroid", unit="m", gt=0)
+    sources: tuple[str, ...] = key(("obstacle", "human"), "which kinds of source get rows",
+                                   type="string|names", allowed=("obstacle", "human"))
+    slack_weight: float = key(1e4, "cost of softening a row no command can meet", gt=0)
+    kinetic: bool = key(False, "barrier on the kinetostatic field (eq. 6) instead of the "
+                        "static one (eq. 7; the kinetic gradient can point toward a fast "
+                        "source)")
+
+    @classmethod
+    def from_config(cls, d: dict | None, path: str = "field_barrier") -> FieldBarrierConfig:
+        d = _mapping(d, path, ("enabled", "radius_m", "alpha", "influence_m", "sources",
+                               "slack_weight", "kinetic"))
+        return cls(
+            enabled=_R.get_bool(d, "enabled", path, cls.enabled),
+            radius_m=_R.get_float(d, "radius_m", path, cls.radius_m, gt=0.0),
+            alpha=_R.get_float(d, "alpha", path, cls.alpha, gt=0.0),
+            influence_m=_R.get_float(d, "influence_m", path, cls.influence_m, gt=0.0),
+            sources=_kinds(d, "sources", path, cls.sources, ("obstacle", "human")),
+            slack_weight=_R.get_float(d, "slack_weight", path, cls.slack_weight, gt=0.0),
+            kinetic=_R.get_bool(d, "kinetic", path, cls.kinetic),
+        )
+
+
+#: constraint types of hqp's ``constraints:`` block: key -> config record (the classes
+#: that build the rows are registered in ``limits/registry.py``)
+CONSTRAINT_CONFIGS = {"distance": DistanceConstraintConfig, "field_barrier": FieldBarrierConfig}
+
+
+@dataclass(frozen=True)
+class ConstraintsConfig:
+    """hqp's hard safety constraints (rows on every level, ``limits/``): one record per
+    type of :data:`CONSTRAINT_CONFIGS`; ``solver``: the QP backend of the levels that carry
+    rows (default ``daqp``, an active-set method; see ``backends/daqp_backend.py``)."""
+
+    distance: DistanceConstraintConfig = key(doc="distance rows between robot capsules and "
+                                             "sources", factory=DistanceConstraintConfig)
+    field_barrier: FieldBarrierConfig = key(doc="field-barrier rows at the control points",
+                                            factory=FieldBarrierConfig)
+    solver: str = key("daqp", "QP backend of the levels that carry rows (daqp, an active-set "
+                      "method, or another backend name as for backend)")
+
+    @classmethod
+    def from_config(cls, d: dict | None, path: str = "constraints") -> ConstraintsConfig:
+        from kssf_qp.controllers.backends.registry import available_backends
+
+        d = _mapping(d, path, (*CONSTRAINT_CONFIGS, "solver"))
+        solver = d.get("solver", "daqp")
+        names = available_backends()
+        if solver not in names:
+            raise ConfigError(cr.join(path, "solver"),
+                              f"unknown or unavailable backend {solver!r}; available: "
+                              f"{', '.join(names)}")
+        recs = {k: rec.from_config(d.get(k), cr.join(path, k))
+                for k, rec in CONSTRAINT_CONFIGS.items()}
+        return cls(solver=solver, **recs)
+
+    def enabled(self) -> list[tuple[str, Any]]:
+        """``(type, config)`` of every enabled constraint type."""
+        return [(k, getattr(self, k)) for k in CONSTRAINT_CONFIGS if getattr(self, k).enabled]
+
+
 TASK_TYPES = ("ee_pose", "repulsion_cartesian", "repulsion_joint", "posture", "damping")
 REPULSION_TYPES = ("repulsion_cartesian", "repulsion_joint")
 
@@ -338,8 +477,8 @@ def _levels(v: Any, path: str) -> tuple[tuple[TaskSpec, ...], ...]:
 @dataclass(frozen=True)
 class HqpConfig:
     """The task-priority QP controller (``hqp.py``): one QP per priority level, each solved
-    in the null space of the levels above, with hard joint position and velocity limits at
-    every level."""
+    in the null space of the levels above, with hard joint position and velocity limits and
+    the safety constraints (``constraints``) at every level."""
 
     period_s: float = _period_key()
     ee_gain: tuple[float, ...] = _ee_gain_key()
@@ -364,6 +503,8 @@ class HqpConfig:
     shortcut: bool = key(True, "skip the solver when a level's unconstrained minimiser is "
                          "feasible, and solve levels with <= 2 free variables by exact "
                          "active-set enumeration (both exact)")
+    constraints: ConstraintsConfig = key(doc="hard safety constraints: rows G qdot <= h on "
+                                         "every level", factory=ConstraintsConfig)
     evasion: EvasionConfig = key(doc="evasive displacements", factory=EvasionConfig)
     relaxation: RelaxationConfig = key(doc="task relaxation m(SF)", factory=RelaxationConfig)
     recovery: RecoveryConfig = key(doc="task recovery", factory=RecoveryConfig)
@@ -375,7 +516,8 @@ class HqpConfig:
 
         d = _mapping(d, path, ("type", "period_s", "ee_gain", "levels", "backend",
                                "position_margin", "position_gain", "velocity_scale",
-                               "regularization", "eps_abs", "max_iter", "shortcut", *_NESTED))
+                               "regularization", "eps_abs", "max_iter", "shortcut",
+                               "constraints", *_NESTED))
         backend = d.get("backend", "proxsuite")
         names = available_backends()
         if backend not in names:
@@ -398,5 +540,7 @@ class HqpConfig:
             eps_abs=_R.get_float(d, "eps_abs", path, 1e-7, gt=0.0),
             max_iter=max_iter,
             shortcut=_R.get_bool(d, "shortcut", path, True),
+            constraints=ConstraintsConfig.from_config(d.get("constraints"),
+                                                      cr.join(path, "constraints")),
             **_nested(d, path),
         )

@@ -30,6 +30,7 @@ Layering: no imports from the package, so every layer may declare its table here
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -212,7 +213,7 @@ def dataclass_block(cls: Any, anchor: str, title: str, *, doc: str = "", example
             if block is None:
                 name = factory.__name__
                 if name not in nested:
-                    sub = name.removesuffix("Config").lower()
+                    sub = re.sub(r"(?<!^)(?=[A-Z])", "-", name.removesuffix("Config")).lower()
                     nested[name] = dataclass_block(factory, sub, sub, nested=nested)
                 block = nested[name]
             default: Any = {}

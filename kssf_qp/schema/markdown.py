@@ -5,6 +5,7 @@ places (a pose, the fail-safe block) has one section naming every place."""
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 from typing import Any
 
@@ -107,7 +108,9 @@ def allowed_text(k: Key) -> str:
 
 
 def _text(s: str) -> str:
-    """Docstring text as Markdown (reStructuredText's double backticks made single)."""
+    """Docstring text as Markdown (reStructuredText's double backticks made single, roles
+    such as :class:`X` dropped)."""
+    s = re.sub(r":[a-z]+:`~?([^`]+)`", r"`\1`", s)
     return s.replace("``", "`")
 
 

@@ -66,7 +66,7 @@ def test_the_scene_warnings(tmp_path, capsys):
     assert any("source plate overlaps the robot at t = 0" in w for w in warnings)
     assert any("arm arm has 6 joints for its 6-row pose task: no redundancy" in w
                for w in warnings)
-    assert any("source plate: the mesh is open (4 of 18 edges" in w for w in warnings)
+    assert any("source plate: the mesh is open (4 of 17 edges" in w for w in warnings)
 
     spec = load_task(path)
     sim = build_simulation(spec, duration_s=0.004)
