@@ -140,15 +140,27 @@ class EvasionConfig:
         "all", "which sources count in SF, the level that drives the relaxation m: all, or "
         "only the human's parts (evasion always uses every source)", allowed=("all", "human"))
     csf_floor: float = key(1e-6, "floor of CSF in eq. 11 (keeps |dp0| = 1/CSF finite)", gt=0)
+    gradient_guard: bool = key(
+        False, "replace a kinetostatic gradient that points toward the source by the static "
+        "one (off: the paper's field)")
+    self_range_m: float | None = key(
+        None, "ignore the robot's link sources farther than this from a control point "
+        "(null: all, the paper's)", unit="m", gt=0, default_doc="null (all)")
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "evasion") -> EvasionConfig:
-        d = _mapping(d, path, ("k_v", "self_kinetic", "sf_sources", "csf_floor"))
+        d = _mapping(d, path, ("k_v", "self_kinetic", "sf_sources", "csf_floor",
+                               "gradient_guard", "self_range_m"))
+        sr = d.get("self_range_m")
+        if sr is not None:
+            sr = _R.number(sr, cr.join(path, "self_range_m"), gt=0.0)
         return cls(
             k_v=_R.get_float(d, "k_v", path, 0.05, gt=0.0),
             self_kinetic=_R.get_bool(d, "self_kinetic", path, True),
             sf_sources=_R.get_choice(d, "sf_sources", path, ("all", "human"), "all"),
             csf_floor=_R.get_float(d, "csf_floor", path, 1e-6, gt=0.0),
+            gradient_guard=_R.get_bool(d, "gradient_guard", path, False),
+            self_range_m=sr,
         )
 
 
