@@ -4,8 +4,14 @@ fields + controller), per case, controller and QP backend.
 Cases (issue 4):
 
 * ``baxter_full`` -- Baxter, both arms holding their pose, self-collision sources (the
-  7 link sources of each arm acting on the other arm's control points), 6 human boxes
-  (kind ``human``, slowly moving) and 1 moving obstacle box;
+  7 link sources of each arm acting on the other arm's control points), a human of 8
+  boxes (head, torso, upper arms, forearms, hands) whose hands and forearms start
+  0.15-0.35 m from both grippers and close in at 2 cm/s, and 1 moving obstacle box
+  under the grippers: a hard scene for the constraints (distance rows on both arms and
+  between the arms every tick, rows active, slack toward the end, relaxation engaged).
+  hqp runs with its default hard constraints (``constraints:``; rows solved by the
+  ``constraints.solver`` backend), and once without them (``controller: "hqp-nocons"``);
+  with proxsuite as the row solver too (``row_solver``);
 * ``panda_free`` -- Panda, frame task + posture + limits, no source;
 * ``panda_box`` -- Panda holding its pose with one moving box.
 
@@ -54,34 +60,41 @@ def _box_sources(case: str):
                           ConstantTwist(T((0.6, -0.6, 0.5)), (0.0, 0.1, 0.0), (0.0, 0.0, 0.2)),
                           gamma=2.75)]
     if case == "baxter_full":
-        parts = [("torso", (0.35, 0.5, 0.6), (1.4, 0.0, 0.3)),
-                 ("head", (0.22, 0.2, 0.25), (1.4, 0.0, 0.8)),
-                 ("upper_arm_l", (0.12, 0.12, 0.3), (1.3, 0.32, 0.35)),
-                 ("forearm_l", (0.1, 0.1, 0.3), (1.15, 0.3, 0.2)),
-                 ("upper_arm_r", (0.12, 0.12, 0.3), (1.3, -0.32, 0.35)),
-                 ("forearm_r", (0.1, 0.1, 0.3), (1.15, -0.3, 0.2))]
+        # the grippers hold at (0.65, +-0.84, 0.06) m (neutral posture)
+        parts = [("torso", (0.35, 0.5, 0.6), (1.35, 0.0, 0.3), (0, 0, 0)),
+                 ("head", (0.22, 0.2, 0.25), (1.35, 0.0, 0.8), (0, 0, 0)),
+                 ("upper_arm_l", (0.12, 0.12, 0.3), (1.25, 0.55, 0.3), (0, 1.2, 0)),
+                 ("forearm_l", (0.1, 0.1, 0.28), (1.05, 0.8, 0.15), (0, 1.57, 0)),
+                 ("hand_l", (0.08, 0.1, 0.18), (0.86, 0.84, 0.1), (0, 1.57, 0)),
+                 ("upper_arm_r", (0.12, 0.12, 0.3), (1.25, -0.55, 0.3), (0, 1.2, 0)),
+                 ("forearm_r", (0.1, 0.1, 0.28), (1.05, -0.8, 0.15), (0, 1.57, 0)),
+                 ("hand_r", (0.08, 0.1, 0.18), (0.86, -0.84, 0.1), (0, 1.57, 0))]
         src = [BoxSource(f"human_{n}", "human", size,
-                         ConstantTwist(T(p), (-0.02, 0.0, 0.0), (0.0, 0.0, 0.0)), gamma=2.75)
-               for n, size, p in parts]
-        src.append(BoxSource("obstacle", "obstacle", (0.3, 0.3, 0.05),
-                             ConstantTwist(T((0.7, 0.0, -0.25)), (0.0, 0.02, 0.0),
-                                           (0.0, 0.0, 0.1)), gamma=2.75))
+                         ConstantTwist(T(p, rpy), (-0.02, 0.0, 0.0), (0.0, 0.0, 0.0)),
+                         gamma=2.75)
+               for n, size, p, rpy in parts]
+        src.append(BoxSource("obstacle", "obstacle", (0.5, 1.6, 0.05),
+                             ConstantTwist(T((0.65, 0.0, -0.2)), (0.0, 0.0, 0.01),
+                                           (0.0, 0.0, 0.0)), gamma=2.75))
         return src
     return []
 
 
-def _controller(name: str, case: str, robot, backend: str | None, shortcut: bool = True):
+def _controller(name: str, case: str, robot, backend: str | None, shortcut: bool = True,
+                constraints: bool = True, row_solver: str = "daqp"):
     from kssf_qp.controllers.factory import build_controller
 
     params: dict = {}
     if name == "hqp":
         params["backend"] = backend
         params["shortcut"] = shortcut
+        params["constraints"] = {"solver": row_solver,
+                                 "distance": {"enabled": bool(constraints)}}
         if case == "panda_free":
             params["levels"] = [[{"type": "ee_pose"}], [{"type": "posture", "weight": 1.0}]]
     if name in ("pinv", "hqp"):
         params["evasion"] = {"k_v": 0.02}
-        params["relaxation"] = {"enabled": True, "delta": 50.0, "eps": 0.2}
+        params["relaxation"] = {"enabled": True, "delta": "auto", "eps": 0.2}
     # the bench measures ticks; a slow tick must not turn into a stop that skips work
     params["failsafe"] = {"max_tick_s": 10.0}
     return build_controller(name, robot, params, f"bench.{case}.{name}")
@@ -98,6 +111,7 @@ def _time_loop(robot, ctrl, sources, q0, n_ticks: int, warmup: int) -> np.ndarra
     clock = time.perf_counter
     out_us = np.empty(n_ticks)
     stops = 0
+    rows, slack, fallback, m_min = np.zeros(n_ticks), np.zeros(n_ticks), 0, 1.0
     for k in range(warmup + n_ticks):
         t = k * PERIOD_S
         t0 = clock()
@@ -106,19 +120,50 @@ def _time_loop(robot, ctrl, sources, q0, n_ticks: int, warmup: int) -> np.ndarra
         out = ctrl.step(ControlInput(t=t, kin=kin, targets=targets, sources=states))
         t1 = clock()
         if k >= warmup:
-            out_us[k - warmup] = (t1 - t0) * 1e6
+            i = k - warmup
+            out_us[i] = (t1 - t0) * 1e6
             stops += int(out.stopped)
+            rows[i], slack[i] = out.constraint_rows, out.constraint_slack
+            fallback += int(out.fallback)
+            m_min = min([m_min, *out.m.values()])
         qdot = out.qdot
         q = q + qdot * PERIOD_S
-    return out_us, stops
+    stats = {"constraint_rows_median": float(np.median(rows)),
+             "constraint_rows_max": int(rows.max()),
+             "ticks_with_rows": int((rows > 0).sum()),
+             "slack_ticks": int((slack > 0).sum()), "fallbacks": fallback,
+             "relaxation_min_m": round(float(m_min), 3)}
+    return out_us, stops, stats
 
 
-def _row(case, controller, backend, us, stops, shortcut=None):
+def _row(case, controller, backend, us, stops, shortcut=None, stats=None):
     return {"case": case, "controller": controller, "backend": backend, "shortcut": shortcut,
             "median_us": round(float(np.median(us)), 1),
             "p99_us": round(float(np.percentile(us, 99)), 1),
             "max_us": round(float(np.max(us)), 1),
-            "n_ticks": len(us), "protective_stops": int(stops)}
+            "n_ticks": len(us), "protective_stops": int(stops), **(stats or {})}
+
+
+def _loop_row(robot, case: str, sources, q0, duration_s: float) -> dict:
+    """The same scene and hqp inside the simulation loop (``kssf_qp.sim.Simulation``, with
+    the coal ground truth every tick): the tick as a run reports it."""
+    from kssf_qp.robot.collision import CollisionChecker
+    from kssf_qp.sim.ground_truth import GroundTruth
+    from kssf_qp.sim.simulator import Simulation
+    from kssf_qp.sim.targets import TargetTrajectory, Waypoint
+
+    kin = robot.kinematics(q0, np.zeros(robot.n))
+    targets = {a.name: TargetTrajectory([Waypoint(0.0, np.array(kin.ee_pose(a.name)))])
+               for a in robot.arms}
+    ctrl = _controller("hqp", case, robot, "proxsuite")
+    gt = GroundTruth(CollisionChecker(robot, [s.geometry() for s in sources]), sources)
+    sim = Simulation(robot, ctrl, targets, sources, q0=q0, period_s=PERIOD_S,
+                     duration_s=duration_s, ground_truth=gt)
+    res = sim.run()
+    us = np.asarray(res.arrays["tick_us"])
+    row = _row(case, "hqp-in-loop", "proxsuite", us, res.metrics["protective_stops"], True)
+    row["min_distance_human_m"] = res.metrics["min_distance_human_m"]
+    return row
 
 
 def _pink_row(robot, n_ticks: int):
@@ -153,7 +198,8 @@ def _pink_row(robot, n_ticks: int):
 
 def run_tick_bench(json_path: str | Path | None = None, *, n_ticks: int = 2000,
                    warmup: int = 100, cases: tuple[str, ...] | None = None,
-                   backends: tuple[str, ...] | None = None, verbose: bool = True) -> dict:
+                   backends: tuple[str, ...] | None = None, verbose: bool = True,
+                   loop: bool = True) -> dict:
     """Run the tick benchmark; returns (and with ``json_path`` writes) the result dict."""
     from kssf_qp.controllers.backends import available_backends
     from kssf_qp.controllers.blas_threads import limit_blas_threads
@@ -172,20 +218,35 @@ def run_tick_bench(json_path: str | Path | None = None, *, n_ticks: int = 2000,
         robot = robots[rname]
         sources = _box_sources(case)
         q0 = np.asarray(robot.q_neutral, dtype=float)
-        combos = [("none", "-", None), ("pinv", "-", None)]
-        combos += [("hqp", b, sc) for b in backends for sc in (True, False)]
-        for controller, backend, sc in combos:
+        combos = [("none", "-", None, True, "daqp"), ("pinv", "-", None, True, "daqp")]
+        combos += [("hqp", b, sc, True, "daqp") for b in backends for sc in (True, False)]
+        if case == "baxter_full":
+            combos += [("hqp", "proxsuite", True, True, "proxsuite"),
+                       ("hqp", "proxsuite", True, False, "daqp")]
+        for controller, backend, sc, cons, row_solver in combos:
             ctrl = _controller(controller, case, robot, None if backend == "-" else backend,
-                               True if sc is None else sc)
+                               True if sc is None else sc, cons, row_solver)
             n = n_ticks if backend in ("-", "proxsuite") else max(200, n_ticks // 5)
-            us, stops = _time_loop(robot, ctrl, sources, q0, n, warmup)
-            row = _row(case, controller, backend, us, stops, sc)
+            us, stops, stats = _time_loop(robot, ctrl, sources, q0, n, warmup)
+            name = controller if cons else "hqp-nocons"
+            if controller == "hqp":
+                stats["row_solver"] = row_solver if cons else None
+            row = _row(case, name, backend, us, stops, sc, stats)
             rows.append(row)
             if verbose:
                 label = backend + ("" if sc is None else (" +shortcut" if sc else " solver"))
-                print(f"{case:12s} {controller:5s} {label:28s} median {row['median_us']:8.1f} us"
+                if controller == "hqp" and cons:
+                    label += f" rows:{row_solver}"
+                print(f"{case:12s} {name:10s} {label:30s} median {row['median_us']:8.1f} us"
                       f"  p99 {row['p99_us']:8.1f} us  max {row['max_us']:8.1f} us"
-                      f"  stops {stops}")
+                      f"  stops {stops}  rows {stats['constraint_rows_median']:.0f}"
+                      f"  slack {stats['slack_ticks']}  fallbacks {stats['fallbacks']}")
+        if case == "baxter_full" and loop:
+            row = _loop_row(robot, case, sources, q0, (warmup + n_ticks) * PERIOD_S)
+            rows.append(row)
+            if verbose:
+                print(f"{case:12s} hqp in the simulation loop (coal ground truth every tick): "
+                      f"median {row['median_us']:8.1f} us  p99 {row['p99_us']:8.1f} us")
     result: dict = {"period_s": PERIOD_S, "targets_us": TARGETS_US, "blas_single_thread": single,
                     "cases": rows, "pink": None}
     if "panda_free" in cases:
@@ -193,7 +254,7 @@ def run_tick_bench(json_path: str | Path | None = None, *, n_ticks: int = 2000,
         if pink_row is not None:
             result["pink"] = pink_row
             hqp = next(r for r in rows if r["case"] == "panda_free" and r["controller"] == "hqp"
-                       and r["backend"] == "proxsuite")
+                       and r["backend"] == "proxsuite" and r["shortcut"])
             ratio = pink_row["median_us"] / hqp["median_us"]
             result["pink_over_hqp"] = round(ratio, 2)
             if verbose:

@@ -244,3 +244,11 @@ def box_source(name: str, T_wl, size=(0.2, 0.2, 0.2), gamma: float = 3.0, kind="
                v_o=(0, 0, 0), omega=(0, 0, 0), kinetic: bool = True, valid: bool = True):
     return SourceState(name, kind, PointField(box_points(size), gamma), np.asarray(T_wl, float),
                        np.asarray(v_o, float), np.asarray(omega, float), kinetic, valid)
+
+
+def no_constraints():
+    """hqp's hard safety rows off: for the tests of the field-only cascade (these fake
+    robots have no collision geometry for the distance constraints)."""
+    from kssf_qp.controllers.config import ConstraintsConfig, DistanceConstraintConfig
+
+    return ConstraintsConfig(distance=DistanceConstraintConfig(enabled=False))

@@ -18,7 +18,7 @@ from kssf_qp.controllers.hqp import HqpController
 from kssf_qp.controllers.limits import Box
 from kssf_qp.controllers.pinv import PinvController
 
-from .fakes import FakeBank, box_source, panda
+from .fakes import FakeBank, box_source, no_constraints, panda
 
 DT = 0.004
 FS = FailSafeConfig(tracking_timeout_s=0.1, max_tick_s=0.5)  # generous: no load-induced stops
@@ -29,7 +29,8 @@ def _make(name, robot):
                   failsafe=FS)
     if name == "pinv":
         return PinvController(robot, PinvConfig(**common), bank_factory=FakeBank)
-    return HqpController(robot, HqpConfig(**common), bank_factory=FakeBank)
+    return HqpController(robot, HqpConfig(**common, constraints=no_constraints()),
+                         bank_factory=FakeBank)
 
 
 def _human(t, valid=True, nan=False):
@@ -153,7 +154,8 @@ def test_nonfinite_q_is_stopped_even_if_no_task_reads_q():
     robot = panda()
     levels = [[{"type": "ee_pose"}], [{"type": "repulsion_joint"},
                                       {"type": "damping", "weight": 0.01}]]
-    ctrl = build_controller("hqp", robot, {"levels": levels, "failsafe": {"max_tick_s": 10.0}},
+    ctrl = build_controller("hqp", robot, {"levels": levels, "failsafe": {"max_tick_s": 10.0},
+                                             "constraints": {"distance": {"enabled": False}}},
                             "test")
     q = robot.q_neutral.copy()
     ctrl.reset(q)

@@ -17,7 +17,15 @@ from kssf_qp.controllers.hqp import HqpController
 from kssf_qp.controllers.pinv import PinvController
 from kssf_qp.controllers.pose_error import pose_error
 
-from .fakes import FakeBank, PointField, baxter, box_points, box_source, panda
+from .fakes import (
+    FakeBank,
+    PointField,
+    baxter,
+    box_points,
+    box_source,
+    no_constraints,
+    panda,
+)
 
 NO_RECOVERY = RecoveryConfig(enabled=False)
 EV = EvasionConfig(k_v=0.3)
@@ -75,7 +83,7 @@ def test_hqp_equals_eq13_with_limits_far(mode):
             relax = RelaxationConfig(True, delta, eps)
         pc = PinvController(robot, PinvConfig(evasion=EV, recovery=NO_RECOVERY, relaxation=relax),
                             bank_factory=FakeBank)
-        hc = HqpController(robot, HqpConfig(
+        hc = HqpController(robot, HqpConfig(constraints=no_constraints(),
             evasion=EV, recovery=NO_RECOVERY, relaxation=relax, eps_abs=1e-11, regularization=0.0,
             levels=((TaskSpec("ee_pose"),), (TaskSpec("repulsion_joint"),))),
             bank_factory=FakeBank)
@@ -104,7 +112,8 @@ def _panda_priority(levels, seed, backend="proxsuite"):
     # a far target makes the EE task infeasible under the velocity bounds
     Td = pin.SE3(pin.exp3(rng.normal(size=3)), rng.uniform(-0.8, 0.8, 3)).homogeneous
     src = box_source("b", pin.SE3(np.eye(3), np.array([0.4, 0.2, 0.5])).homogeneous, gamma=3.0)
-    cfg = HqpConfig(levels=levels, recovery=NO_RECOVERY, relaxation=RelaxationConfig(False),
+    cfg = HqpConfig(constraints=no_constraints(), levels=levels, recovery=NO_RECOVERY,
+                    relaxation=RelaxationConfig(False),
                     evasion=EvasionConfig(k_v=0.3), eps_abs=1e-10, backend=backend)
     c = HqpController(robot, cfg, bank_factory=FakeBank)
     out = c.step(ControlInput(0.0, kin, {"arm": EETarget(Td)}, [src], q=q))
@@ -122,7 +131,8 @@ def _baxter_priority(levels, seed):
     targets = {a: EETarget(pin.SE3(pin.exp3(rng.normal(size=3)),
                                    rng.uniform(-1.5, 1.5, 3)).homogeneous)
                for a in ("left", "right")}
-    cfg = HqpConfig(levels=levels, recovery=NO_RECOVERY, relaxation=RelaxationConfig(False),
+    cfg = HqpConfig(constraints=no_constraints(), levels=levels, recovery=NO_RECOVERY,
+                    relaxation=RelaxationConfig(False),
                     eps_abs=1e-10, max_iter=5000)
     c = HqpController(robot, cfg, bank_factory=FakeBank)
     out = c.step(ControlInput(0.0, kin, targets, [], q=q))
@@ -171,7 +181,8 @@ def test_bounds_hold_and_m0_only_evades_under_limits():
     robot, kin, q, sources, targets = _scene(5, far_limits=False)
     relax = RelaxationConfig(True, 1e-6, 0.5)  # m = 0 everywhere
     for k_v, active in ((50.0, True), (1e-4, False)):
-        hc = HqpController(robot, HqpConfig(evasion=EvasionConfig(k_v=k_v), recovery=NO_RECOVERY,
+        hc = HqpController(robot, HqpConfig(constraints=no_constraints(),
+                                            evasion=EvasionConfig(k_v=k_v), recovery=NO_RECOVERY,
                                             relaxation=relax), bank_factory=FakeBank)
         out = hc.step(ControlInput(0.0, kin, targets, sources, q=q))
         assert not out.stopped, out.reason

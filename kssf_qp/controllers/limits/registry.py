@@ -14,7 +14,12 @@ from typing import Any
 
 def _distance(robot: Any, cfg: Any):
     from kssf_qp.controllers.limits.distance import DistanceLimit
+    from kssf_qp.errors import RobotDataError
 
+    if getattr(robot, "capsules", None) is None:
+        raise RobotDataError(f"{getattr(robot, 'name', 'robot')}: no capsule geometry for the "
+                             "distance constraints (constraints.distance.enabled: false to "
+                             "run without them)")
     return DistanceLimit(robot, cfg.d_s, cfg.d_i, cfg.xi, cfg.sources, cfg.slack_weight,
                          lookahead_s=cfg.lookahead_s)
 
