@@ -140,3 +140,23 @@ def test_kinematics_capsule_arrays_match_pinocchio(robot):
             np.testing.assert_allclose(kin.capsule_origins[c], M.translation, atol=1e-12)
             J = pin.getJointJacobian(model, data, j, pin.LOCAL_WORLD_ALIGNED)
             np.testing.assert_allclose(kin.capsule_jacobians[c], J, atol=1e-12)
+
+
+def test_cylinder_rim_margin_covers_an_oblique_axis():
+    """A cylinder next to a box tilts the capsule axis off the cylinder's: rim points
+    between the samples must still be inside (the sampling margin is what covers them)."""
+    from kssf_qp.robot import capsules as C
+
+    rng = np.random.default_rng(5)
+    R = pin.rpy.rpyToMatrix(0.4, 0.9, 0.0)
+    cyl = pin.GeometryObject("cyl", 1, pin.SE3(R, np.zeros(3)), coal.Cylinder(0.06, 0.1))
+    box = pin.GeometryObject("box", 1, pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.3])),
+                             coal.Box(0.02, 0.02, 0.2))  # fmt: skip
+    pieces = [C._piece(cyl, "a"), C._piece(box, "b")]
+    _, p0, p1, r = C._fit_pieces(pieces)
+    th = rng.uniform(0, 2 * np.pi, 200000)
+    rim = np.c_[0.06 * np.cos(th), 0.06 * np.sin(th), rng.choice([-0.05, 0.05], len(th))] @ R.T
+    excess = segment_distances(rim, p0, p1) - r
+    assert excess.max() <= 0.0, f"rim point {rim[np.argmax(excess)]} outside by {excess.max()}"
+    u = (p1 - p0) / np.linalg.norm(p1 - p0)
+    assert abs(u @ (R @ [0, 0, 1.0])) < 0.99  # the axis is oblique to the cylinder's
