@@ -5,7 +5,6 @@ from __future__ import annotations
 import coal
 import numpy as np
 import pinocchio as pin
-import pytest
 
 from kssf_qp.robot import RobotModel
 from kssf_qp.robot.capsules import segment_distances

@@ -111,7 +111,7 @@ def test_segment_segment_against_a_grid():
         p0, p1, q0, q1 = rng.normal(size=(4, 3))
         if it % 10 == 0:
             q1 = q0 + 2.0 * (p1 - p0)  # parallel
-        s, t, c1, c2 = dk.segment_segment_np(p0, p1, q0, q1)
+        _, _, c1, c2 = dk.segment_segment_np(p0, p1, q0, q1)
         sk, tk = dk.segment_segment(*p0, *p1, *q0, *q1)
         P = p0 + g[:, None] * (p1 - p0)
         Q = q0 + g[:, None] * (q1 - q0)
