@@ -88,9 +88,9 @@ def bench_robot(robot, n_calls: int, *, seed: int = 0, clock: str = "wall") -> d
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
-                        help="wall: elapsed time (default); cpu: this process's CPU time")
-    parser.add_argument("--quick", action="store_true", help="few calls (a smoke test)")
+    from kssf_qp.bench.timing import add_clock_arguments
+
+    add_clock_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> dict:

@@ -125,9 +125,9 @@ def _human(ticks: int, clock: str) -> dict:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
-                        help="wall: elapsed time (default); cpu: this process's CPU time")
-    parser.add_argument("--quick", action="store_true", help="few calls (a smoke test)")
+    from kssf_qp.bench.timing import add_clock_arguments
+
+    add_clock_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> dict:

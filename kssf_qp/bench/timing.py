@@ -42,3 +42,10 @@ def estimate(fn: Callable[[], object]) -> float:
         dt = time.perf_counter() - t0
         if dt > 0.005 or n >= 1000:
             return dt / n
+
+
+def add_clock_arguments(parser) -> None:
+    """``--clock wall|cpu`` and ``--quick``, the options of the per-tick benchmarks."""
+    parser.add_argument("--clock", choices=tuple(CLOCKS), default="wall",
+                        help="wall: elapsed time (default); cpu: this process's CPU time")
+    parser.add_argument("--quick", action="store_true", help="few calls (a smoke test)")
