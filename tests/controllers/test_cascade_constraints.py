@@ -163,3 +163,28 @@ def test_slack_level_softens_only_what_no_command_can_meet(use_numba):
     c2 = Constraint(G[1:], h[1:], np.array([1e4, 0.0]))
     cas.solve(None, lb, ub, None, c2)
     assert cas.last_slack == 0.0
+
+
+def test_row_solvers_agree_where_both_solve():
+    """The levels with rows solved by DAQP (default) and by ProxQP (padded rows): DAQP
+    solves every level of every trial; where ProxQP solves them too (no failed or
+    degraded level), both give the same command. (ProxQP fails some of these thin
+    feasible sets -- the reason DAQP is the default row solver.)"""
+    rng = np.random.default_rng(34)
+    n = 7
+    agreed = 0
+    for trial in range(20):
+        levels, lb, ub, c = _problem(rng, n)
+        out = {}
+        for rb in ("daqp", "proxsuite"):
+            cas = Cascade(levels, n, "proxsuite", SolverSettings(eps_abs=1e-10, max_iter=4000),
+                          1e-9, row_backend=rb)
+            res = cas.solve(None, lb, ub, None, c)
+            out[rb] = (res.qdot, cas.degraded)
+        assert out["daqp"][0] is not None and out["daqp"][1] == 0, f"trial {trial}"
+        if out["proxsuite"][0] is None or out["proxsuite"][1]:
+            continue
+        agreed += 1
+        a, b = np.asarray(out["daqp"][0]), np.asarray(out["proxsuite"][0])
+        assert np.allclose(a, b, atol=1e-5), f"trial {trial}: {a} vs {b}"
+    assert agreed >= 10

@@ -25,6 +25,8 @@ class ProxsuiteLevelSolver:
 
     def __init__(self, n: int, n_in: int, box: bool, settings: SolverSettings):
         self.n, self.n_in, self.box = int(n), int(n_in), bool(box)
+        #: built with 0 rows but handed rows: a level with general rows (``_padded``)
+        self.variable_rows = self.n_in == 0
         self.settings = settings
         self._qp = self._new_qp()
         self._initialised = False
@@ -59,7 +61,25 @@ class ProxsuiteLevelSolver:
         """Drop the warm start: the next solve initialises a fresh QP."""
         self._fail()
 
+    def _padded(self, C, l, u):
+        """Rows of a level whose row count changes from tick to tick (general rows): the
+        QP keeps a capacity of rows (grown, with a new QP object, when exceeded) and
+        unused rows are zero with bounds +-1e20."""
+        m = 0 if C is None else C.shape[0]
+        if m > self.n_in:
+            self.n_in = max(m, 2 * self.n_in, 8)
+            self._fail()  # a new QP object of the new size
+        if m == self.n_in:
+            return C, l, u
+        Cp = np.zeros((self.n_in, self.n))
+        lp, up = np.full(self.n_in, -1e20), np.full(self.n_in, 1e20)
+        if m:
+            Cp[:m], lp[:m], up[:m] = C, np.maximum(l, -1e20), np.minimum(u, 1e20)
+        return Cp, lp, up
+
     def solve(self, H, g, C, l, u, lb, ub) -> QPResult:
+        if self.variable_rows:
+            C, l, u = self._padded(C, l, u)
         if self.n_in == 0:
             C = l = u = None
         if not (np.isfinite(H).all() and np.isfinite(g).all()
