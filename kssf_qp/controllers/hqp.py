@@ -322,6 +322,7 @@ class Cascade:
         self.last_rows = 0
         self._cap = 0
         self._cz = self._lz = self._uz = np.zeros(0)
+        self._slack_x: np.ndarray | None = None
         self.use_numba = _ck is not None if use_numba is None else (use_numba and _ck is not None)
         self._prog = _Program(self.levels, self.dims, n, self.arms) if self.use_numba else None
         if self._prog is not None:
@@ -390,6 +391,7 @@ class Cascade:
         feasible set from being a single point). None when the solve failed."""
         G, h, w = c
         soft = (w > 0.0) & (h < 0.0)
+        self._slack_x = None
         if not soft.any():
             return np.asarray(h, dtype=float)
         n = self.n
@@ -408,6 +410,7 @@ class Cascade:
         if not res.ok:
             return None
         sv = np.maximum(res.x[n:], 0.0)
+        self._slack_x = np.clip(res.x[:n], lb, ub)
         heff = np.array(h, dtype=float)
         need = sv > 0.0
         if need.any():
@@ -417,6 +420,18 @@ class Cascade:
             smax = float(sv.max())
             self.last_slack = smax if smax > 1e-6 else 0.0
         return heff
+
+    def safe_command(self, c: Constraint, lb: np.ndarray, ub: np.ndarray) -> np.ndarray | None:
+        """The command of the top level alone: the least-violating, smallest ``qdot`` in the
+        box (the slack level's solution; with no row to soften, ``min |qdot|^2`` subject to
+        the rows). What the controller sends when a task level with rows fails; None if
+        this solve fails too."""
+        if self._slack_x is not None:
+            return self._slack_x
+        n = self.n
+        res = self.slack_solver.solve(2.0 * np.eye(n), np.zeros(n), c.G, _neg_inf(c.m),
+                                      np.asarray(c.h, dtype=float), lb, ub)
+        return np.clip(res.x, lb, ub) if res.ok else None
 
     def _row_buffers(self, M: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Work space for a null-space level with M general rows (grown as needed)."""
@@ -724,9 +739,12 @@ class HqpController:
         if res.qdot is None:
             if cons is None or not cons.m or not (res.reason or "").startswith("solver"):
                 return self._stop(inp, res.reason or "solver", t0, m=m, sf=ev.sf, dp0=ev.dp0)
-            # a solve with safety rows failed (iteration budget, or no command in the box
-            # meets the softened rows): the last command scaled into the box, counted
-            qdot = _scaled_into(self._qdot_prev, lb, ub)
+            # a task level with safety rows failed (iteration budget, a degenerate active
+            # set): the top level's own command (least violation, smallest qdot), else the
+            # last command scaled into the box; counted, not a stop
+            qdot = self.cascade.safe_command(cons, lb, ub)
+            if qdot is None:
+                qdot = _scaled_into(self._qdot_prev, lb, ub)
             fallback = True
             self.fallbacks += 1
         else:

@@ -9,7 +9,11 @@ call builds its work space). ``iter_limit`` bounds the work of one solve; an exh
 limit is a failed solve (the caller falls back, see ``hqp.py``).
 
 The box is passed as DAQP's simple bounds (the first ``n`` entries of the bound
-vectors); infinite bounds are sent as +-1e30, DAQP's infinity.
+vectors); infinite bounds are sent as +-1e30, DAQP's infinity. The primal tolerance is
+1e-6 (a row may be exceeded by that much, m/s for distance rows): the null-space levels
+have more rows than variables (the box as ``N z`` rows) and tighter tolerances made more
+of those degenerate solves fail (in 100 random 3-level cascades with rows: 10, 30 and 39
+lower-level failures at 1e-6, 1e-9 and 1e-12).
 """
 
 from __future__ import annotations
@@ -66,7 +70,7 @@ class DaqpLevelSolver:
             x, _f, flag, info = self._daqp.solve(
                 np.ascontiguousarray(H, dtype=float), np.ascontiguousarray(g, dtype=float),
                 np.ascontiguousarray(A, dtype=float), _finite_bounds(bu), _finite_bounds(bl),
-                iter_limit=self.iter_limit, primal_tol=max(self.settings.eps_abs, 1e-9))
+                iter_limit=self.iter_limit, primal_tol=max(self.settings.eps_abs, 1e-6))
         except (ValueError, RuntimeError, TypeError) as exc:
             return QPResult(None, False, f"daqp raised {exc}", -1)
         it = int(info.get("iterations", -1))
