@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from kssf_qp.cli.main import main
+from kssf_qp.controllers.factory import CONTROLLER_TYPES
 from kssf_qp.scenario import build_simulation, load_task
-from kssf_qp.scenario.task import CONTROLLER_NAMES
 from kssf_qp.sim.metrics import METRIC_NAMES
 
 TASKS = sorted((Path(__file__).resolve().parents[1] / "tasks").glob("*.yaml"))
@@ -30,7 +30,7 @@ def test_task_validates(task, capsys):
     assert f"{task}: ok" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("controller", CONTROLLER_NAMES)
+@pytest.mark.parametrize("controller", CONTROLLER_TYPES)
 @pytest.mark.parametrize("task", TASKS, ids=[p.stem for p in TASKS])
 def test_task_runs_with_every_controller(task, controller):
     sim = build_simulation(load_task(task), controller, duration_s=0.2)

@@ -8,8 +8,10 @@ import sys
 from pathlib import Path
 
 from kssf_qp.cli.progress import ProgressBar
+from kssf_qp.controllers.factory import CONTROLLER_TYPES
 from kssf_qp.errors import ConfigError
-from kssf_qp.scenario.task import CONTROLLER_NAMES, load_task
+from kssf_qp.scenario.keypath import parse_assignment
+from kssf_qp.scenario.task import load_task
 from kssf_qp.sim.metrics import METRIC_NAMES
 
 
@@ -22,8 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="run one controller on a task",
                        description="Run a task file with one controller; print its metrics.")
     p.add_argument("task", type=Path, help="task YAML file")
-    p.add_argument("--controller", default=None, choices=CONTROLLER_NAMES,
-                   help="controller (default: the task's default_controller)")
+    p.add_argument("--controller", default=None, metavar="NAME",
+                   help="controller: a type (none, pinv, hqp) or a variant named in the "
+                        "task's controllers block (default: the task's default_controller)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="override the task's duration [s]")
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
@@ -32,6 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--record", type=Path, default=None, metavar="FILE.html",
                    help="write a self-contained HTML recording of the run")
     p.add_argument("--viz", action="store_true", help="stream the run live to meshcat")
+    task_args(p)
     p.add_argument("--json", type=Path, default=None, metavar="FILE",
                    help="write the metrics as JSON")
     p.set_defaults(func=cmd_run)
@@ -40,8 +44,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Run one or more tasks with several controllers and "
                                    "tabulate their metrics.")
     p.add_argument("task", type=Path, nargs="+", help="task YAML file(s)")
-    p.add_argument("--controllers", default="none,pinv,hqp",
-                   help="comma-separated controller names (default: none,pinv,hqp)")
+    p.add_argument("--controllers", default=",".join(CONTROLLER_TYPES),
+                   help="comma-separated controller names: types or variants named in the "
+                        f"task's controllers block (default: {','.join(CONTROLLER_TYPES)})")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="override the task's duration [s]")
     p.add_argument("--json", type=Path, default=None, metavar="FILE",
@@ -53,7 +58,25 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="write each run and the overlay plots into DIR (DIR/TASK/CTRL "
                         "with several tasks)")
     _budget_arg(p)
+    task_args(p)
     p.set_defaults(func=cmd_compare)
+
+
+def task_args(p: argparse.ArgumentParser, *, seed: bool = True) -> None:
+    """``--set KEY=VALUE`` (repeatable) and ``--seed N``."""
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="sets",
+                   help="override a task-file value by key path, e.g. "
+                        "sources[0].motion.v_max=1.5 or controllers.hqp.evasion.k_v=0.1 "
+                        "(VALUE is YAML; repeatable)")
+    if seed:
+        p.add_argument("--seed", type=int, default=None, metavar="N",
+                       help="reseed the task's random parts (the humans' tracker noise)")
+
+
+def load_with_args(path: Path, args):
+    """The task file with the command line's ``--set`` and ``--seed`` applied."""
+    sets = [parse_assignment(s) for s in getattr(args, "sets", [])]
+    return load_task(path, sets=sets, seed=getattr(args, "seed", None))
 
 
 def _budget_arg(p: argparse.ArgumentParser) -> None:
@@ -109,15 +132,17 @@ def _write_run(sim, result, out: Path) -> list[Path]:
 
     out.mkdir(parents=True, exist_ok=True)
     result.save(out / "run.npz")
-    (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2))
+    (out / "metrics.json").write_text(json.dumps(
+        {**result.metrics, "provenance": result.meta.get("provenance")}, indent=2))
     from kssf_qp.plots import plot_run
 
     return plot_run(load_run(out / "run.npz"), out)
 
 
 def cmd_run(args) -> int:
-    spec = load_task(args.task)
+    spec = load_with_args(args.task, args)
     name = args.controller or spec.default_controller
+    spec.controller_type(name, "--controller")
     viz = None
     if args.viz:
         from kssf_qp.scenario.build import make_live_viewer
@@ -144,26 +169,28 @@ def cmd_run(args) -> int:
         print(f"wrote {args.record}")
     if args.json:
         args.json.write_text(json.dumps({"task": spec.name, "controllers": {
-            name: result.metrics}}, indent=2))
+            name: result.metrics}, "provenance": result.meta.get("provenance")}, indent=2))
     return 0
 
 
 def cmd_compare(args) -> int:
     names = [n.strip() for n in args.controllers.split(",") if n.strip()]
-    for n in names:
-        if n not in CONTROLLER_NAMES:
-            raise ConfigError("--controllers", f"unknown controller {n!r}; known: "
-                                               f"{', '.join(CONTROLLER_NAMES)}")
     duration = _duration(args.duration)
-    specs = [load_task(t) for t in args.task]      # validate every file before running
+    specs = [load_with_args(t, args) for t in args.task]  # validate every file before running
+    for spec in specs:
+        for n in names:
+            spec.controller_type(n, "--controllers")
     several = len(specs) > 1
     results = []
     for spec in specs:
         out = None
         if args.out:
             out = args.out / spec.name if several else args.out
+        from kssf_qp.scenario.build import provenance
+
         results.append({"task": spec.name,
-                        "controllers": _compare_one(spec, names, duration, out, args)})
+                        "controllers": _compare_one(spec, names, duration, out, args),
+                        "provenance": provenance(spec)})
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"tasks": results} if several else results[0],

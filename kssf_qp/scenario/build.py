@@ -53,25 +53,21 @@ def initial_q(spec: TaskSpec, robot) -> np.ndarray:
 
 
 def make_controller(spec: TaskSpec, name: str, robot):
-    from kssf_qp.controllers.config import HqpConfig, NoneConfig, PinvConfig
-    from kssf_qp.controllers.hqp import HqpController
-    from kssf_qp.controllers.none import NoneController
-    from kssf_qp.controllers.pinv import PinvController
+    """Controller ``name`` of the task (a type or a named variant) through the one
+    factory, :func:`~kssf_qp.controllers.factory.build_controller`, with the task's period
+    and (unless the block sets ``failsafe.max_tick_s``) its tick budget."""
+    from kssf_qp.controllers.factory import build_controller
 
-    kinds = {"none": (NoneConfig, NoneController), "pinv": (PinvConfig, PinvController),
-             "hqp": (HqpConfig, HqpController)}
-    if name not in kinds:
-        raise ConfigError("controller", f"unknown controller {name!r}; known: "
-                                        f"{', '.join(kinds)}")
-    cfg_cls, ctrl_cls = kinds[name]
-    raw = dict(spec.controllers.get(name, {}))
-    if "period_s" in raw:
-        raise ConfigError(f"controllers.{name}.period_s",
-                          "is set by the task's period_s; remove it here")
-    cfg = cfg_cls.from_config(raw, f"controllers.{name}")
-    if cfg.failsafe.max_tick_s is None:
-        cfg = replace(cfg, failsafe=replace(cfg.failsafe, max_tick_s=spec.tick_budget_s))
-    return ctrl_cls(robot, replace(cfg, period_s=spec.period_s))
+    typ = spec.controller_type(name)
+    where = f"controllers.{name}"
+    params = dict(spec.controllers.get(name, {}))
+    if "period_s" in params:
+        raise ConfigError(f"{where}.period_s", "is set by the task's period_s; remove it here")
+    params["period_s"] = spec.period_s
+    failsafe = params.get("failsafe")
+    if failsafe is None or (isinstance(failsafe, dict) and failsafe.get("max_tick_s") is None):
+        params["failsafe"] = {**(failsafe or {}), "max_tick_s": spec.tick_budget_s}
+    return build_controller(typ, robot, params, where)
 
 
 def build_sources(spec: TaskSpec):
@@ -87,10 +83,13 @@ def build_sources(spec: TaskSpec):
 
 def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None, *,
                      duration_s: float | None = None, ground_truth: bool = True,
-                     tick_budget_s: float | None = None):
+                     tick_budget_s: float | None = None, robot=None):
     """The simulation of ``spec`` with ``controller`` (default: the task's default).
 
     ``tick_budget_s`` overrides the task's ``tick_budget_s`` (the fail-safe's overrun limit).
+    ``robot``: a :class:`~kssf_qp.robot.RobotModel` already built by :func:`build_robot`
+    for this task's robot file and field settings (loading one takes seconds; a sweep
+    worker keeps it and builds many simulations on it).
     """
     from kssf_qp.robot.collision import CollisionChecker
     from kssf_qp.sim.ground_truth import GroundTruth
@@ -104,7 +103,8 @@ def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None,
         spec = replace(spec, tick_budget_s=float(tick_budget_s))
     name = controller or spec.default_controller
     try:
-        robot = build_robot(spec)
+        if robot is None:
+            robot = build_robot(spec)
         q0 = initial_q(spec, robot)
         kin0 = robot.kinematics(q0, np.zeros(robot.n))
         arms = [a.name for a in robot.arms]
@@ -122,11 +122,23 @@ def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None,
     if ground_truth:
         checker = CollisionChecker(robot, [s.geometry() for s in sources])
         gt = GroundTruth(checker, sources, self_distance=spec.self_distance)
-    meta = {"task": spec.name, "task_file": str(spec.path), "robot_yaml": str(spec.robot_yaml)}
+    meta = {"task": spec.name, "task_file": str(spec.path), "robot_yaml": str(spec.robot_yaml),
+            "controller_name": name, "provenance": provenance(spec)}
     sim = Simulation(robot, ctrl, targets, sources, q0=q0, period_s=spec.period_s,
                      duration_s=duration_s or spec.duration_s, ground_truth=gt,
                      distance_every=spec.distance_every, meta=meta)
     return sim
+
+
+def provenance(spec: TaskSpec) -> dict:
+    """What a result was made from: the task file and its hash, the overrides (``--set``
+    and ``--seed``'s, by key path), the seed (None: the file's own) and the package
+    version."""
+    import kssf_qp
+
+    return {"task_file": str(spec.path), "task_sha256": spec.file_sha256,
+            "overrides": {k: v for k, v in spec.sets}, "seed": spec.seed,
+            "kssf_qp_version": kssf_qp.__version__}
 
 
 def make_live_viewer(spec: TaskSpec):

@@ -16,9 +16,10 @@ error names its key path)::
       weighting: triangle              # triangle (eq. 8) | area
       kinetic: true                    # false: static field, eq. 7
     self_collision: true               # the other arm's links act on each arm (dual arm)
-    controllers:                       # parameters per controller name (none, pinv, hqp)
-      hqp: {...}
-    default_controller: hqp
+    controllers:                       # parameters per controller name
+      hqp: {...}                       # a controller type: none | pinv | hqp
+      hqp_field_only: {type: hqp, ...} # a named variant: any name, with its `type`
+    default_controller: hqp            # a type or a variant named above
     targets:                           # per arm: what its end effector must do
       right:
         waypoints:                     # timed poses; `offset` is relative to the start pose
@@ -35,6 +36,8 @@ Sources and controller parameters are validated by their own layers' ``from_conf
 
 from __future__ import annotations
 
+import hashlib
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -44,14 +47,16 @@ import pinocchio as pin
 import yaml
 
 from kssf_qp import config_reader as cr
+from kssf_qp.controllers.factory import CONTROLLER_TYPES
 from kssf_qp.errors import ConfigError
+from kssf_qp.scenario.keypath import apply_sets
 
 TOP_KEYS = (
     "name", "description", "robot", "duration_s", "period_s", "tick_budget_s", "initial_q",
     "field",
     "self_collision", "controllers", "default_controller", "targets", "sources", "metrics",
 )
-CONTROLLER_NAMES = ("none", "pinv", "hqp")
+_VARIANT_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
 REPO_ROOT = Path(__file__).resolve().parents[2]
 ROBOTS_DIR = REPO_ROOT / "robots"
 
@@ -65,7 +70,13 @@ class FieldDefaults:
 
 @dataclass
 class TaskSpec:
-    """A validated task file. ``raw`` keeps the mapping for the sub-layers' parsers."""
+    """A validated task file. ``raw`` keeps the mapping for the sub-layers' parsers.
+
+    ``controllers`` maps every controller block's name to its parameters (without
+    ``type``), ``controller_types`` the same names to their type (none | pinv | hqp);
+    ``sets`` the ``(key path, value)`` overrides applied to the file, ``file_sha256``
+    the hash of the file's bytes (None for a task built in memory).
+    """
 
     path: Path
     name: str
@@ -78,12 +89,30 @@ class TaskSpec:
     field: FieldDefaults
     self_collision: bool
     controllers: dict[str, dict]
+    controller_types: dict[str, str]
     default_controller: str
     targets: dict[str, Any]
     sources: list[dict]
     self_distance: bool
     distance_every: int
     raw: dict = field(repr=False, default_factory=dict)
+    sets: tuple = ()
+    file_sha256: str | None = None
+    seed: int | None = None
+
+    @property
+    def controller_names(self) -> tuple[str, ...]:
+        """Every name ``run --controller`` accepts: the types, then the file's variants."""
+        return (*CONTROLLER_TYPES, *(n for n in self.controllers if n not in CONTROLLER_TYPES))
+
+    def controller_type(self, name: str, where: str = "controller") -> str:
+        """The type (none | pinv | hqp) of controller ``name`` (a type or a variant)."""
+        if name in self.controller_types:
+            return self.controller_types[name]
+        if name in CONTROLLER_TYPES:
+            return name
+        raise ConfigError(where, f"unknown controller {name!r}; known: "
+                                 f"{', '.join(self.controller_names)}")
 
 
 def resolve_robot(value: str, path: str, base: Path) -> Path:
@@ -96,25 +125,61 @@ def resolve_robot(value: str, path: str, base: Path) -> Path:
                             "(or a path to a robot YAML file)")
 
 
-def load_task(path: str | Path, *, overrides: dict | None = None) -> TaskSpec:
-    """Read and validate a task file (structure and values; sub-layers validate later)."""
+def load_task(path: str | Path, *, overrides: dict | None = None,
+              sets: list[tuple[str, Any]] | None = None, seed: int | None = None) -> TaskSpec:
+    """Read and validate a task file (structure and values; sub-layers validate later).
+
+    ``overrides`` replaces top-level keys; ``sets`` are ``(key path, value)`` pairs
+    (``--set sources[0].motion.v_max=1.5``) applied after them, in order; ``seed`` reseeds
+    the task's random parts (:func:`seed_sets`).
+    """
     path = Path(path)
     where = str(path)
     if not path.is_file():
         raise ConfigError(where, "task file not found")
+    data = path.read_bytes()
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = yaml.safe_load(data)
     except yaml.YAMLError as exc:
         raise ConfigError(where, f"not valid YAML: {exc}") from None
     if overrides:
         raw = {**raw, **overrides}
-    return parse_task(raw, path)
+    sets = list(sets or [])
+    if seed is not None:
+        sets += seed_sets(raw, seed)
+    spec = parse_task(raw, path, sets=sets, file_sha256=hashlib.sha256(data).hexdigest())
+    spec.seed = seed
+    return spec
 
 
-def parse_task(raw: Any, path: Path) -> TaskSpec:
+def seed_sets(raw: Any, seed: int, where: str = "--seed") -> list[tuple[str, Any]]:
+    """The key-path overrides that reseed a task's random parts with ``seed``.
+
+    The random parts of a task are the humans' trackers (their keypoint noise and
+    dropouts are drawn from the tracker's ``seed``): human source ``i`` gets ``seed + i``.
+    A task without any is an error (there is nothing the seed would change).
+    """
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(where, f"must be an integer >= 0, got {seed!r}")
+    sources = raw.get("sources") if isinstance(raw, dict) else None
+    out = []
+    for i, s in enumerate(sources if isinstance(sources, list) else []):
+        if isinstance(s, dict) and s.get("type") == "human" and s.get("tracker", {}) is not None:
+            out.append((f"sources[{i}].tracker.seed", seed + i))
+    if not out:
+        raise ConfigError(where, "the task has no random parts (only a human's tracker "
+                                 "draws random numbers); nothing to seed")
+    return out
+
+
+def parse_task(raw: Any, path: Path, *, sets: list[tuple[str, Any]] | None = None,
+               file_sha256: str | None = None) -> TaskSpec:
+    """Validate a parsed task mapping read from (or standing for) ``path``."""
     p = ""
     raw = cr.mapping(raw, str(path))
     try:
+        if sets:
+            raw = apply_sets(raw, list(sets))
         cr.check_keys(raw, p, TOP_KEYS, required=("robot", "duration_s", "targets"))
         robot_yaml = resolve_robot(cr.get_str(raw, "robot", p, empty=True), "robot", path.parent)
         duration = cr.get_float(raw, "duration_s", p, gt=0)
@@ -135,11 +200,10 @@ def parse_task(raw: Any, path: Path) -> TaskSpec:
                                  choices=("triangle", "area")),
             kinetic=cr.get_bool(fcfg, "kinetic", "field", True),
         )
-        ctrl = cr.mapping(raw.get("controllers", {}) or {}, "controllers")
-        cr.check_keys(ctrl, "controllers", CONTROLLER_NAMES)
-        controllers = {k: dict(cr.mapping(v or {}, f"controllers.{k}")) for k, v in ctrl.items()}
+        controllers, types = _controllers(raw.get("controllers", {}) or {})
         default = cr.get_str(raw, "default_controller", p, "hqp", empty=True,
-                             choices=CONTROLLER_NAMES)
+                             choices=(*CONTROLLER_TYPES,
+                                      *(n for n in controllers if n not in CONTROLLER_TYPES)))
         targets = cr.mapping(raw["targets"], "targets")
         if not targets:
             raise ConfigError("targets", "must name at least one arm")
@@ -162,15 +226,49 @@ def parse_task(raw: Any, path: Path) -> TaskSpec:
             field=fdef,
             self_collision=cr.get_bool(raw, "self_collision", p, True),
             controllers=controllers,
+            controller_types=types,
             default_controller=default,
             targets=dict(targets),
             sources=list(sources),
             self_distance=cr.get_bool(mcfg, "self_distance", "metrics", True),
             distance_every=cr.get_int(mcfg, "distance_every", "metrics", 1, ge=1),
             raw=dict(raw),
+            sets=tuple((str(k), v) for k, v in (sets or ())),
+            file_sha256=file_sha256,
         )
     except ConfigError as exc:
         raise cr.in_file(exc, str(path)) from None
+
+
+def _controllers(raw: Any) -> tuple[dict[str, dict], dict[str, str]]:
+    """The ``controllers`` block: parameters (``type`` removed) and type per name.
+
+    A block's ``type`` defaults to its name when the name is a controller type; any other
+    name is a variant and must say its type.
+    """
+    ctrl = cr.mapping(raw, "controllers")
+    params: dict[str, dict] = {}
+    types: dict[str, str] = {}
+    for name, block in ctrl.items():
+        where = f"controllers.{name}"
+        if not isinstance(name, str) or _VARIANT_NAME.fullmatch(name) is None:
+            raise ConfigError(where, "a controller name must start with a letter and hold "
+                                     f"only letters, digits, '_' and '-', got {name!r}")
+        block = dict(cr.mapping(block or {}, where))
+        if "type" in block:
+            typ = cr.get_str(block, "type", where, choices=CONTROLLER_TYPES)
+            if name in CONTROLLER_TYPES and typ != name:
+                raise ConfigError(f"{where}.type", f"the block named {name!r} is of type "
+                                                   f"{name!r}; name a variant otherwise, got "
+                                                   f"{typ!r}")
+        elif name in CONTROLLER_TYPES:
+            typ = name
+        else:
+            raise ConfigError(where, f"a controller variant needs a type (one of "
+                                     f"{', '.join(CONTROLLER_TYPES)}), e.g. {{type: hqp, ...}}")
+        block.pop("type", None)
+        params[name], types[name] = block, typ
+    return params, types
 
 
 WAYPOINT_KEYS = ("t", "position", "offset", "rpy")

@@ -46,7 +46,23 @@ CASES = [
     ("unknown robot", _with(robot="kuka"), "robot", "known: "),
     ("gamma <= 0", _with(field={"gamma": 0}), "field.gamma", "must be > 0"),
     ("bad weighting", _with(field={"weighting": "volume"}), "field.weighting", "triangle"),
-    ("unknown controller", _with(controllers={"mpc": {}}), "controllers.mpc", "unknown key"),
+    ("controller variant without type", _with(controllers={"mpc": {}}), "controllers.mpc",
+     "needs a type"),
+    ("controller variant of unknown type", _with(controllers={"mpc": {"type": "mpc"}}),
+     "controllers.mpc.type", "one of"),
+    ("block named like a type with another type",
+     _with(controllers={"pinv": {"type": "hqp"}}), "controllers.pinv.type", "variant"),
+    ("bad controller variant name", _with(controllers={"a b": {"type": "hqp"}}),
+     "controllers.a b", "start with a letter"),
+    ("variant's bad arm keeps its key path",
+     _with(controllers={"hqp_field_only": {"type": "hqp", "levels": [
+         [{"type": "ee_pose", "arms": ["left"]}]]}}),
+     "controllers.hqp_field_only.levels[0][0].arms", "left"),
+    ("variant's bad gain", _with(controllers={"pinv_slow": {"type": "pinv",
+                                                            "ee_gain": [-1.0]}}),
+     "controllers.pinv_slow.ee_gain", "> 0"),
+    ("default controller not defined", _with(default_controller="hqp_x"),
+     "default_controller", "hqp"),
     ("unknown arm", _with(targets={"left": "hold"}), "targets.left", "unknown arm"),
     ("waypoint times not increasing",
      _with(targets={"arm": {"waypoints": [{"t": 2.0}, {"t": 1.0}]}}),
@@ -76,8 +92,6 @@ CASES = [
 def test_malformed_task_is_rejected_with_its_key_path(tmp_path, desc, cfg, where, what):
     path = _write(tmp_path, cfg)
     controller = next(iter(cfg.get("controllers", {"hqp": 0})))
-    if controller not in ("none", "pinv", "hqp"):
-        controller = "hqp"
     with pytest.raises(ConfigError) as info:
         build_simulation(load_task(path), controller, ground_truth=False)
     msg = str(info.value)
