@@ -25,6 +25,7 @@ from kssf_qp.errors import KssfError
 COMMAND_MODULES = [
     "kssf_qp.cli.field_cmd",
     "kssf_qp.cli.run_cmd",
+    "kssf_qp.cli.sweep_cmd",
     "kssf_qp.cli.bench_cmd",
     "kssf_qp.cli.reproduce_cmd",
 ]

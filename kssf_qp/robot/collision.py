@@ -81,6 +81,24 @@ def make_geometry(spec) -> coal.CollisionGeometry:
     raise KssfError(f"unknown external geometry {kind!r}; allowed: 'box', 'mesh'")
 
 
+#: Relative volume difference below which a mesh counts as convex (its hull is the mesh).
+CONVEX_VOLUME_TOL = 1e-3
+
+
+def convex_hull_if_convex(geom: coal.CollisionGeometry) -> coal.CollisionGeometry | None:
+    """The convex hull of a coal triangle mesh if the mesh is convex (hull volume within
+    :data:`CONVEX_VOLUME_TOL` of the mesh's), else None (also for non-meshes)."""
+    if not isinstance(geom, coal.BVHModelBase):
+        return None
+    mesh = geom.clone()
+    mesh.buildConvexHull(True, "Qt")   # keep triangles: the hull has a volume
+    hull = mesh.convex
+    v_mesh, v_hull = float(geom.computeVolume()), float(hull.computeVolume())
+    if not v_mesh > 0 or abs(v_hull - v_mesh) > CONVEX_VOLUME_TOL * v_mesh:
+        return None
+    return hull
+
+
 def _bounding_sphere(geom: coal.CollisionGeometry) -> tuple[np.ndarray, float]:
     geom.computeLocalAABB()
     return np.array(geom.aabb_center, dtype=float), float(geom.aabb_radius)
@@ -101,9 +119,17 @@ class CollisionChecker:
     measured), ``excluded_pairs`` (list of :class:`ExcludedPair`, link names),
     ``exclusion_reasons`` ({pair: "touch at q_neutral (d = ... m)" | "robot yaml"}),
     ``has_self_pairs``.
+
+    ``convex_meshes``: a robot mesh that is convex (its convex hull's volume within
+    :data:`CONVEX_VOLUME_TOL` of its own) is measured as its hull (``coal.Convex``, GJK):
+    the same distance while apart (to the hull's triangulation, ~1e-4 m), a true
+    penetration depth (EPA) when overlapping where the triangle soup gives the depth of
+    the nearest triangles, and several times faster. Non-convex meshes stay triangle
+    meshes. ``convex_meshes_used`` names the geometries measured as hulls.
     """
 
-    def __init__(self, robot, geometries: Sequence = (), *, include_base: bool = False):
+    def __init__(self, robot, geometries: Sequence = (), *, include_base: bool = False,
+                 convex_meshes: bool = False):
         self.robot = robot
         self.model: pin.Model = robot.pin_model
         self.data = self.model.createData()
@@ -118,6 +144,13 @@ class CollisionChecker:
         self._ids = ids
         self.robot_geometry = [gm.geometryObjects[i].name for i in ids]
         self._geoms = [gm.geometryObjects[i].geometry for i in ids]
+        self.convex_meshes_used: list[str] = []
+        if convex_meshes:
+            for k, g in enumerate(self._geoms):
+                hull = convex_hull_if_convex(g)
+                if hull is not None:
+                    self._geoms[k] = hull
+                    self.convex_meshes_used.append(self.robot_geometry[k])
         spheres = [_bounding_sphere(g) for g in self._geoms]
         self._c_local = np.array([s[0] for s in spheres]).reshape(-1, 3)
         self._r = np.array([s[1] for s in spheres])
@@ -204,10 +237,14 @@ class CollisionChecker:
         )
 
     # ------------------------------------------------------------------------------------
-    def external_distances(self, q, poses: Sequence) -> np.ndarray:
+    def external_distances(self, q, poses: Sequence, cutoff=None) -> np.ndarray:
         """(S,) minimum distance [m] between the robot and each external object at ``q``.
 
         ``poses[s]`` is the world pose (4,4) of object s (the order of ``geometries``).
+        ``cutoff`` (S,) [m] (None: +inf): object s's distance is exact where it is below
+        ``cutoff[s]``; otherwise the result is a lower bound that is ``>= cutoff[s]``
+        (the bounding spheres, or ``cutoff[s]`` itself), which skips the exact pairs. A
+        running minimum passed as the cutoff keeps the minimum over many calls exact.
         """
         if len(poses) != len(self.external):
             raise KssfError(f"got {len(poses)} poses for {len(self.external)} external geometries")
@@ -218,7 +255,10 @@ class CollisionChecker:
             M = _pose(T)
             c = M.rotation @ self._ext_c[s] + M.translation
             lb = np.linalg.norm(self._c_world - c, axis=1) - self._r - self._ext_r[s]
-            best = np.inf
+            best = np.inf if cutoff is None else float(cutoff[s])
+            if lb.size and lb.min() >= best:
+                out[s] = float(lb.min())
+                continue
             for g in np.argsort(lb):
                 if lb[g] >= best:
                     break
@@ -228,17 +268,23 @@ class CollisionChecker:
             out[s] = best
         return out
 
-    def self_distance(self, q) -> float:
-        """Minimum arm-arm distance [m] over the measured pairs at ``q``; NaN if none."""
-        self._place(q)
-        return self._self_min()[0]
+    def self_distance(self, q, cutoff: float = np.inf) -> float:
+        """Minimum arm-arm distance [m] over the measured pairs at ``q``; NaN if none.
 
-    def _self_min(self) -> tuple[float, tuple[str, str] | None]:
+        Exact where below ``cutoff`` [m], else a lower bound ``>= cutoff`` (as for
+        :meth:`external_distances`).
+        """
+        self._place(q)
+        return self._self_min(cutoff)[0]
+
+    def _self_min(self, cutoff: float = np.inf) -> tuple[float, tuple[str, str] | None]:
         if not self.self_pairs:
             return float("nan"), None
         cw, r = self._c_world, self._r
         lb = np.linalg.norm(cw[self._pa] - cw[self._pb], axis=1) - r[self._pa] - r[self._pb]
-        best, pair = np.inf, None
+        best, pair = float(cutoff), None
+        if lb.min() >= best:
+            return float(lb.min()), None
         for k in np.argsort(lb):
             if lb[k] >= best:
                 break

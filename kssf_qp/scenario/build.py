@@ -82,17 +82,23 @@ def build_sources(spec: TaskSpec):
 
 
 def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None, *,
-                     duration_s: float | None = None, ground_truth: bool = True,
-                     tick_budget_s: float | None = None, robot=None):
+                     duration_s: float | None = None, ground_truth: bool | str = True,
+                     tick_budget_s: float | None = None, robot=None,
+                     convex_meshes: bool = False):
     """The simulation of ``spec`` with ``controller`` (default: the task's default).
 
     ``tick_budget_s`` overrides the task's ``tick_budget_s`` (the fail-safe's overrun limit).
-    ``robot``: a :class:`~kssf_qp.robot.RobotModel` already built by :func:`build_robot`
+    ``ground_truth``: True measures coal distances every ``distance_every`` ticks,
+    ``"minimum"`` only the run's minima exactly
+    (:class:`~kssf_qp.sim.ground_truth.MinimumGroundTruth`, several times cheaper), False
+    none. ``robot``: a :class:`~kssf_qp.robot.RobotModel` already built by :func:`build_robot`
     for this task's robot file and field settings (loading one takes seconds; a sweep
-    worker keeps it and builds many simulations on it).
+    worker keeps it and builds many simulations on it). ``convex_meshes``: the ground
+    truth measures convex robot meshes as their hulls (see
+    :class:`~kssf_qp.robot.collision.CollisionChecker`).
     """
     from kssf_qp.robot.collision import CollisionChecker
-    from kssf_qp.sim.ground_truth import GroundTruth
+    from kssf_qp.sim.ground_truth import GroundTruth, MinimumGroundTruth
     from kssf_qp.sim.simulator import Simulation
 
     if not isinstance(spec, TaskSpec):
@@ -120,8 +126,10 @@ def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None,
         raise _prefixed(spec, exc) from None
     gt = None
     if ground_truth:
-        checker = CollisionChecker(robot, [s.geometry() for s in sources])
-        gt = GroundTruth(checker, sources, self_distance=spec.self_distance)
+        checker = CollisionChecker(robot, [s.geometry() for s in sources],
+                                   convex_meshes=convex_meshes)
+        kind = MinimumGroundTruth if ground_truth == "minimum" else GroundTruth
+        gt = kind(checker, sources, self_distance=spec.self_distance)
     meta = {"task": spec.name, "task_file": str(spec.path), "robot_yaml": str(spec.robot_yaml),
             "controller_name": name, "provenance": provenance(spec)}
     sim = Simulation(robot, ctrl, targets, sources, q0=q0, period_s=spec.period_s,

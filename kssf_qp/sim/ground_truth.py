@@ -47,3 +47,38 @@ class GroundTruth:
         obstacle = float(np.min(d[self._obstacle])) if self._obstacle else float("nan")
         self_ = float(self.checker.self_distance(q)) if self.self_distance else float("nan")
         return Distances(human, obstacle, self_)
+
+
+class MinimumGroundTruth(GroundTruth):
+    """Ground truth that keeps only the run's minima exact (what a sweep's rows need).
+
+    Each call passes the running minimum per object (and of the arm-arm distance) to the
+    checker as its cutoff: an object whose bounding spheres already say it cannot come
+    closer than it has been is not measured pair by pair, and the value recorded for it
+    is a lower bound at least that running minimum. The minimum of every recorded series
+    is therefore the exact minimum over the ticks measured; the series between the minima
+    are not distances (do not plot them). Call :meth:`reset` before reusing it for a run.
+    """
+
+    def __init__(self, checker, sources: Sequence, *, self_distance: bool = True):
+        super().__init__(checker, sources, self_distance=self_distance)
+        self.reset()
+
+    def reset(self) -> None:
+        self._ext_min = np.full(len(self.sources), np.inf)
+        self._self_min = np.inf
+
+    def distances(self, q: np.ndarray, t: float) -> Distances:
+        if self.sources:
+            poses = [true_pose(s, t) for s in self.sources]
+            d = self.checker.external_distances(q, poses, cutoff=self._ext_min)
+            np.minimum(self._ext_min, d, out=self._ext_min)
+        else:
+            d = np.zeros(0)
+        human = float(np.min(d[self._human])) if self._human else float("nan")
+        obstacle = float(np.min(d[self._obstacle])) if self._obstacle else float("nan")
+        self_ = float("nan")
+        if self.self_distance:
+            self_ = float(self.checker.self_distance(q, cutoff=self._self_min))
+            self._self_min = min(self._self_min, self_)
+        return Distances(human, obstacle, self_)
