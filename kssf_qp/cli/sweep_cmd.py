@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from kssf_qp.cli.progress import ProgressBar
+from kssf_qp.cli.run_cmd import task_args
 from kssf_qp.errors import ConfigError
 
 
@@ -36,9 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "sweep has several controllers)")
     p.add_argument("--task-out", type=Path, default=None, metavar="FILE.yaml",
                    help="with --only: write the scenario as a task file")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="sets",
-                   help="override a task-file value of every scenario by key path "
-                        "(VALUE is YAML; repeatable)")
+    task_args(p, seed=False)
     p.set_defaults(func=cmd_sweep)
 
 

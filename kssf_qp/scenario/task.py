@@ -134,14 +134,7 @@ def load_task(path: str | Path, *, overrides: dict | None = None,
     the task's random parts (:func:`seed_sets`).
     """
     path = Path(path)
-    where = str(path)
-    if not path.is_file():
-        raise ConfigError(where, "task file not found")
-    data = path.read_bytes()
-    try:
-        raw = yaml.safe_load(data)
-    except yaml.YAMLError as exc:
-        raise ConfigError(where, f"not valid YAML: {exc}") from None
+    raw, data = read_yaml(path, "task file")
     if overrides:
         raw = {**raw, **overrides}
     sets = list(sets or [])
@@ -150,6 +143,17 @@ def load_task(path: str | Path, *, overrides: dict | None = None,
     spec = parse_task(raw, path, sets=sets, file_sha256=hashlib.sha256(data).hexdigest())
     spec.seed = seed
     return spec
+
+
+def read_yaml(path: Path, what: str) -> tuple[Any, bytes]:
+    """The parsed YAML of ``path`` and its bytes (for hashing); errors name the file."""
+    if not path.is_file():
+        raise ConfigError(str(path), f"{what} not found")
+    data = path.read_bytes()
+    try:
+        return yaml.safe_load(data), data
+    except yaml.YAMLError as exc:
+        raise ConfigError(str(path), f"not valid YAML: {exc}") from None
 
 
 def seed_sets(raw: Any, seed: int, where: str = "--seed") -> list[tuple[str, Any]]:

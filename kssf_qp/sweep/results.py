@@ -20,12 +20,18 @@ LOG = "rows.jsonl"
 
 
 class RowLog:
-    """Appends rows to ``out/rows.jsonl`` (a context manager; one line per row)."""
+    """Appends rows to ``out/rows.jsonl`` (a context manager; one line per row). A torn
+    last line left by an interruption is cut off first, so the next row starts a line."""
 
     def __init__(self, out: Path):
         self.path = Path(out) / LOG
 
     def __enter__(self) -> RowLog:
+        if self.path.is_file():
+            data = self.path.read_bytes()
+            if data and not data.endswith(b"\n"):
+                with self.path.open("r+b") as f:
+                    f.truncate(data.rfind(b"\n") + 1)
         self._f = self.path.open("a", encoding="utf-8")
         return self
 

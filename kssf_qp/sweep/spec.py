@@ -38,7 +38,7 @@ import yaml
 from kssf_qp import config_reader as cr
 from kssf_qp.errors import ConfigError
 from kssf_qp.scenario.keypath import parse_path
-from kssf_qp.scenario.task import parse_task, resolve_robot
+from kssf_qp.scenario.task import parse_task, read_yaml, resolve_robot
 from kssf_qp.sweep.draws import Distribution
 from kssf_qp.sweep.families import FAMILIES, family_from_config
 
@@ -97,13 +97,9 @@ def load_sweep(path: str | Path, *, n: int | None = None,
     applied to every scenario's task. Errors name the file and the key path."""
     path = Path(path)
     where = str(path)
-    if not path.is_file():
-        raise ConfigError(where, "sweep file not found")
-    data = path.read_bytes()
-    try:
-        raw = yaml.safe_load(data)
-    except yaml.YAMLError as exc:
-        raise ConfigError(where, f"not valid YAML: {exc}") from None
+    if n is not None:
+        cr.integer(n, "--n", ge=1)
+    raw, data = read_yaml(path, "sweep file")
     raw = cr.mapping(raw, where)
     try:
         spec = _parse(raw, path, n, list(sets or []))
@@ -118,7 +114,7 @@ def _parse(raw: dict, path: Path, n_override: int | None, sets: list) -> SweepSp
     seed = cr.get_int(raw, "seed", "", ge=0)
     n = cr.get_int(raw, "n", "", ge=1)
     if n_override is not None:
-        n = cr.integer(n_override, "--n", ge=1)
+        n = int(n_override)
     ctrl = cr.get_list(raw, "controllers", "")
     if not ctrl:
         raise ConfigError("controllers", "must name at least one controller")

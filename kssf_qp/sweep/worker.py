@@ -69,7 +69,8 @@ def warm_up(spec) -> float:
 
 def run_scenario(spec, index: int) -> list[dict]:
     """The rows of scenario ``index``: one per controller of the sweep, each with the
-    scenario's parameters, every metric, the wall time of the run (``sim_wall_s``) and
+    scenario's parameters, every metric, the first protective stop (``first_stop``, None
+    without), the wall time of the run (``sim_wall_s``), the worker's process id and
     ``error`` (None, or the one-line error that stopped this scenario)."""
     from kssf_qp.scenario.build import build_simulation
     from kssf_qp.sweep.scenario import make_scenario, scenario_task
@@ -91,6 +92,8 @@ def run_scenario(spec, index: int) -> list[dict]:
             t0 = time.perf_counter()
             result = build_simulation(task, name, robot=robot, **GROUND_TRUTH).run()
             row.update(result.metrics)
+            row["first_stop"] = (f"t={result.stop_log[0][0]:.3f} s: {result.stop_log[0][1]}"
+                                 if result.stop_log else None)
             row["sim_wall_s"] = time.perf_counter() - t0
             row["error"] = None
         except KssfError as exc:

@@ -19,8 +19,8 @@ import numpy as np
 
 from kssf_qp import config_reader as cr
 from kssf_qp.errors import ConfigError
-from kssf_qp.sweep.families.base import Draw, Family, pose_cfg, range2, segment_time
-from kssf_qp.sweep.families.box_path import check_box_path
+from kssf_qp.sweep.families.base import Draw, Family, range2, segment_time
+from kssf_qp.sweep.families.box_path import box_source, check_box_path
 from kssf_qp.sweep.frozen import random_rotation
 
 #: Human-kind box sizes [m] (the human model's forearm and hand boxes at 1.75 m stature).
@@ -51,9 +51,7 @@ class ApproachFamily(Family):
 
     def _try(self, rng: np.random.Generator, robot) -> Draw | str:
         c = self.common
-        links = self.links(robot)
-        link = links[int(rng.integers(len(links)))]
-        aim = robot.surface_point(link, rng)
+        link, aim = self.aim(rng, robot)
         names = list(self.sizes)
         size_name = names[int(rng.integers(len(names)))]
         size = self.sizes[size_name]
@@ -69,23 +67,15 @@ class ApproachFamily(Family):
                              clearance=c.start_clearance_m, floor_z=self.floor(robot))
         if why is not None:
             return why
-        T0, T1 = np.eye(4), np.eye(4)
-        T0[:3, :3] = T1[:3, :3] = R
-        T0[:3, 3], T1[:3, 3] = start, goal
         seg = segment_time(dist + self.depth_m, speed, c.accel_fraction)
         t_arrive = c.t_start_s + seg
-        poses, times = [pose_cfg(T0), pose_cfg(T1)], [c.t_start_s, t_arrive]
-        end = t_arrive
+        points, times = [start, goal], [c.t_start_s, t_arrive]
+        end = t_arrive + self.hold_s
         if retract:
-            poses += [pose_cfg(T1), pose_cfg(T0)]
-            times += [t_arrive + self.hold_s, t_arrive + self.hold_s + seg]
+            points += [goal, start]
+            times += [end, end + seg]
             end = times[-1]
-        else:
-            end = t_arrive + self.hold_s
-        source = {"type": "box", "name": "approach", "kind": self.kind,
-                  "size": [float(x) for x in size],
-                  "motion": {"type": "waypoints", "poses": poses, "times": times,
-                             "accel_fraction": c.accel_fraction}}
+        source = box_source("approach", self.kind, size, R, points, times, c.accel_fraction)
         params = {"family.link": link, "family.size": size_name,
                   "family.speed_mps": speed, "family.distance_m": dist,
                   "family.retract": retract, "family.aim_x": float(aim[0]),

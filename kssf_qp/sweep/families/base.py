@@ -112,6 +112,12 @@ class Family:
                                 f"links: {', '.join(robot.links)}")
         return self.common.links
 
+    def aim(self, rng: np.random.Generator, robot) -> tuple[str, np.ndarray]:
+        """A link drawn uniformly among :meth:`links` and a point [m] on its surface."""
+        links = self.links(robot)
+        link = links[int(rng.integers(len(links)))]
+        return link, robot.surface_point(link, rng)
+
     def floor(self, robot) -> float:
         return robot.floor_z if self.common.floor_z is None else self.common.floor_z
 

@@ -4,7 +4,22 @@ from __future__ import annotations
 
 import numpy as np
 
+from kssf_qp.sweep.families.base import pose_cfg
 from kssf_qp.sweep.frozen import FrozenRobot, box_corners_min_z
+
+
+def box_source(name: str, kind: str, size, R: np.ndarray, points: list, times: list,
+               accel_fraction: float) -> dict:
+    """A task-file box source of fixed orientation ``R`` through ``points`` [m] at
+    ``times`` [s] (rest-to-rest trapezoid segments)."""
+    poses = []
+    for p in points:
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, p
+        poses.append(pose_cfg(T))
+    return {"type": "box", "name": name, "kind": kind, "size": [float(x) for x in size],
+            "motion": {"type": "waypoints", "poses": poses, "times": [float(t) for t in times],
+                       "accel_fraction": accel_fraction}}
 
 
 def check_box_path(robot: FrozenRobot, size: np.ndarray, R: np.ndarray, start: np.ndarray,

@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 
 from kssf_qp import config_reader as cr
-from kssf_qp.sweep.families.base import Draw, Family, pose_cfg, range2, segment_time
-from kssf_qp.sweep.families.box_path import check_box_path
+from kssf_qp.sweep.families.base import Draw, Family, range2, segment_time
+from kssf_qp.sweep.families.box_path import box_source, check_box_path
 from kssf_qp.sweep.frozen import random_rotation
 
 
@@ -33,9 +33,7 @@ class ObstacleFamily(Family):
 
     def _try(self, rng: np.random.Generator, robot) -> Draw | str:
         c = self.common
-        links = self.links(robot)
-        link = links[int(rng.integers(len(links)))]
-        aim = robot.surface_point(link, rng)
+        link, aim = self.aim(rng, robot)
         size = rng.uniform(*self.size_m, size=3)
         R = random_rotation(rng)
         u = rng.normal(size=3)
@@ -47,15 +45,9 @@ class ObstacleFamily(Family):
                              clearance=c.start_clearance_m, floor_z=self.floor(robot))
         if why is not None:
             return why
-        T0, T1 = np.eye(4), np.eye(4)
-        T0[:3, :3] = T1[:3, :3] = R
-        T0[:3, 3], T1[:3, 3] = start, end
         seg = segment_time(before + beyond, speed, c.accel_fraction)
-        source = {"type": "box", "name": "obstacle", "kind": self.kind,
-                  "size": [float(x) for x in size],
-                  "motion": {"type": "waypoints", "poses": [pose_cfg(T0), pose_cfg(T1)],
-                             "times": [c.t_start_s, c.t_start_s + seg],
-                             "accel_fraction": c.accel_fraction}}
+        source = box_source("obstacle", self.kind, size, R, [start, end],
+                            [c.t_start_s, c.t_start_s + seg], c.accel_fraction)
         params = {"family.link": link, "family.speed_mps": speed,
                   "family.distance_m": before, "family.size_x": float(size[0]),
                   "family.size_y": float(size[1]), "family.size_z": float(size[2]),

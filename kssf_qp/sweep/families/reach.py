@@ -49,9 +49,7 @@ class ReachFamily(Family):
 
     def _try(self, rng: np.random.Generator, robot) -> Draw | str:
         c = self.common
-        links = self.links(robot)
-        link = links[int(rng.integers(len(links)))]
-        aim = robot.surface_point(link, rng)
+        link, aim = self.aim(rng, robot)
         stature = float(rng.uniform(*self.stature_m))
         side = self.side if self.side != "random" else ("right", "left")[int(rng.integers(2))]
         frac = float(rng.uniform(*self.reach_fraction))

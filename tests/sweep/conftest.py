@@ -1,0 +1,45 @@
+"""Small sweep files for the sweep tests."""
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+
+#: Columns that depend on the machine's timing, not on the scenario.
+TIMING = {"tick_us_median", "tick_us_p99", "tick_us_max", "deadline_misses", "sim_wall_s",
+          "worker_pid"}
+
+
+def write_sweep(tmp_path: Path, **changes) -> Path:
+    """A 3-scenario Panda approach sweep (0.4 s runs) with ``changes`` to its keys."""
+    cfg = {
+        "name": "tiny", "seed": 5, "n": 3, "controllers": ["none", "hqp"],
+        "task": str(ROOT / "tasks" / "panda_moving_obstacle.yaml"),
+        "family": {"type": "approach", "speed_mps": [1.5, 2.0], "distance_m": [0.6, 0.7]},
+        "duration_s": 0.4,
+        "params": {"controllers.hqp.evasion.k_v": {"uniform": [0.03, 0.08]}},
+    }
+    for k, v in changes.items():
+        if v is None:
+            cfg.pop(k, None)
+        else:
+            cfg[k] = v
+    p = tmp_path / "tiny.yaml"
+    p.write_text(yaml.safe_dump(cfg, sort_keys=False))
+    return p
+
+
+def comparable(rows: list[dict]) -> dict:
+    """Rows keyed by (index, controller) without the timing columns."""
+    return {(r["index"], r["controller"]): {k: v for k, v in r.items() if k not in TIMING}
+            for r in rows}
+
+
+@pytest.fixture
+def tiny_sweep(tmp_path):
+    from kssf_qp.sweep.spec import load_sweep
+
+    # a 100 s tick budget: a loaded machine must not trigger the overrun stop
+    return load_sweep(write_sweep(tmp_path), sets=[("tick_budget_s", 100.0)])

@@ -1,0 +1,93 @@
+"""Bad sweep files: each gives a ConfigError naming the file and the key path."""
+
+import pytest
+import yaml
+
+from kssf_qp.errors import ConfigError
+from kssf_qp.sweep.spec import load_sweep
+from tests.sweep.conftest import ROOT, write_sweep
+
+CASES = [
+    # (description, changes, expected key path, expected message fragment)
+    ("unknown top-level key", {"seeds": 1}, "seeds", "unknown key"),
+    ("missing seed", {"seed": None}, "seed", "required"),
+    ("n below 1", {"n": 0}, "n", ">= 1"),
+    ("unknown controller", {"controllers": ["none", "mpc"]}, "controllers[1]",
+     "unknown controller 'mpc'"),
+    ("controller twice", {"controllers": ["hqp", "hqp"]}, "controllers", "twice"),
+    ("unknown family", {"family": {"type": "juggle"}}, "family.type", "approach"),
+    ("unknown family key", {"family": {"type": "approach", "speed": 1}}, "family.speed",
+     "unknown key"),
+    ("bad family range", {"family": {"type": "approach", "speed_mps": [2.0, 1.0]}},
+     "family.speed_mps", "low <= high"),
+    ("bad box size", {"family": {"type": "approach", "sizes": {"fist": [0.1, 0.1]}}},
+     "family.sizes.fist", "3 numbers"),
+    ("bad reach side", {"family": {"type": "reach", "side": "both"}}, "family.side",
+     "right"),
+    ("no task, no family", {"family": None, "task": None}, "task",
+     "required unless a family"),
+    ("family without task or robot", {"task": None}, "robot", "required with a family"),
+    ("task file missing", {"task": "nope.yaml"}, "task", "not found"),
+    ("task and robot", {"robot": "panda"}, "robot", "either task"),
+    ("bad key path in params", {"params": {"sources[0]..v_max": {"uniform": [0, 1]}}},
+     "params.sources[0]..v_max", "not a key path"),
+    ("two distributions", {"params": {"a": {"uniform": [0, 1], "choice": [1]}}}, "params.a",
+     "exactly one"),
+    ("uniform low >= high", {"params": {"a": {"uniform": [1, 1]}}}, "params.a.uniform",
+     "low < high"),
+    ("normal without std", {"params": {"a": {"normal": {"mean": 1}}}}, "params.a.normal.std",
+     "required"),
+    ("normal mean outside bounds", {"params": {"a": {"normal": {"mean": 5, "std": 1,
+                                                                  "max": 2}}}},
+     "params.a.normal.mean", "[min, max]"),
+    ("empty choice", {"params": {"a": {"choice": []}}}, "params.a.choice", "non-empty"),
+    ("grid axis not a list", {"grid": {"controllers.hqp.relaxation.delta": 6.0}},
+     "grid.controllers.hqp.relaxation.delta", "non-empty list"),
+    ("grid and params on one key", {"grid": {"controllers.hqp.evasion.k_v": [0.1]}},
+     "grid.controllers.hqp.evasion.k_v", "also randomized"),
+    ("speed bands not increasing", {"speed_bands": [1.0, 0.5]}, "speed_bands", "increase"),
+    ("bad duration", {"duration_s": -1}, "duration_s", "> 0"),
+]
+
+
+@pytest.mark.parametrize("desc,changes,where,what", CASES, ids=[c[0] for c in CASES])
+def test_bad_sweep_file_names_file_and_key_path(tmp_path, desc, changes, where, what):
+    path = write_sweep(tmp_path, **changes)
+    with pytest.raises(ConfigError) as info:
+        load_sweep(path)
+    msg = str(info.value)
+    assert msg.startswith(f"{path}: {where}"), f"{desc}: {msg!r} lacks {where!r}"
+    assert what in msg, f"{desc}: {msg!r} lacks {what!r}"
+
+
+def test_bad_base_task_is_reported_with_its_own_path(tmp_path):
+    task = tmp_path / "t.yaml"
+    raw = yaml.safe_load((ROOT / "tasks" / "panda_moving_obstacle.yaml").read_text())
+    raw["controllers"]["hqp_x"] = {"evasion": {"k_v": 0.1}}       # a variant without type
+    task.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ConfigError) as info:
+        load_sweep(write_sweep(tmp_path, task=str(task)))
+    assert f"task: {task}: controllers.hqp_x: a controller variant needs a type" in str(
+        info.value)
+
+
+def test_not_yaml_and_missing_file(tmp_path):
+    p = tmp_path / "bad.yaml"
+    p.write_text("seed: [1,\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_sweep(p)
+    with pytest.raises(ConfigError, match="sweep file not found"):
+        load_sweep(tmp_path / "none.yaml")
+
+
+def test_n_override_and_grid_cells(tmp_path):
+    path = write_sweep(tmp_path, params=None,
+                       grid={"controllers.hqp.evasion.k_v": [0.05, 0.1],
+                             "controllers.hqp.relaxation.delta": [6.0, 12.0, 18.0]})
+    spec = load_sweep(path, n=7)
+    assert spec.n == 7 and len(spec.cells) == 6 and spec.total == 42
+    assert spec.cells[1] == {"controllers.hqp.evasion.k_v": 0.05,
+                             "controllers.hqp.relaxation.delta": 12.0}
+    assert spec.identity == load_sweep(path, n=3).identity     # n is not part of it
+    with pytest.raises(ConfigError, match=r"^--n: must be >= 1, got 0"):
+        load_sweep(path, n=0)
