@@ -34,5 +34,15 @@ controllers:
     evasion: {k_v: 0.05}
     relaxation: {delta: 12.0, eps: 0.25}   # SF is 3.7 with the box far, 14 at its closest
   hqp:
+    # ours: the field objective of pinv's settings plus hard distance constraints on
+    # every level (the task yields only as far as safety needs), the reversed-gradient
+    # guard and a self-collision activation range; the same block in every shipped scene
+    evasion: {k_v: 0.05, gradient_guard: true, self_range_m: 0.4}
+    relaxation: {delta: 12.0, eps: 0.25}   # SF is 3.7 with the box far, 14 at its closest
+    constraints:
+      distance: {d_s: 0.05, d_i: 0.4, xi: 1.0, lookahead_s: 0.1}
+  hqp_field_only:        # hqp as the field objective only (no hard constraints)
+    type: hqp
     evasion: {k_v: 0.05}
     relaxation: {delta: 12.0, eps: 0.25}   # SF is 3.7 with the box far, 14 at its closest
+    constraints: {distance: {enabled: false}}

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from kssf_qp.scenario.task import CONTROLLER_NAMES, TaskSpec
+from kssf_qp.scenario.task import TaskSpec
 
 #: rows of an end-effector pose task (position and orientation)
 POSE_TASK_ROWS = 6
@@ -60,7 +60,7 @@ def diagnose(spec: TaskSpec, sim) -> Diagnosis:
 
     robot, q0, warnings = sim.robot, sim.q0, []
     controllers = {}
-    for name in CONTROLLER_NAMES:
+    for name in spec.controller_names:
         try:
             controllers[name] = make_controller(spec, name, robot)
         except ConfigError as exc:
