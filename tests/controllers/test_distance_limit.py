@@ -298,3 +298,34 @@ def test_bad_parameters_are_config_errors(panda, kwargs, key):
     with pytest.raises(ConfigError) as exc:
         DistanceLimit(panda, **args)
     assert exc.value.path == key
+
+
+def test_lookahead_tightens_approaching_human_rows_only(panda):
+    """With ``lookahead_s`` the rows of an approaching human source are those of the
+    distance ``d - tau n^T v_s``; a receding human and any obstacle keep their rows."""
+    rng = np.random.default_rng(61)
+    q = np.asarray(panda.q_neutral, float)
+    tau = 0.1
+    scale = XI / (D_I - D_S)
+    checked = 0
+    for trial in range(30):
+        v = rng.normal(size=3)
+        for kind in ("human", "obstacle"):
+            src = _box_near(panda, q, np.random.default_rng(trial), kind=kind, v=v)
+            st = [src.state(0.0)]
+            plain = DistanceLimit(panda, D_S, D_I, XI).compute_qp_inequalities(
+                _tick(panda, q, st))
+            lim = DistanceLimit(panda, D_S, D_I, XI, lookahead_s=tau)
+            ahead = lim.compute_qp_inequalities(_tick(panda, q, st))
+            assert plain.m == ahead.m
+            assert np.array_equal(plain.G, ahead.G)
+            if plain.m == 0:
+                continue
+            pr = lim.last_pairs
+            approach = scale * (pr.d - D_S) - plain.h  # n^T v_s per row
+            want = plain.h - (scale * tau * np.maximum(approach, 0.0) if kind == "human"
+                              else 0.0)
+            assert np.allclose(ahead.h, want, atol=1e-12), f"trial {trial} {kind}"
+            assert np.array_equal(ahead.slack_weight > 0, ahead.h < 0)
+            checked += int(kind == "human" and (approach > 0).any())
+    assert checked > 5
