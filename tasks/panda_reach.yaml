@@ -13,3 +13,11 @@ targets:
       - {t: 1.5, offset: [0.10, 0.15, -0.05]}
       - {t: 3.0, offset: [0.10, -0.15, 0.05]}
       - {t: 4.5, offset: [0.0, 0.0, 0.0]}
+controllers:
+  hqp:                   # the shipped hqp block (see tasks/panda_moving_obstacle.yaml)
+    evasion: {gradient_guard: true, self_range_m: 0.4}
+    constraints:
+      distance: {d_s: 0.05, d_i: 0.4, xi: 1.0, lookahead_s: 0.1}
+  hqp_field_only:        # hqp as the field objective only (no hard constraints)
+    type: hqp
+    constraints: {distance: {enabled: false}}
