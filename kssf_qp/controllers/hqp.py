@@ -729,7 +729,7 @@ class HqpController:
         cons = None
         if self.constraints:
             cons = self.constraint_rows(kin, q, f.sources)
-            if not (np.isfinite(cons.G).all() and not np.isnan(cons.h).any()):
+            if cons.m and not (np.isfinite(cons.G).all() and not np.isnan(cons.h).any()):
                 return self._stop(inp, "non-finite constraint rows", t0, m=m, sf=ev.sf,
                                   dp0=ev.dp0)
         res = self.cascade.solve(ctx, lb, ub, ta, cons)

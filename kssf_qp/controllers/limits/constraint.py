@@ -31,11 +31,21 @@ class Constraint(NamedTuple):
 
     @staticmethod
     def empty(n: int) -> Constraint:
-        return Constraint(np.zeros((0, n)), np.zeros(0), np.zeros(0))
+        """No rows (one shared read-only record per n)."""
+        c = _EMPTY.get(n)
+        if c is None:
+            arrs = (np.zeros((0, n)), np.zeros(0), np.zeros(0))
+            for a in arrs:
+                a.setflags(write=False)
+            c = _EMPTY[n] = Constraint(*arrs)
+        return c
 
     @property
     def m(self) -> int:
         return int(self.h.shape[0])
+
+
+_EMPTY: dict[int, Constraint] = {}
 
 
 def stack(constraints: list[Constraint], n: int) -> Constraint:
