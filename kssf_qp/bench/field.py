@@ -33,10 +33,10 @@ import time
 
 import numpy as np
 
+from kssf_qp._jit import enabled as numba_enabled
 from kssf_qp.bench import timing
 from kssf_qp.bench.timing import calls_for, estimate
 from kssf_qp.field import FieldBank, SafetyField, to_local
-from kssf_qp.field.backend import numba_enabled
 from kssf_qp.field.moments import surface_moments
 from kssf_qp.field.shapes import box_mesh, subdivide, torus_mesh
 

@@ -30,20 +30,15 @@ non-positive Cholesky pivot) the kernels return :data:`FALLBACK` and leave ``J``
 itself, so the singular cases keep the reference's exact semantics. Non-finite ``J`` or
 ``v`` give :data:`NONFINITE` (the controller stops). The numpy reference is
 ``clik.py`` with ``use_numba=False`` (``KSSF_QP_NO_NUMBA=1``), tested against these.
-
-numba's disk cache is invalidated by changes to this file only: after editing
-``_cascade_kernels.pose_error6`` (compiled into :func:`clik_tick`), delete this module's
-``__pycache__/*.nbi|*.nbc`` entries (the compiled-vs-numpy tests in
-``tests/controllers/test_clik_kernels.py`` fail on a stale cache).
 """
 
 from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from kssf_qp._jit import njit
 from kssf_qp.controllers._cascade_kernels import pose_error6
 
 #: status codes of :func:`clik_tick` and :func:`pinv_solve`
@@ -53,7 +48,7 @@ OK, NONFINITE, FALLBACK = 0, 1, 2
 COND_MAX = 1e6
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _qr_min_norm(J, rhs, rcond, y):  # pragma: no cover - compiled
     """Minimum-norm ``y`` (n,) with ``J y = rhs`` from a Householder QR of ``J^T``; OK, or
     FALLBACK when ``J`` (r, n) is wide-rank-deficient or ill-conditioned (see module)."""
@@ -124,7 +119,7 @@ def _qr_min_norm(J, rhs, rcond, y):  # pragma: no cover - compiled
     return OK
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _damped(J, rhs, damping, y):  # pragma: no cover - compiled
     """``y = J^T (J J^T + damping^2 I)^{-1} rhs`` (n,) by Cholesky; FALLBACK on a
     non-positive pivot (``damping^2`` lost to round-off)."""
@@ -170,7 +165,7 @@ def _damped(J, rhs, damping, y):  # pragma: no cover - compiled
     return OK
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def pinv_solve(J, rhs, damping, rcond, y):  # pragma: no cover - compiled
     """``y = right_pinv(J, damping, rcond) @ rhs`` (n,) for ``J`` (r, n); returns OK or
     FALLBACK (``y`` undefined: use the SVD reference), see the module docstring."""
@@ -179,7 +174,7 @@ def pinv_solve(J, rhs, damping, rcond, y):  # pragma: no cover - compiled
     return _qr_min_norm(J, rhs, rcond, y)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def clik_tick(ee_T, ee_J, ref_T, ref_tw, gain, m, qdot0, damping, rcond, J, rhs, qdot):
     """The module docstring's ``qdot`` (n,) into ``qdot``; ``J`` (6A, n) and ``rhs`` (6A,)
     are filled as work (and for the caller's FALLBACK). Returns OK, NONFINITE or FALLBACK."""

@@ -10,26 +10,22 @@ stacked parameter rows), the CSF floor, eq. 11, the per-control-point sums, SF p
 Source rows ``s < L`` are the robot's link sources (``link_*`` arrays), rows ``s >= L``
 the external ones (``ext_*`` arrays, row ``s - L``); row ``s`` is also the bank's field
 row (the bank stacks ``[link fields, external fields]``).
-
-numba's disk cache is invalidated by changes to this file only: after editing
-``csf_row`` in the field layer, delete this module's ``__pycache__/*.nbi|*.nbc`` entries
-(the numba-vs-numpy tests in ``tests/controllers/test_evasion.py`` fail on a stale cache).
 """
 
 from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from kssf_qp._jit import njit
 from kssf_qp.field._numba_kernel import csf_row
 
 #: :func:`evasion_tick` status codes (first entry of its return value).
 OK, NONFINITE_INPUT, NONFINITE_OUTPUT = 0, 1, 2
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _frames(T, vo, om, fr, row0):
     """Rows ``row0 + i`` of ``fr`` = ``R_wl`` (row-major, 9) | ``p_wl`` | ``v_o`` | ``omega``
     of ``T[i] (4, 4)``, ``vo[i]``, ``om[i]`` (a scalar-indexed copy for the pair loop)."""
@@ -43,7 +39,7 @@ def _frames(T, vo, om, fr, row0):
             f[15 + a] = om[i, a]
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@njit(error_model="numpy")
 def evasion_tick(L, link_T, link_vo, link_om, ext_T, ext_vo, ext_om, cp_pos, cp_vel, cp_jac,
                  pairs, arm_of_cp, params, floor, k_v, sf_human, dp0_pairs, csf, dp0, sf,
                  qdot0):

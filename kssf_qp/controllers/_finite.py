@@ -8,36 +8,29 @@ without numba (``KSSF_QP_NO_NUMBA=1``) the numpy expressions.
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
+
+from kssf_qp._jit import enabled, njit
 
 
 def _np_all_finite(*arrays) -> bool:
     return all(bool(np.isfinite(a).all()) for a in arrays)
 
 
-try:
-    if os.environ.get("KSSF_QP_NO_NUMBA") == "1":
-        raise ImportError("numba disabled by KSSF_QP_NO_NUMBA=1")
-    import numba
-except ImportError:  # pragma: no cover - numba is a dependency
-    numba = None
+if enabled():
 
-if numba is not None:
-
-    @numba.njit(cache=True, nogil=True)
+    @njit
     def _finite(a):  # pragma: no cover - compiled
         for x in a.flat:
             if not np.isfinite(x):
                 return False
         return True
 
-    @numba.njit(cache=True, nogil=True)
+    @njit
     def _finite2(a, b):  # pragma: no cover - compiled
         return _finite(a) and _finite(b)
 
-    @numba.njit(cache=True, nogil=True)
+    @njit
     def _finite3(a, b, c):  # pragma: no cover - compiled
         return _finite(a) and _finite(b) and _finite(c)
 

@@ -18,21 +18,16 @@ reference). Singular or ill-conditioned J take the SVD reference on either path.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
+from kssf_qp._jit import kernels
 from kssf_qp.controllers.pose_error import pose_error
 from kssf_qp.controllers.pseudo_inverse import RCOND, right_pinv
 
-try:
-    if os.environ.get("KSSF_QP_NO_NUMBA") == "1":
-        raise ImportError("numba disabled by KSSF_QP_NO_NUMBA=1")
-    from kssf_qp.controllers import _clik_kernels as _kk
-except ImportError:  # pragma: no cover - numba is a dependency
-    _kk = None
+_kk = kernels("kssf_qp.controllers._clik_kernels")
 
 
 class ClikCommand:

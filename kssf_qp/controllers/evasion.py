@@ -52,21 +52,16 @@ across ticks is not overwritten by later calls.
 from __future__ import annotations
 
 import operator
-import os
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from kssf_qp._jit import kernels
 from kssf_qp.controllers.config import EvasionConfig
 from kssf_qp.errors import KssfError
 
-try:
-    if os.environ.get("KSSF_QP_NO_NUMBA") == "1":
-        raise ImportError("numba disabled by KSSF_QP_NO_NUMBA=1")
-    from kssf_qp.controllers import _evasion_kernels as _kern
-except ImportError:  # pragma: no cover - numba is a dependency
-    _kern = None
+_kern = kernels("kssf_qp.controllers._evasion_kernels")
 
 
 class EvasionResult(NamedTuple):

@@ -75,13 +75,13 @@ QP objects are created once per level with fixed sizes and reused (``backends/``
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from kssf_qp._jit import kernels
 from kssf_qp.controllers.backends import SolverSettings, make_level_solver
 from kssf_qp.controllers.base import ControlInput, ControlOutput
 from kssf_qp.controllers.config import HqpConfig, TaskSpec
@@ -103,12 +103,7 @@ from kssf_qp.controllers.tasks import (
 )
 from kssf_qp.errors import ConfigError
 
-try:
-    if os.environ.get("KSSF_QP_NO_NUMBA") == "1":
-        raise ImportError("numba disabled by KSSF_QP_NO_NUMBA=1")
-    from kssf_qp.controllers import _cascade_kernels as _ck
-except ImportError:  # pragma: no cover - numba is a dependency
-    _ck = None
+_ck = kernels("kssf_qp.controllers._cascade_kernels")
 
 
 def null_space_svd(A: np.ndarray, N: np.ndarray | None, d_next: int) -> np.ndarray:

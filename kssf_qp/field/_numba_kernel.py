@@ -2,7 +2,7 @@
 
 Importing this module imports numba; the kernel is compiled on its first call for the
 argument types seen (read-only inputs, as handed out by other layers, are a distinct
-type) and cached on disk (``cache=True``), so later processes load it in milliseconds.
+type) and cached on disk (:mod:`kssf_qp._jit`), so later processes load it in milliseconds.
 :func:`warm_up` (called by ``FieldBank``) keeps that first call out of the control loop.
 It is optional: :class:`~kssf_qp.field.bank.FieldBank` falls back
 to the numpy implementation when numba is missing or ``KSSF_QP_NO_NUMBA=1`` is set.
@@ -19,14 +19,15 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from kssf_qp._jit import njit
 
 #: Status codes returned by :func:`csf_kernel` in ``status[0]`` (row in ``status[1]``).
 OK, BAD_INDEX, NON_FINITE = 0, 1, 2
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def check_rows(n_fields, index, r, v, status):
     """Validation pass: ``status = (code, first bad row)``; cheap reductions first."""
     status[0] = OK
@@ -61,7 +62,7 @@ def check_rows(n_fields, index, r, v, status):
                 return
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@njit(error_model="numpy")
 def csf_row(params, j, rx, ry, rz, vx, vy, vz):
     """CSF and dCSF/dr of the field in row ``j`` of the stacked ``params (F, N_PARAMS)``
     (:mod:`kssf_qp.field.evaluate`: eqs. 6/8 in centred moment form, Remark 2) at the
@@ -99,7 +100,7 @@ def csf_row(params, j, rx, ry, rz, vx, vy, vz):
             a * uz + b * vz + 2.0 * cvz)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@njit(error_model="numpy")
 def csf_kernel(params, index, r, v, want_grad, value, grad, disp, valid, bound_ok, status):
     """CSF, gradient and eq. 11 displacement, ``valid``, eq.-2 sufficient test, per row.
 

@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from kssf_qp._jit import njit
 
 BLOCK = 4096
 #: Layout of the ``out`` vector: n_keep, sum(2A), m1 (3), cov xx yy zz xy xz yz (6),
@@ -23,7 +24,7 @@ BLOCK = 4096
 N_OUT = 15
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def moments_kernel(v, f, area_weighting, rtol, keep, used, out):  # pragma: no cover
     n_faces = f.shape[0]
     area2 = np.empty(n_faces)

@@ -33,12 +33,12 @@ per state (``KSSF_QP_NO_NUMBA=1`` or a missing numba: the same formulas in numpy
 
 from __future__ import annotations
 
-import os
 from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
+from kssf_qp._jit import enabled, njit
 from kssf_qp.errors import KssfError, StateError
 
 _EPS = np.zeros((3, 3, 3))
@@ -46,13 +46,6 @@ _EPS[0, 1, 2] = _EPS[1, 2, 0] = _EPS[2, 0, 1] = 1.0
 _EPS[0, 2, 1] = _EPS[2, 1, 0] = _EPS[1, 0, 2] = -1.0
 #: ``(p @ _E9).reshape(-1, 3, 3)`` is E(p), with ``E(p)_ij = eps_ijk p_k``, so E(p) w = w x p.
 _E9 = _EPS.transpose(2, 0, 1).reshape(3, 9).copy()
-
-try:
-    if os.environ.get("KSSF_QP_NO_NUMBA") == "1":
-        raise ImportError("numba disabled by KSSF_QP_NO_NUMBA=1")
-    import numba
-except ImportError:  # pragma: no cover - numba is a dependency
-    numba = None
 
 
 def _cross_matrices(p: np.ndarray) -> np.ndarray:
@@ -106,11 +99,11 @@ def _derive_numpy(plan: KinematicsPlan, T_u: np.ndarray, J: np.ndarray, qdot) ->
     return _Derived(T_u, p, Jp, Jp @ qdot, Tl, v_o, w, Te, Je)
 
 
-if numba is not None:
+if enabled():
     # The kernel indexes flat arrays with explicit offsets: with numba reshapes and
     # sub-array views of them it took about twice as long (Panda, control points only).
 
-    @numba.njit(cache=True, nogil=True, inline="always")
+    @njit(inline="always")
     def _pose(raw, j, ftab, m, out, o):  # pragma: no cover - compiled
         """out[o:o+16] = T_wj @ M (4,4, C order): T_wj from the row ``raw[j]`` = [R
         column-major (9), t (3)], M = ftab[m:m+16] homogeneous (last row 0, 0, 0, 1)."""
@@ -121,7 +114,7 @@ if numba is not None:
             out[o + 4 * i + 3] += raw[j, 9 + i]
         out[o + 12], out[o + 13], out[o + 14], out[o + 15] = 0.0, 0.0, 0.0, 1.0
 
-    @numba.njit(cache=True, nogil=True, inline="always")
+    @njit(inline="always")
     def _point_jacobian(J, p0, p1, p2, ftab, m, qdot, out, o, v):  # pragma: no cover
         """out[o:o+3n] = (3,n) mask * (Jv + Jw x p) for the point p (mask = ftab[m:m+n]);
         out[v:v+3] = that Jacobian times qdot, unless v < 0."""
@@ -143,7 +136,7 @@ if numba is not None:
         if v >= 0:
             out[v], out[v + 1], out[v + 2] = v0, v1, v2
 
-    @numba.njit(cache=True, nogil=True)
+    @njit
     def _derive_kernel(raw, J, q, qdot, itab, ftab, out):  # pragma: no cover - compiled
         """The module docstring's formulas, written into ``out``, the flat buffer of
         :attr:`KinematicsPlan.layout` (q, qdot, cp_p, cp_J, cp_v, ls_T, ls_v, ls_w, ee_T,

@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from kssf_qp.field.backend import numba_enabled
+from kssf_qp._jit import enabled, njit
 
 
 def fill_row_numpy(P, seg, th, c, k_w, B, i):
@@ -54,10 +54,8 @@ def _fill_row_loops(P, seg, th, c, k_w, B, i):
             B[i, 4 + r, q] = k_w * P[seg, 4, r, q]
 
 
-if numba_enabled():
-    import numba
-
-    fill_row = numba.njit(cache=True, nogil=True)(_fill_row_loops)
+if enabled():
+    fill_row = njit(_fill_row_loops)
 else:  # KSSF_QP_NO_NUMBA=1 or no numba: the numpy reference
     fill_row = fill_row_numpy
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from kssf_qp._jit import enabled as numba_enabled
 from kssf_qp.errors import FieldInputError
 from kssf_qp.field import FieldBank, SafetyField
-from kssf_qp.field.backend import numba_enabled
 
 from .helpers import random_mesh
 

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from kssf_qp._jit import enabled as numba_enabled
 from kssf_qp.errors import MeshError
 from kssf_qp.field import SafetyField, surface_moments
-from kssf_qp.field.backend import numba_enabled
 from kssf_qp.field.moments import triangle_moments
 from kssf_qp.field.shapes import box_mesh, subdivide
 

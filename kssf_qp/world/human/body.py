@@ -52,24 +52,17 @@ neutral skeleton sit at +-width/2.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from kssf_qp._jit import enabled, njit
 from kssf_qp.config_reader import join, rewrap
 from kssf_qp.errors import ConfigError
 from kssf_qp.world._checks import as_float, as_pose, as_vec3, check_keys, readonly
 from kssf_qp.world.human.skeleton import KEYPOINT_INDEX, N_KEYPOINTS
-
-try:
-    if os.environ.get("KSSF_QP_NO_NUMBA") == "1":
-        raise ImportError("numba disabled by KSSF_QP_NO_NUMBA=1")
-    import numba
-except ImportError:  # pragma: no cover - numba is a dependency
-    numba = None
 
 PART_NAMES: tuple[str, ...] = (
     "head",
@@ -606,12 +599,12 @@ def box_frames(kp, idx, geo):
     return T, ok
 
 
-if numba is not None:
-    _mm3 = numba.njit(cache=True, nogil=True, inline="always")(_mm3)
-    _skew_into = numba.njit(cache=True, nogil=True, inline="always")(_skew_into)
-    _frame_rows = numba.njit(cache=True, nogil=True)(_frame_rows_loops)
-    _box_rows = numba.njit(cache=True, nogil=True)(box_rows)
-    _box_kernel = numba.njit(cache=True, nogil=True)(box_frames)
+if enabled():
+    _mm3 = njit(_mm3, inline="always")
+    _skew_into = njit(_skew_into, inline="always")
+    _frame_rows = njit(_frame_rows_loops)
+    _box_rows = njit(box_rows)
+    _box_kernel = njit(box_frames)
 else:  # KSSF_QP_NO_NUMBA=1: the numpy references serve (HumanBody.box_poses_numpy, ...)
     _frame_rows = _frame_rows_loops
     _box_rows = _box_kernel = None

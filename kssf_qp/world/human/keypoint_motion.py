@@ -29,9 +29,9 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from kssf_qp._jit import enabled, njit
 from kssf_qp.config_reader import array, join
 from kssf_qp.errors import ConfigError
-from kssf_qp.field.backend import numba_enabled
 from kssf_qp.world._checks import as_float, as_pose, as_vec3, readonly
 from kssf_qp.world.human.skeleton import KEYPOINT_NAMES, N_KEYPOINTS, keypoint_index
 from kssf_qp.world.trapezoid import WaypointTimeline, check_times
@@ -446,9 +446,7 @@ def script_fill(t, paths, times, profiles, segments, initial, out):
                     out[1, k, c] += tv
 
 
-if numba_enabled():
-    import numba
-
-    _script_kernel = numba.njit(cache=True, nogil=True)(script_fill)
+if enabled():
+    _script_kernel = njit(script_fill)
 else:  # KSSF_QP_NO_NUMBA=1: the numpy reference (KeypointScript._positions_numpy)
     _script_kernel = None

@@ -1,0 +1,203 @@
+"""The switch between the numba-compiled kernels and their numpy references, the numba
+options every kernel is compiled with, and a numba disk cache that cannot go stale.
+
+Switch: :func:`enabled` is true when numba is importable and the environment variable
+``KSSF_QP_NO_NUMBA`` (:data:`ENV_DISABLE`) is not ``1``. Modules with a compiled and a
+numpy implementation ask it (or :func:`kernels`, which imports a kernel module only when
+it is true); nothing else in the package reads the variable.
+
+Options: :func:`njit` is ``numba.njit`` with :data:`OPTIONS` (on-disk cache, GIL
+released) plus per-kernel extras (``inline="always"``, ``error_model="numpy"``).
+
+Cache: numba keys a cached kernel on the source file that defines it, so a kernel that
+inlines a function or freezes a constant from another module would load stale machine
+code after that module changed. Instead, every kernel of the package is cached under
+``numba-<key>/`` (``NUMBA_CACHE_DIR``), where ``key`` (:func:`source_key`) hashes the
+source of every module that compiles code (:data:`KERNEL_MODULES`) and of every package
+module those import names from, transitively. Any edit that can change compiled code changes the
+key, and the next process compiles afresh into a new directory. The directory lives in
+``kssf_qp/__pycache__/`` (``~/.cache/kssf-qp/`` if that is not writable, or under a
+user-set ``NUMBA_CACHE_DIR``); other keys' directories untouched for a day are removed.
+The cache directory is set when ``kssf_qp`` is imported (before any kernel exists), as
+the process-wide ``NUMBA_CACHE_DIR``; numba itself is imported only by the kernels.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import os
+import re
+import shutil
+import sys
+import time
+from pathlib import Path
+from types import ModuleType
+
+ENV_DISABLE = "KSSF_QP_NO_NUMBA"
+#: numba options of every kernel: cached on disk, GIL released while it runs.
+OPTIONS = {"cache": True, "nogil": True}
+#: prefix of the cache directories (``numba-<key>``)
+CACHE_PREFIX = "numba-"
+#: a directory of another key unmodified for this long [s] is deleted
+STALE_AFTER_S = 86400.0
+
+PACKAGE_ROOT = Path(__file__).resolve().parent
+
+_IMPORT = re.compile(
+    r"^[ \t]*(?:from[ \t]+(kssf_qp(?:\.\w+)*)[ \t]+import[ \t]+(\([^)]*\)|[^\n]*)"
+    r"|import[ \t]+(kssf_qp(?:\.\w+)*))",
+    re.M,
+)
+
+_NJIT_CALL = re.compile(r"@[ \t]*(?:numba\.)?njit\b|njit\(")
+
+
+def enabled() -> bool:
+    """True if numba is importable and not disabled by ``KSSF_QP_NO_NUMBA=1`` (read now)."""
+    if os.environ.get(ENV_DISABLE, "") == "1":
+        return False
+    return importlib.util.find_spec("numba") is not None
+
+
+def kernels(module: str) -> ModuleType | None:
+    """The kernel module ``module`` (dotted name), imported, or None when numba is off."""
+    return importlib.import_module(module) if enabled() else None
+
+
+def njit(fn=None, /, **options):
+    """``numba.njit`` with :data:`OPTIONS` updated by ``options``; as ``@njit``,
+    ``@njit(inline="always")`` or ``njit(f)``."""
+    import numba
+
+    decorator = numba.njit(**{**OPTIONS, **options})
+    return decorator if fn is None else decorator(fn)
+
+
+#: the modules that compile code with numba (a test checks this list against the sources)
+KERNEL_MODULES = (
+    "kssf_qp.controllers._cascade_kernels",
+    "kssf_qp.controllers._clik_kernels",
+    "kssf_qp.controllers._evasion_kernels",
+    "kssf_qp.controllers._finite",
+    "kssf_qp.field._numba_kernel",
+    "kssf_qp.field._numba_moments",
+    "kssf_qp.robot.kinematics",
+    "kssf_qp.world._pose_rows",
+    "kssf_qp.world.human.body",
+    "kssf_qp.world.human.keypoint_motion",
+)
+
+
+def module_file(name: str, root: Path = PACKAGE_ROOT) -> Path | None:
+    """The file of package module ``name`` (dotted, starting with the package name) under
+    ``root``, or None if there is none."""
+    base = os.path.join(str(root.parent), *name.split("."))
+    for path in (base + ".py", os.path.join(base, "__init__.py")):
+        if os.path.isfile(path):
+            return Path(path)
+    return None
+
+
+def _imports(source: str, root: Path) -> set[str]:
+    """The package modules ``source`` imports names from (``from a.b import c`` gives
+    ``a.b``, and ``a.b.c`` if that is a module; a package's ``__init__`` defines nothing
+    a kernel reads unless it is imported from)."""
+    out = set()
+    for frm, names, imp in _IMPORT.findall(source):
+        if frm:
+            cands = [frm] + [f"{frm}.{n}" for n in re.findall(r"\w+", names)]
+        else:
+            cands = [imp]
+        out.update(c for c in cands if module_file(c, root) is not None)
+    return out
+
+
+def scan_kernel_modules(root: Path = PACKAGE_ROOT) -> list[str]:
+    """Names of the modules under ``root`` (except this one) that call ``njit``."""
+    out = []
+    for d, _, files in os.walk(root):
+        for f in files:
+            if f.endswith(".py") and not (d == str(root) and f == "_jit.py"):
+                path = os.path.join(d, f)
+                with open(path, encoding="utf-8") as fh:
+                    if _NJIT_CALL.search(fh.read()):
+                        rel = os.path.relpath(path, root.parent)[:-3].split(os.sep)
+                        out.append(".".join(rel[:-1] if rel[-1] == "__init__" else rel))
+    return sorted(out)
+
+
+def kernel_sources(root: Path = PACKAGE_ROOT, kernels=KERNEL_MODULES) -> dict[str, bytes]:
+    """Name -> source bytes of the modules :func:`source_key` hashes: this one, the
+    ``kernels`` and every package module they import names from, transitively."""
+    todo = [f"{root.name}._jit", *kernels]
+    out: dict[str, bytes] = {}
+    while todo:
+        m = todo.pop()
+        path = module_file(m, root)
+        if m not in out and path is not None:
+            out[m] = path.read_bytes()
+            todo.extend(_imports(out[m].decode("utf-8"), root))
+    return dict(sorted(out.items()))
+
+
+def source_key(root: Path = PACKAGE_ROOT, kernels=KERNEL_MODULES) -> str:
+    """sha256 (hex, 16 digits) of the names and bytes of :func:`kernel_sources`."""
+    h = hashlib.sha256()
+    for m, src in kernel_sources(root, kernels).items():
+        h.update(m.encode() + b"\0" + src + b"\0")
+    return h.hexdigest()[:16]
+
+
+def _writable(path: Path) -> bool:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    return os.access(path, os.W_OK)
+
+
+def _prune(base: Path, keep: str) -> None:
+    """Delete ``base``'s other ``numba-*`` directories unmodified for :data:`STALE_AFTER_S`."""
+    now = time.time()
+    for d in base.glob(CACHE_PREFIX + "*"):
+        try:
+            if d.name != keep and d.is_dir() and now - d.stat().st_mtime > STALE_AFTER_S:
+                shutil.rmtree(d, ignore_errors=True)
+        except OSError:
+            pass
+
+
+def cache_dir(key: str, env: dict | os._Environ = os.environ) -> Path:
+    """Where the kernels of source key ``key`` are cached (see the module docstring); a
+    ``NUMBA_CACHE_DIR`` that is already a ``numba-*`` directory (set by a parent process)
+    counts as its parent."""
+    user = env.get("NUMBA_CACHE_DIR", "")
+    if user:
+        base = Path(user)
+        if base.name.startswith(CACHE_PREFIX):
+            base = base.parent
+    else:
+        base = PACKAGE_ROOT / "__pycache__"
+        if not _writable(base):
+            base = Path(env.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "kssf-qp"
+    return base / (CACHE_PREFIX + key)
+
+
+def configure_cache() -> Path | None:
+    """Point numba's disk cache at :func:`cache_dir` of the current sources (no-op when
+    numba is off); returns the directory."""
+    if not enabled():
+        return None
+    path = cache_dir(source_key())
+    if _writable(path.parent):
+        _prune(path.parent, path.name)
+    os.environ["NUMBA_CACHE_DIR"] = str(path)
+    numba = sys.modules.get("numba")
+    if numba is not None:  # imported before kssf_qp: its config was read already
+        numba.config.CACHE_DIR = str(path)
+    return path
+
+
+CACHE_DIR = configure_cache()
