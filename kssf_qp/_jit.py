@@ -81,11 +81,12 @@ KERNEL_MODULES = (
     "kssf_qp.controllers._clik_kernels",
     "kssf_qp.controllers._evasion_kernels",
     "kssf_qp.controllers._finite",
+    "kssf_qp.controllers._pose_kernels",
     "kssf_qp.field._numba_kernel",
     "kssf_qp.field._numba_moments",
     "kssf_qp.robot.kinematics",
     "kssf_qp.world._pose_rows",
-    "kssf_qp.world.human.body",
+    "kssf_qp.world.human._body_kernels",
     "kssf_qp.world.human.keypoint_motion",
 )
 

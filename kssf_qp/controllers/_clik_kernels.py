@@ -39,7 +39,7 @@ import math
 import numpy as np
 
 from kssf_qp._jit import njit
-from kssf_qp.controllers._cascade_kernels import pose_error6
+from kssf_qp.controllers._pose_kernels import pose_error6
 
 #: status codes of :func:`clik_tick` and :func:`pinv_solve`
 OK, NONFINITE, FALLBACK = 0, 1, 2

@@ -270,6 +270,7 @@ def test_fill_box_rows_equals_box_poses_and_rates_and_the_references():
     """fill_box_rows writes into one block row what box_poses, box_angular_velocities and
     the bones' mean keypoint velocities give; the compiled kernel, its plain-Python loops
     and the numpy references agree to round-off (exactly on ok, V and degenerate parts)."""
+    from kssf_qp.world.human import _body_kernels as bk
     from kssf_qp.world.human import body as hb
 
     body = HumanBody()
@@ -281,10 +282,10 @@ def test_fill_box_rows_equals_box_poses_and_rates_and_the_references():
         body.fill_box_rows(kpv, Tb, Vb, okb, 1, True)
         assert not Tb[[0, 2]].any() and not Vb[[0, 2]].any() and not okb[[0, 2]].any()
         ref = body.box_poses_numpy(kp)
-        w_ref = hb._box_rates_py(kp, kv, hb._PROX, hb._DIST, hb._D0, hb._R0, hb._TORSO)
+        w_ref = bk.box_rates_py(kp, kv, hb._PROX, hb._DIST, hb._D0, hb._R0, hb._TORSO)
         v_ref = 0.5 * (kv[hb._PROX] + kv[hb._DIST])
         T, V, W, ok = np.empty((8, 4, 4)), np.empty((8, 3)), np.empty((8, 3)), np.empty(8, bool)
-        hb._frame_rows_loops(kp, kv, hb._IDX, hb._GEO, T, V, W, ok, True, np.empty((9, 3, 3)))
+        bk.frame_rows_loops(kp, kv, hb._IDX, hb._GEO, T, V, W, ok, True, np.empty((9, 3, 3)))
         one = body.box_poses(kp)
         cases = (
             (Tb[1], Vb[1, 0], Vb[1, 1], okb[1]),  # the block row
