@@ -11,19 +11,22 @@ released) plus per-kernel extras (``inline="always"``, ``error_model="numpy"``).
 
 Cache: numba keys a cached kernel on the source file that defines it, so a kernel that
 inlines a function or freezes a constant from another module would load stale machine
-code after that module changed. Instead, every kernel of the package is cached under
-``numba-<key>/`` (``NUMBA_CACHE_DIR``), where ``key`` (:func:`source_key`) hashes the
-source of every module that compiles code (:data:`KERNEL_MODULES`) and of every package
-module those import names from, transitively. Any edit that can change compiled code changes the
-key, and the next process compiles afresh into a new directory. The directory lives in
+code after that module changed. Here a kernel made by :func:`njit` is cached under
+``numba-<module>-<key>/``, where ``key`` (:func:`source_key`) hashes the source of its
+module and of every package module that one imports names from, transitively (and of
+this module). Any edit that can change the compiled code changes the key, and the next
+process compiles afresh into a new directory; an edit elsewhere leaves the kernel cached.
+Kernels defined with ``numba.njit`` directly go to ``numba-all-<key>/``, the key of all
+:data:`KERNEL_MODULES` together (the process-wide ``NUMBA_CACHE_DIR``, set when
+``kssf_qp`` is imported, before any kernel exists). The directories live in
 ``kssf_qp/__pycache__/`` (``~/.cache/kssf-qp/`` if that is not writable, or under a
-user-set ``NUMBA_CACHE_DIR``); other keys' directories untouched for a day are removed.
-The cache directory is set when ``kssf_qp`` is imported (before any kernel exists), as
-the process-wide ``NUMBA_CACHE_DIR``; numba itself is imported only by the kernels.
+user-set ``NUMBA_CACHE_DIR``); a module's directories of other keys untouched for a day
+are removed. numba itself is imported only by the kernels.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib
 import importlib.util
@@ -32,15 +35,16 @@ import re
 import shutil
 import sys
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from types import ModuleType
 
 ENV_DISABLE = "KSSF_QP_NO_NUMBA"
 #: numba options of every kernel: cached on disk, GIL released while it runs.
 OPTIONS = {"cache": True, "nogil": True}
-#: prefix of the cache directories (``numba-<key>``)
+#: prefix of the cache directories (``numba-<module>-<key>``)
 CACHE_PREFIX = "numba-"
-#: a directory of another key unmodified for this long [s] is deleted
+#: a module's directory of another key unmodified for this long [s] is deleted
 STALE_AFTER_S = 86400.0
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
@@ -67,12 +71,25 @@ def kernels(module: str) -> ModuleType | None:
 
 
 def njit(fn=None, /, **options):
-    """``numba.njit`` with :data:`OPTIONS` updated by ``options``; as ``@njit``,
+    """``numba.njit`` with :data:`OPTIONS` updated by ``options``, cached in the directory
+    of the function's module (:func:`module_cache_dir`); as ``@njit``,
     ``@njit(inline="always")`` or ``njit(f)``."""
     import numba
 
     decorator = numba.njit(**{**OPTIONS, **options})
-    return decorator if fn is None else decorator(fn)
+
+    def compile_cached(f):
+        path = module_cache_dir(f.__module__)
+        if path is None:
+            return decorator(f)
+        saved = numba.config.CACHE_DIR
+        numba.config.CACHE_DIR = str(path)  # read when the dispatcher sets up its cache
+        try:
+            return decorator(f)
+        finally:
+            numba.config.CACHE_DIR = saved
+
+    return compile_cached if fn is None else compile_cached(fn)
 
 
 #: the modules that compile code with numba (a test checks this list against the sources)
@@ -129,6 +146,18 @@ def scan_kernel_modules(root: Path = PACKAGE_ROOT) -> list[str]:
     return sorted(out)
 
 
+def _read(path: str) -> bytes:
+    """A file's bytes (read once per version of the file)."""
+    st = os.stat(path)
+    return _read_version(path, st.st_mtime_ns, st.st_size)
+
+
+@functools.cache
+def _read_version(path: str, mtime_ns: int, size: int) -> bytes:
+    with open(path, "rb") as f:
+        return f.read()
+
+
 def kernel_sources(root: Path = PACKAGE_ROOT, kernels=KERNEL_MODULES) -> dict[str, bytes]:
     """Name -> source bytes of the modules :func:`source_key` hashes: this one, the
     ``kernels`` and every package module they import names from, transitively."""
@@ -138,13 +167,14 @@ def kernel_sources(root: Path = PACKAGE_ROOT, kernels=KERNEL_MODULES) -> dict[st
         m = todo.pop()
         path = module_file(m, root)
         if m not in out and path is not None:
-            out[m] = path.read_bytes()
+            out[m] = _read(str(path))
             todo.extend(_imports(out[m].decode("utf-8"), root))
     return dict(sorted(out.items()))
 
 
 def source_key(root: Path = PACKAGE_ROOT, kernels=KERNEL_MODULES) -> str:
-    """sha256 (hex, 16 digits) of the names and bytes of :func:`kernel_sources`."""
+    """sha256 (hex, 16 digits) of the names and bytes of :func:`kernel_sources` (the key of
+    the kernels of the modules ``kernels``)."""
     h = hashlib.sha256()
     for m, src in kernel_sources(root, kernels).items():
         h.update(m.encode() + b"\0" + src + b"\0")
@@ -159,10 +189,11 @@ def _writable(path: Path) -> bool:
     return os.access(path, os.W_OK)
 
 
-def _prune(base: Path, keep: str) -> None:
-    """Delete ``base``'s other ``numba-*`` directories unmodified for :data:`STALE_AFTER_S`."""
+def _prune(base: Path, tag: str, keep: str) -> None:
+    """Delete ``base``'s ``numba-<tag>-*`` directories other than ``keep`` unmodified for
+    :data:`STALE_AFTER_S`."""
     now = time.time()
-    for d in base.glob(CACHE_PREFIX + "*"):
+    for d in base.glob(f"{CACHE_PREFIX}{tag}-*"):
         try:
             if d.name != keep and d.is_dir() and now - d.stat().st_mtime > STALE_AFTER_S:
                 shutil.rmtree(d, ignore_errors=True)
@@ -170,10 +201,10 @@ def _prune(base: Path, keep: str) -> None:
             pass
 
 
-def cache_dir(key: str, env: dict | os._Environ = os.environ) -> Path:
-    """Where the kernels of source key ``key`` are cached (see the module docstring); a
-    ``NUMBA_CACHE_DIR`` that is already a ``numba-*`` directory (set by a parent process)
-    counts as its parent."""
+def cache_dir(tag: str, key: str, env: Mapping[str, str] = os.environ) -> Path:
+    """Where the kernels of ``tag`` (a module name or ``all``) of source key ``key`` are
+    cached (see the module docstring); a ``NUMBA_CACHE_DIR`` that is already a ``numba-*``
+    directory (set by a parent process) counts as its parent."""
     user = env.get("NUMBA_CACHE_DIR", "")
     if user:
         base = Path(user)
@@ -183,17 +214,32 @@ def cache_dir(key: str, env: dict | os._Environ = os.environ) -> Path:
         base = PACKAGE_ROOT / "__pycache__"
         if not _writable(base):
             base = Path(env.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "kssf-qp"
-    return base / (CACHE_PREFIX + key)
+    return base / f"{CACHE_PREFIX}{tag}-{key}"
+
+
+def _prepare(tag: str, key: str) -> Path:
+    path = cache_dir(tag, key)
+    if _writable(path.parent):
+        _prune(path.parent, tag, path.name)
+    return path
+
+
+@functools.cache
+def module_cache_dir(module: str) -> Path | None:
+    """The cache directory of the kernels of package module ``module`` (None for a module
+    outside the package)."""
+    if module_file(module) is None:
+        return None
+    tag = module.split(".", 1)[1] if "." in module else module
+    return _prepare(tag, source_key(PACKAGE_ROOT, (module,)))
 
 
 def configure_cache() -> Path | None:
-    """Point numba's disk cache at :func:`cache_dir` of the current sources (no-op when
-    numba is off); returns the directory."""
+    """Point numba's process-wide disk cache at the ``all`` directory of the current
+    sources (no-op when numba is off); returns the directory."""
     if not enabled():
         return None
-    path = cache_dir(source_key())
-    if _writable(path.parent):
-        _prune(path.parent, path.name)
+    path = _prepare("all", source_key())
     os.environ["NUMBA_CACHE_DIR"] = str(path)
     numba = sys.modules.get("numba")
     if numba is not None:  # imported before kssf_qp: its config was read already

@@ -6,6 +6,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -74,12 +75,43 @@ def test_editing_code_no_kernel_reads_keeps_the_key(tmp_path):
     assert _jit.source_key(root) == before
 
 
+def test_module_keys_follow_what_each_kernel_compiles(tmp_path):
+    """A kernel module's key changes with the modules it compiles in, and only with them."""
+    root = _copy_package(tmp_path)
+    mods = ("controllers._cascade_kernels", "controllers._clik_kernels",
+            "world.human._body_kernels")
+
+    def keys():
+        return [_jit.source_key(root, (f"kssf_qp.{m}",)) for m in mods]
+
+    k0 = keys()
+    _edit(root / "controllers" / "_pose_kernels.py", "nq = math.sqrt(", "nq = 1.0 * math.sqrt(")
+    k1 = keys()
+    assert k1[0] != k0[0] and k1[1] != k0[1] and k1[2] == k0[2]
+    _edit(root / "world" / "human" / "_body_kernels.py", "def _mm3(", "def _mm3(  ")
+    k2 = keys()
+    assert k2[:2] == k1[:2] and k2[2] != k1[2]
+
+
 def test_cache_dir_layout(tmp_path):
-    assert _jit.cache_dir("abc", {"NUMBA_CACHE_DIR": str(tmp_path)}) == tmp_path / "numba-abc"
-    # a child process inherits the parent's numba-<key> directory: no nesting
-    inherited = {"NUMBA_CACHE_DIR": str(tmp_path / "numba-old")}
-    assert _jit.cache_dir("new", inherited) == tmp_path / "numba-new"
-    assert _jit.cache_dir("abc", {}).name == "numba-abc"
+    env = {"NUMBA_CACHE_DIR": str(tmp_path)}
+    assert _jit.cache_dir("all", "abc", env) == tmp_path / "numba-all-abc"
+    # a child process inherits the parent's numba-all-<key> directory: no nesting
+    inherited = {"NUMBA_CACHE_DIR": str(tmp_path / "numba-all-old")}
+    assert _jit.cache_dir("all", "new", inherited) == tmp_path / "numba-all-new"
+    assert _jit.cache_dir("x.y", "abc", {}).name == "numba-x.y-abc"
+
+
+def test_prune_keeps_current_and_other_modules(tmp_path):
+    old = time.time() - 2 * _jit.STALE_AFTER_S
+    names = ("numba-a-1", "numba-a-2", "numba-a-3", "numba-b-1")
+    for name in names:
+        (tmp_path / name).mkdir()
+    for name in ("numba-a-1", "numba-a-3", "numba-b-1"):
+        os.utime(tmp_path / name, (old, old))
+    _jit._prune(tmp_path, "a", "numba-a-3")
+    # a-1: stale; a-2: recent (maybe in use); a-3: current; b-1: another module's
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["numba-a-2", "numba-a-3", "numba-b-1"]
 
 
 _INIT = "from kssf_qp import _jit  # noqa: F401\n"
@@ -99,7 +131,10 @@ def _toy_package(tmp_path: Path, keyed: bool) -> Path:
     jit = (PKG / "_jit.py").read_text()
     jit = jit.replace('KERNEL_MODULES = (\n', 'KERNEL_MODULES = (\n    "kssf_qp.caller",\n', 1)
     if not keyed:
-        jit = jit.replace("CACHE_DIR = configure_cache()", "CACHE_DIR = None")
+        for old, new in (("CACHE_DIR = configure_cache()", "CACHE_DIR = None"),
+                         ("path = module_cache_dir(f.__module__)", "path = None")):
+            assert jit.count(old) == 1
+            jit = jit.replace(old, new)
     (root / "_jit.py").write_text(jit)
     (root / "__init__.py").write_text(_INIT)
     (root / "callee.py").write_text(_CALLEE)
@@ -125,7 +160,9 @@ def test_edited_inlined_function_is_recompiled(tmp_path, keyed):
     assert first == "2"
     if keyed:
         assert Path(cache).parent == root / "__pycache__"
-        assert any(Path(cache).rglob("caller.g-*.nbi"))  # g was cached there
+        # g was cached in its module's directory
+        assert [p.parent.parent.name.rsplit("-", 1)[0]
+                for p in (root / "__pycache__").rglob("caller.g-*.nbi")] == ["numba-caller"]
     _edit(root / "callee.py", "x + 1", "x + 2")
     second, _ = _run(tmp_path)
     assert second == ("3" if keyed else "2")
