@@ -1,9 +1,9 @@
 """The controller contract (docs/ARCHITECTURE.md, ``kssf_qp.controllers``).
 
 Every controller (``none``, ``pinv``, ``hqp``) takes one :class:`ControlInput` per tick
-and returns one :class:`ControlOutput`. The records below are exactly the contract of
-the architecture document; fields marked *extension* were added (never changed) and
-have defaults, so code written against the contract keeps working.
+and returns one :class:`ControlOutput`. The records below are the contract of the
+architecture document; fields marked *extension* go beyond it and have defaults, so code
+written against the contract keeps working.
 
 Units: positions [m], angles [rad], joint velocities [rad/s] (or [m/s] for prismatic
 joints), twists ``[v (m/s); omega (rad/s)]`` in the world frame, times [s].

@@ -2,7 +2,7 @@
 
 With ``u = r - m1`` (position relative to the surface centroid, body frame [m]),
 ``C = cov = E[e e^T]``, ``k3 = E[|e|^2 e]``, ``e = r_s - m1``, ``d = r_s - r = e - u``,
-the mean of eq. 1 over the surface (eqs. 6/8, DESIGN.md sec. 2) is::
+the mean of eq. 1 over the surface (eqs. 6/8, docs/FIELD.md) is::
 
     E|d|^2       = tr C + |u|^2
     E[|d|^2 d]   = k3 - (tr C) u - 2 C u - |u|^2 u

@@ -7,7 +7,7 @@ only through the moments (``E[.]`` = weighted mean over the surface points)::
     m1 = E[r_s]  (3,) [m]      M2 = E[r_s r_s^T]  (3, 3) [m^2]      m3 = E[|r_s|^2 r_s]  (3,) [m^3]
 
 This is the paper's 43 coefficients ``c_j`` (eqs. 6, 9-10, Appendix A) written in
-moment form (DESIGN.md sec. 2). For one triangle with vertices ``a, b, c`` and
+moment form (docs/FIELD.md). For one triangle with vertices ``a, b, c`` and
 ``s = a + b + c`` the uniform-area means follow from the barycentric moments
 ``E[l_i l_j] = (1 + [i=j]) / 12`` and ``E[l_i l_j l_k] = (1 + [i=j] + [j=k] + [i=k]
 + 2 [i=j=k]) / 60``::

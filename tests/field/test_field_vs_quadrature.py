@@ -119,7 +119,7 @@ def test_gradient_matches_central_differences(seed):
 
 
 def test_static_field_is_isotropic_bowl_about_centroid():
-    """DESIGN.md sec. 2: CSF(r, 0) = gamma (|r - m1|^2 + tr Cov), grad = 2 gamma (r - m1).
+    """docs/FIELD.md: CSF(r, 0) = gamma (|r - m1|^2 + tr Cov), grad = 2 gamma (r - m1).
 
     m1 and tr Cov come from the quadrature rule here, not from the field's moments.
     """

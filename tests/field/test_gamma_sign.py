@@ -80,3 +80,28 @@ def test_evasive_displacement_is_eq11():
     np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1 / c, rtol=1e-13)
     for k in range(5):
         np.testing.assert_allclose(field.evasive_displacement(R[k], V[k]), d[k], rtol=1e-13)
+
+
+def test_gradient_turns_toward_the_source_above_the_docs_threshold_speed():
+    """docs/FIELD.md: approaching the centroid at speed s, the gradient's component along
+    u = r - m1 is 2 gamma |u| - s (3 |u|^2 + tr C + 2 C_uu): negative above
+    s* = 2 gamma |u| / (3 |u|^2 + tr C + 2 C_uu) while eq. 2 holds and CSF > 0 (the worked
+    example: 0.3 m cube, gamma 2.75, |u| = 0.8 m, 2.5 m/s)."""
+    gamma = 2.75
+    field = SafetyField.box(np.array([0.3, 0.3, 0.3]), gamma)
+    u = np.array([0.8, 0.0, 0.0])
+    r = field.m1 + u
+    C = field.cov
+    K = 3 * 0.64 + np.trace(C) + 2 * C[0, 0]
+    s_star = 2 * gamma * 0.8 / K
+    assert s_star == pytest.approx(2.2194, abs=1e-4)
+    for s in (0.98 * s_star, 1.02 * s_star, 2.5):
+        v = np.array([-s, 0.0, 0.0])
+        g_u = field.gradient(r, v)[0]
+        assert g_u == pytest.approx(2 * gamma * 0.8 - s * K, rel=1e-12, abs=1e-12)
+        assert (g_u < 0) == (s > s_star)
+        assert field.gamma_lower_bound(r, v) < gamma and field.value(r, v) > 0
+    v = np.array([-2.5, 0.0, 0.0])
+    assert field.value(r, v) == pytest.approx(0.458125, abs=1e-12)
+    assert field.gradient(r, v)[0] == pytest.approx(-0.55625, abs=1e-12)
+    assert field.gamma_lower_bound(r, v) == pytest.approx(2.4335, abs=1e-4)
