@@ -5,6 +5,10 @@ inside a task-priority QP controller for redundant robot arms.
 control loop (:mod:`kssf_qp.scenario.embedded`); it is imported on first use, so that
 ``import kssf_qp`` stays light."""
 
+# first: points numba's disk cache at the directory of the current kernel sources before
+# any kernel is defined (kssf_qp/_jit.py)
+from kssf_qp import _jit  # noqa: F401
+
 __version__ = "0.1.0"
 
 __all__ = ["TaskController", "__version__"]
