@@ -21,6 +21,7 @@ ALLOWED = {
     "sim": {"field", "robot", "world", "controllers"},
     "viz": set(),
     "scenario": {"field", "robot", "world", "controllers", "sim", "viz"},
+    "sweep": {"field", "robot", "world", "controllers", "sim", "viz", "scenario"},
 }
 TOP = {"cli", "plots", "reproduce", "bench", "__main__", "__init__"}
 

@@ -32,19 +32,13 @@ already violates get ``slack_weight`` (softened by the cascade's slack level).
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
+from kssf_qp._jit import kernels
 from kssf_qp.controllers.limits.constraint import Constraint, ConstraintTick
 from kssf_qp.field import FieldBank
 
-try:
-    if os.environ.get("KSSF_QP_NO_NUMBA") == "1":
-        raise ImportError("numba disabled by KSSF_QP_NO_NUMBA=1")
-    from kssf_qp.controllers.limits import _barrier_kernels as _bk
-except ImportError:  # pragma: no cover - numba is a dependency
-    _bk = None
+_bk = kernels("kssf_qp.controllers.limits._barrier_kernels")
 
 
 class FieldBarrierLimit:
