@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 import yaml
 
+from kssf_qp.cli import schema_catalog as catalog
 from kssf_qp.errors import ConfigError
-from kssf_qp.schema import catalog
 from kssf_qp.schema.keys import REQUIRED, Block, Key, dataclass_block, key
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -152,6 +152,10 @@ def test_the_table_has_the_keys_the_reader_allows(anchor, files):
     b = ALL_BLOCKS[anchor]
     read, base, where = _reader(b, _probes(files))
     read(base)  # the minimal mapping is valid
+    if anchor == "controllers":  # any other name is a named variant: a mapping with a type
+        e = _error(read, {**base, "zz_unknown": {}})
+        assert e.path.endswith("controllers.zz_unknown") and "type" in e.message, str(e)
+        return
     e = _error(read, {**base, "zz_unknown": 1})
     assert e.path == f"{where}.zz_unknown" or e.path == f"{where}: zz_unknown", str(e)
     assert e.message.startswith("unknown key; allowed: "), str(e)

@@ -7,7 +7,7 @@ import argparse
 import json
 import sys
 
-from kssf_qp.schema.catalog import DOC_FILES, NAMES
+from kssf_qp.cli.schema_catalog import DOC_FILES, NAMES
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -23,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_schema(args) -> int:
-    from kssf_qp.schema import catalog
+    from kssf_qp.cli import schema_catalog as catalog
 
     if args.markdown:
         sys.stdout.write(catalog.markdown(args.name))

@@ -63,8 +63,9 @@ def controller_blocks() -> tuple[tuple[str, Block], ...]:
     from kssf_qp.controllers.config import HqpConfig, NoneConfig, PinvConfig, TaskSpec
 
     nested: dict[str, Block] = {}
-    typ = Key("type", "string", "accepted and not used: the block's name is the controller",
-              None, default_doc="the block's name")
+    typ = Key("type", "string", "the controller type (none, pinv, hqp); a block named "
+              "after a type defaults to it, a named variant (any other name, e.g. "
+              "hqp_field_only) must give it", None, default_doc="the block's name")
     task = dataclass_block(TaskSpec, "hqp-task", "hqp task")
     blocks = []
     for name, cls, example in (
@@ -103,7 +104,9 @@ def task_schema() -> Block:
         Key(name, "mapping|null", f"parameters of the {name} controller", {}, block=b,
             default_doc="every key at its default")
         for name, b in controller_blocks()),
-        doc="Parameters per controller; a controller not listed runs with its defaults.")
+        doc="Parameters per controller; a controller not listed runs with its defaults. "
+            "Any other key is a named variant, a block of the type it names with `type:` "
+            "(`hqp_field_only: {type: hqp, ...}`), run as `--controller hqp_field_only`.")
     return Block("task", "task file", (
         Key("name", "string", "the task's name", None, default_doc="the file name"),
         Key("description", "string", "free text", ""),

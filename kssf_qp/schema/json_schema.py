@@ -108,6 +108,8 @@ def block_schema(b: Block) -> dict:
     s: dict[str, Any] = {"type": "object", "title": b.title,
                          "properties": {k.name: key_schema(k) for k in b.keys},
                          "additionalProperties": False}
+    if b.anchor == "controllers":  # named variants: any other key, a block of some type
+        s["additionalProperties"] = {"anyOf": [_ref(k.block) for k in b.keys if k.block]}
     if b.doc:
         s["description"] = b.doc
     if b.required():
