@@ -23,7 +23,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from kssf_qp.errors import ConfigError
-from kssf_qp.viz.run_data import RunData, as_run
+from kssf_qp.sim.run_file import RunData, as_run
 
 #: The paper's experiment #2 result at the fast speed [%] (sec. 4).
 PAPER_EXP2_PCT = {"static": 6.6, "kinetostatic": 19.3}
@@ -81,7 +81,7 @@ def plot_run(
 ) -> list[Path]:
     """Write the PNGs of one run into ``out_dir``; returns their paths.
 
-    ``run``: a RunData, a ``run.npz`` path or the dict of ``kssf_qp.sim.simulator.load_run``.
+    ``run``: a RunData, a ``run.npz`` path or a dict of its arrays and ``meta``.
     ``qdot_max`` (n,) [rad/s] overrides the run meta's ``qdot_max``.
     """
     run = as_run(run)

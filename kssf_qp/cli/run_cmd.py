@@ -105,13 +105,12 @@ def run_one(spec, controller: str, duration_s: float | None, *, label: str | Non
 
 
 def _write_run(sim, result, out: Path) -> list[Path]:
-    from kssf_qp.sim.simulator import load_run
+    from kssf_qp.plots import plot_run
+    from kssf_qp.sim.run_file import load_run
 
     out.mkdir(parents=True, exist_ok=True)
     result.save(out / "run.npz")
     (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2))
-    from kssf_qp.plots import plot_run
-
     return plot_run(load_run(out / "run.npz"), out)
 
 
@@ -188,7 +187,7 @@ def _compare_one(spec, names, duration, out, args) -> dict:
     print_table(spec.name, metrics)
     if out and runs:
         from kssf_qp.plots import plot_compare
-        from kssf_qp.sim.simulator import load_run
+        from kssf_qp.sim.run_file import load_run
 
         for p in plot_compare({n: load_run(f) for n, f in runs.items()}, out):
             print(f"wrote {p}")

@@ -145,9 +145,8 @@ def make_live_viewer(spec: TaskSpec):
 def write_recording(path: Path, sim, result) -> None:
     """A self-contained HTML recording of a finished run."""
     from kssf_qp.viz.recording import write_recording as _write
-    from kssf_qp.viz.run_data import RunData
 
-    run = RunData.from_arrays(result.arrays, result.meta)
+    run = result.run_data()
     try:
         _write(path, sim.robot.pin_model, sim.robot.visual_model, run, title=sim.meta.get("task"))
     except OSError as exc:

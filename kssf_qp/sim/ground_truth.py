@@ -13,11 +13,17 @@ import numpy as np
 
 
 class Distances(NamedTuple):
-    """Smallest distances at one instant [m]; NaN where there is nothing to measure."""
+    """Distances at one instant [m]; NaN where there is nothing to measure.
+
+    ``human``/``obstacle``: the smallest over the sources of that kind; ``self_``: the
+    smallest arm-arm distance; ``per_source (S,)``: each source's own distance, in the
+    order of the sources (NaN for a source of another kind, e.g. ``self``).
+    """
 
     human: float
     obstacle: float
     self_: float
+    per_source: np.ndarray
 
 
 def true_pose(source, t: float) -> np.ndarray:
@@ -46,4 +52,7 @@ class GroundTruth:
         human = float(np.min(d[self._human])) if self._human else float("nan")
         obstacle = float(np.min(d[self._obstacle])) if self._obstacle else float("nan")
         self_ = float(self.checker.self_distance(q)) if self.self_distance else float("nan")
-        return Distances(human, obstacle, self_)
+        per_source = np.full(len(self.sources), np.nan)
+        measured = self._human + self._obstacle
+        per_source[measured] = d[measured]
+        return Distances(human, obstacle, self_, per_source)

@@ -16,10 +16,10 @@ the recovery reference) are computed outside the timed part.
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -28,6 +28,7 @@ import pinocchio as pin
 from kssf_qp.controllers.base import ControlInput, Controller
 from kssf_qp.sim.ground_truth import GroundTruth, true_pose
 from kssf_qp.sim.metrics import compute_metrics
+from kssf_qp.sim.run_file import ARRAY_NAMES, RunData, save_run
 from kssf_qp.sim.targets import TargetTrajectory
 
 
@@ -45,24 +46,21 @@ class TickFrame(NamedTuple):
 
 @dataclass
 class RunResult:
-    """Arrays of one run (the content of ``run.npz``), its metrics and meta data."""
+    """Arrays of one run (those of :data:`kssf_qp.sim.run_file.RUN_ARRAYS`), its metrics
+    and meta data."""
 
     arrays: dict[str, np.ndarray]
     metrics: dict
     meta: dict
     stop_log: list[tuple[float, str]] = field(default_factory=list)
 
-    def save(self, path) -> None:
-        """Write the run as ``.npz`` (see docs/ARCHITECTURE.md, "run file")."""
-        np.savez_compressed(path, meta=np.array(json.dumps(self.meta)), **self.arrays)
+    def run_data(self) -> RunData:
+        """The run as a validated :class:`~kssf_qp.sim.run_file.RunData`."""
+        return RunData.from_arrays(self.arrays, self.meta)
 
-
-def load_run(path) -> dict:
-    """Read a ``run.npz`` back: arrays plus ``meta`` decoded from JSON."""
-    with np.load(path, allow_pickle=False) as data:
-        out = {k: data[k] for k in data.files if k != "meta"}
-        out["meta"] = json.loads(str(data["meta"]))
-    return out
+    def save(self, path) -> Path:
+        """Write the run as ``run.npz`` (:mod:`kssf_qp.sim.run_file`); returns the path."""
+        return save_run(path, self.arrays, self.meta)
 
 
 class Simulation:
@@ -132,6 +130,7 @@ class Simulation:
             "d_human": np.full(T, np.nan),
             "d_obstacle": np.full(T, np.nan),
             "d_self": np.full(T, np.nan),
+            "d_source": np.full((T, S), np.nan),
             "tick_us": np.zeros(T),
             "stopped": np.zeros(T, dtype=bool),
             "nonfinite": np.zeros(T, dtype=bool),
@@ -139,6 +138,7 @@ class Simulation:
             "dp0": np.zeros((T, P, 3)),
             "cp_pos": np.zeros((T, P, 3)),
         }
+        rec = {k: rec[k] for k in ARRAY_NAMES}  # the run file's order (and no other key)
         stop_log: list[tuple[float, str]] = []
         self._warm_up()
         self.controller.reset(self.q0.copy())
@@ -189,6 +189,7 @@ class Simulation:
                 rec["d_human"][k] = d.human
                 rec["d_obstacle"][k] = d.obstacle
                 rec["d_self"][k] = d.self_
+                rec["d_source"][k] = d.per_source
             if self.on_tick is not None:
                 self.on_tick(TickFrame(t, q.copy(), rec["source_T"][k], rec["cp_pos"][k],
                                        rec["dp0"][k], rec["m"][k]))

@@ -1,8 +1,8 @@
 """Viewing runs: meshcat live view, self-contained HTML recordings (see also kssf_qp.plots).
 
-Modules (import them directly; this package does not import meshcat on its own):
+Modules (import them directly; this package does not import meshcat on its own). Runs
+are read with :mod:`kssf_qp.sim.run_file` (``RunData``, ``load_run``, ``as_run``).
 
-* :mod:`kssf_qp.viz.run_data`: ``RunData`` (validated ``run.npz``), ``load_run``, ``as_run``
 * :mod:`kssf_qp.viz.recording`: ``write_recording(path_html, pin_model, visual_model, run,
   fps=25) -> RecordingInfo`` -- offline HTML, meshcat viewer inlined, seekable player
 * :mod:`kssf_qp.viz.live`: ``LiveViewer(pin_model, visual_model, sources_meta,

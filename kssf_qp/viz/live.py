@@ -33,9 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from kssf_qp.errors import ConfigError
-from kssf_qp.viz.frame_slot import READY, SENT, SHOWN, STOP, FrameSlot, SlotShape
-from kssf_qp.viz.live_sender import NICE, SenderConfig
-from kssf_qp.viz.run_data import (
+from kssf_qp.sim.run_meta import (
     ArmMeta,
     ControlPointMeta,
     SourceMeta,
@@ -43,6 +41,8 @@ from kssf_qp.viz.run_data import (
     parse_control_points,
     parse_sources,
 )
+from kssf_qp.viz.frame_slot import READY, SENT, SHOWN, STOP, FrameSlot, SlotShape
+from kssf_qp.viz.live_sender import NICE, SenderConfig
 from kssf_qp.viz.scene import SceneLayout
 from kssf_qp.viz.server import MeshcatServer, ViewerError
 

@@ -24,8 +24,8 @@ import numpy as np
 import umsgpack
 
 from kssf_qp.errors import ConfigError
+from kssf_qp.sim.run_file import RunData, as_run
 from kssf_qp.viz.player_js import PLAYER_JS
-from kssf_qp.viz.run_data import RunData, as_run
 from kssf_qp.viz.scene import SceneLayout
 
 _MAIN_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
@@ -78,7 +78,7 @@ def write_recording(
 
     ``pin_model``/``visual_model``: the Pinocchio model whose configuration ``run.q``
     holds (nq columns) and its visual GeometryModel. ``run``: a RunData, a ``run.npz`` path
-    or the simulator's dict (see :func:`~kssf_qp.viz.run_data.as_run`). ``fps`` > 0.
+    or the simulator's dict (see :func:`~kssf_qp.sim.run_file.as_run`). ``fps`` > 0.
     """
     run = as_run(run)
     if not (np.isfinite(fps) and fps > 0):

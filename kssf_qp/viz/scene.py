@@ -27,10 +27,10 @@ from meshcat.commands import SetObject, SetProperty, SetTransform
 from meshcat.path import Path as McPath
 
 from kssf_qp.errors import ConfigError
+from kssf_qp.sim.run_meta import ArmMeta, ControlPointMeta, SourceMeta
 from kssf_qp.viz.arrows import arrow_transforms, unit_arrow_mesh
 from kssf_qp.viz.colors import M_RED, SOURCE_OPACITY, SOURCE_RGB, m_to_rgb, rgb_to_hex
 from kssf_qp.viz.robot_meshes import VisualMesh, visual_meshes
-from kssf_qp.viz.run_data import ArmMeta, ControlPointMeta, SourceMeta
 
 ROOT = "kssf"
 CP_RADIUS_M = 0.02

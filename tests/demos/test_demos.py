@@ -21,7 +21,7 @@ import pytest
 
 from kssf_qp.field import SafetyField
 from kssf_qp.sim.metrics import METRIC_NAMES
-from kssf_qp.sim.simulator import load_run
+from kssf_qp.sim.run_file import load_run
 
 DEMOS = Path(__file__).resolve().parents[2] / "demos"
 BUDGET = ["--tick-budget-s", "1.0"]  # [s]: no overrun stops, reproducible runs
@@ -148,8 +148,8 @@ def test_05_panda_moving_obstacle(tmp_path):
     assert m["min_distance_obstacle_m"] > 0.1, m  # the box is still far at t = 2 s
     assert m["min_distance_human_m"] is None and m["relaxation_min_m"] is not None
     run = load_run(out)
-    assert run["q"].shape == (500, 7) and run["meta"]["controller"] == "hqp"
-    assert np.nanmin(run["d_obstacle"]) == pytest.approx(m["min_distance_obstacle_m"])
+    assert run.q.shape == (500, 7) and run.meta["controller"] == "hqp"
+    assert np.nanmin(run.d_obstacle) == pytest.approx(m["min_distance_obstacle_m"])
 
 
 def test_06_compare_controllers(capsys):
@@ -179,6 +179,6 @@ def test_07_recording(tmp_path):
     text = html.read_text()
     assert "<html" in text.lower() and "<script src" not in text.lower()  # self-contained
     run = load_run(res.run_file)
-    assert run["t"].shape == (res.ticks,) == (250,)
-    assert run["meta"]["task"] == "panda_moving_obstacle"
+    assert run.t.shape == (res.ticks,) == (250,)
+    assert run.meta["task"] == "panda_moving_obstacle"
     assert res.metrics["protective_stops"] == 0 and res.metrics["ticks"] == 250

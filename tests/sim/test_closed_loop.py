@@ -9,7 +9,7 @@ import yaml
 from kssf_qp.scenario.build import build_simulation
 from kssf_qp.scenario.task import load_task
 from kssf_qp.sim.metrics import METRIC_NAMES
-from kssf_qp.sim.simulator import load_run
+from kssf_qp.sim.run_file import load_run
 
 TASKS = Path(__file__).resolve().parents[2] / "tasks"
 READY = yaml.safe_load((TASKS / "exp1_self_collision.yaml").read_text())["initial_q"]
@@ -77,10 +77,10 @@ def test_run_file_round_trip_and_metrics(tmp_path):
     res.save(tmp_path / "run.npz")
     back = load_run(tmp_path / "run.npz")
     for key, arr in res.arrays.items():
-        np.testing.assert_array_equal(back[key], arr, err_msg=key)
-    assert back["meta"]["controller"] == "hqp"
-    assert [s["name"] for s in back["meta"]["sources"]] == ["box"]
+        np.testing.assert_array_equal(getattr(back, key), arr, err_msg=key)
+    assert back.meta["controller"] == "hqp"
+    assert [s.name for s in back.sources] == ["box"]
     # the recorded ground-truth distance is that of the recorded state
     k = 50
-    d = sim.ground_truth.distances(back["q"][k], back["t"][k])
-    assert abs(d.obstacle - back["d_obstacle"][k]) < 1e-9
+    d = sim.ground_truth.distances(back.q[k], back.t[k])
+    assert abs(d.obstacle - back.d_obstacle[k]) < 1e-9

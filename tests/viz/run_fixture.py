@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from kssf_qp.viz.run_data import RunData
+from kssf_qp.sim.run_file import RunData
 
 SHARE = Path(pin.__file__).resolve()
 for _ in range(12):
@@ -151,8 +151,11 @@ def make_run(
         "d_human": d_hum,
         "d_obstacle": d_obs,
         "d_self": d_self,
+        "d_source": np.stack([d_obs, d_hum], axis=1),
         "tick_us": rng.uniform(200, 400, T),
         "stopped": np.zeros(T, dtype=bool),
+        "nonfinite": np.zeros(T, dtype=bool),
+        "ee_pos_des": ee_pos[:1].repeat(T, axis=0),
         "source_T": source_T,
         "dp0": dp0,
         "cp_pos": cp_pos,

@@ -9,7 +9,7 @@ from matplotlib.image import imread
 
 from kssf_qp.errors import ConfigError
 from kssf_qp.plots import plot_compare, plot_exp2, plot_run
-from kssf_qp.viz.run_data import RunData
+from kssf_qp.sim.run_file import RunData
 
 
 def _assert_not_blank(path):
@@ -37,24 +37,7 @@ def test_plot_run_writes_the_figures(tmp_path, baxter_run):
 
 def test_plot_run_shows_the_data(tmp_path, panda_run):
     a = plot_run(panda_run, tmp_path / "a")
-    arrays = {k: getattr(panda_run, k) for k in ("t", "q", "qdot", "m", "sf", "ee_pos_err")}
-    arrays.update(
-        {
-            k: getattr(panda_run, k)
-            for k in (
-                "ee_rot_err",
-                "ee_pos",
-                "d_human",
-                "d_obstacle",
-                "d_self",
-                "tick_us",
-                "stopped",
-                "source_T",
-                "dp0",
-                "cp_pos",
-            )
-        }
-    )
+    arrays = {k: np.array(v) for k, v in panda_run.arrays.items()}
     arrays["d_obstacle"] = arrays["d_obstacle"][::-1].copy()  # another curve
     arrays["m"] = 1.0 - arrays["m"]
     other = RunData.from_arrays(arrays, panda_run.meta)

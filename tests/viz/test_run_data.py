@@ -8,17 +8,17 @@ import numpy as np
 import pytest
 
 from kssf_qp.errors import ConfigError
-from kssf_qp.viz.run_data import RUN_ARRAYS, RunData, as_run, load_run
+from kssf_qp.sim.run_file import ARRAY_NAMES, RunData, as_run, load_run
 
 
 def _arrays(run: RunData) -> dict:
-    return {k: np.array(getattr(run, k)) for k in RUN_ARRAYS}
+    return {k: np.array(getattr(run, k)) for k in ARRAY_NAMES}
 
 
 def test_save_load_round_trip(tmp_path, panda_run):
     path = panda_run.save(tmp_path / "run.npz")
     back = load_run(path)
-    for k in RUN_ARRAYS:
+    for k in ARRAY_NAMES:
         np.testing.assert_array_equal(getattr(back, k), getattr(panda_run, k), err_msg=k)
     assert back.meta == panda_run.meta
     assert [s.name for s in back.sources] == ["box", "forearm"]
