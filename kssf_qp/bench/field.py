@@ -19,6 +19,11 @@ JSON keys:
 * ``per_tick``: 300 pairs in one ``FieldBank.evaluate``: ``{backend}_us`` (value,
   gradient, displacement, flags), ``{backend}_value_only_us``, ``to_local_us`` (300
   points, one source); ``targets``; ``machine``; ``clock``; ``wall_s``
+* ``safety_field_batched``: ``SafetyField.value`` / ``.gradient`` /
+  ``.value_and_gradient`` on ``(N, 3)`` batches beside ``FieldBank.evaluate`` of the same
+  field at the same points (value only for ``value``, value+gradient otherwise): list of
+  ``{pairs, mode, backend, ns_per_eval, fieldbank_ns_per_eval, ratio_to_fieldbank}``;
+  ``safety_field_batched_ratio_max`` is the largest ratio at >= 10^3 points
 
 ``--clock cpu`` times with this process's CPU time instead of elapsed time.
 """
@@ -47,6 +52,7 @@ TARGETS = {
     "offline_triangles_per_s_min": 5e6,
     "online_single_us_max": 3.0,
     "online_batched_ns_per_eval_max": 25.0,
+    "safety_field_batched_ratio_max": 1.5,
 }
 PANDA_LINK = "panda_description/meshes/visual/link1.dae"
 GAMMA = 2.0  # [m^2/s]
@@ -178,6 +184,43 @@ def _batched(fields, quick: bool):
     return rows
 
 
+def _safety_field_batched(field: SafetyField, quick: bool):
+    """SafetyField's batch methods vs FieldBank.evaluate on one field, same points."""
+    rng = np.random.default_rng(2)
+    backend = "numba" if numba_enabled() else "numpy"
+    bank = FieldBank([field], backend=backend)
+    rows = []
+    for k in [100, 1000] if quick else [100, 1000, 10_000, 100_000]:
+        r = rng.normal(size=(k, 3)) * 0.5 + 0.6
+        v = rng.normal(size=(k, 3)) * 0.3
+        rows += _field_vs_bank(field, bank, r, v, 3 if quick else 7, backend)
+    return rows
+
+
+def _field_vs_bank(field, bank, r, v, repeat: int, backend: str) -> list[dict]:
+    k = r.shape[0]
+    idx = np.zeros(k, dtype=np.int64)
+
+    def per_eval(fn):
+        return median_time(fn, calls_for(estimate(fn), 0.02), repeat) / k * 1e9
+
+    bank_ns = {
+        False: per_eval(lambda: bank.evaluate(idx, r, v, gradient=False)),
+        True: per_eval(lambda: bank.evaluate(idx, r, v, gradient=True)),
+    }
+    rows = []
+    for mode, fn, grad in (
+        ("value", lambda: field.value(r, v), False),
+        ("gradient", lambda: field.gradient(r, v), True),
+        ("value_and_gradient", lambda: field.value_and_gradient(r, v), True),
+    ):
+        ns = per_eval(fn)
+        rows.append({"pairs": k, "mode": mode, "backend": backend, "ns_per_eval": ns,
+                     "fieldbank_ns_per_eval": bank_ns[grad],
+                     "ratio_to_fieldbank": ns / bank_ns[grad]})
+    return rows
+
+
 def _per_tick(fields, quick: bool):
     rng = np.random.default_rng(1)
     k = 300
@@ -243,12 +286,16 @@ def run(args: argparse.Namespace) -> dict:
         "online_batched_backend": headline["backend"],
         "online_batched": batched,
         "per_tick": _per_tick(fields, quick),
+        "safety_field_batched": _safety_field_batched(fields[-1], quick),
         "targets": TARGETS,
         "quick": quick,
         "clock": _CLOCK["name"],
         "machine": _machine(),
         "wall_s": None,
     }
+    result["safety_field_batched_ratio_max"] = max(
+        x["ratio_to_fieldbank"] for x in result["safety_field_batched"] if x["pairs"] >= 1000
+    )
     result["wall_s"] = time.perf_counter() - t0
     _print(result)
     return result
@@ -293,6 +340,13 @@ def _print(res: dict) -> None:
             f"  {row['pairs']:7d} pairs {row['mode']:15s} {row['backend']:6s} "
             f"{row['us_per_call']:10.1f} us/call {row['ns_per_eval']:8.1f} ns/eval"
         )
+    print("batched SafetyField (one field) vs FieldBank.evaluate, same points:")
+    for row in res["safety_field_batched"]:
+        print(
+            f"  {row['pairs']:7d} points {row['mode']:19s} {row['backend']:6s} "
+            f"{row['ns_per_eval']:8.1f} ns/eval, FieldBank {row['fieldbank_ns_per_eval']:8.1f}"
+            f" ns/eval, ratio {row['ratio_to_fieldbank']:.2f}"
+        )
     pt = res["per_tick"]
     print(
         "per tick (300 pairs): " + ", ".join(f"{k} {v:.1f}" for k, v in pt.items() if k != "pairs")
@@ -302,7 +356,7 @@ def _print(res: dict) -> None:
     largest = max(res["offline"], key=lambda r: r["triangles"])
     print(
         "targets: off-line >= {:.0f} Mtri/s: {:.1f} (N = {}); single <= {} us: {:.2f}; "
-        "batched <= {} ns: {:.1f}".format(
+        "batched <= {} ns: {:.1f}; SafetyField/FieldBank <= {}: {:.2f}".format(
             t["offline_triangles_per_s_min"] / 1e6,
             largest["triangles_per_s"] / 1e6,
             largest["triangles"],
@@ -310,5 +364,7 @@ def _print(res: dict) -> None:
             res["online_single_us"],
             t["online_batched_ns_per_eval_max"],
             res["online_batched_ns_per_eval"],
+            t["safety_field_batched_ratio_max"],
+            res["safety_field_batched_ratio_max"],
         )
     )

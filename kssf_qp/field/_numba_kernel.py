@@ -22,8 +22,9 @@ import math
 import numba
 import numpy as np
 
-#: Status codes returned by :func:`csf_kernel` in ``status[0]`` (row in ``status[1]``).
-OK, BAD_INDEX, NON_FINITE = 0, 1, 2
+#: Status codes returned by :func:`csf_kernel` and :func:`csf_points` in ``status[0]``
+#: (row in ``status[1]``): a bad index, a non-finite input, a non-finite result.
+OK, BAD_INDEX, NON_FINITE, NON_FINITE_RESULT = 0, 1, 2, 3
 
 
 @numba.njit(cache=True, nogil=True)
@@ -136,6 +137,49 @@ def csf_kernel(params, index, r, v, want_grad, value, grad, disp, valid, bound_o
         uz = r[k, 2] - params[j, 2]
         dist = math.sqrt(ux * ux + uy * uy + uz * uz) + params[j, 14]
         bound_ok[k] = dist * math.sqrt(vx * vx + vy * vy + vz * vz) <= params[j, 13]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def csf_points(params, r, v, want_grad, value, grad, status):
+    """One field (row 0 of ``params (1, N_PARAMS)``) at ``N`` points: the batch path of
+    :meth:`SafetyField.value` / ``.gradient`` / ``.value_and_gradient``.
+
+    ``r (N, 3)``; ``v (N, 3)`` or ``(1, 3)`` (one velocity for every point). Writes
+    ``value (N,)`` and, when ``want_grad``, ``grad (N, 3)``. ``status (2,)`` = (code, row):
+    ``NON_FINITE`` for the first row whose ``r`` or ``v`` is not finite (checked before
+    that row is evaluated), ``NON_FINITE_RESULT`` for the first row whose value or
+    gradient overflowed; the loop stops at the first error.
+    """
+    status[0] = OK
+    status[1] = -1
+    vstep = 1 if v.shape[0] == r.shape[0] else 0
+    for k in range(r.shape[0]):
+        kv = k * vstep
+        rx = r[k, 0]
+        ry = r[k, 1]
+        rz = r[k, 2]
+        vx = v[kv, 0]
+        vy = v[kv, 1]
+        vz = v[kv, 2]
+        s = 0.0 * (rx + ry + rz + vx + vy + vz)  # nan iff an input is inf or nan
+        if s != 0.0:
+            if not (math.isfinite(rx) and math.isfinite(ry) and math.isfinite(rz)
+                    and math.isfinite(vx) and math.isfinite(vy) and math.isfinite(vz)):
+                status[0] = NON_FINITE
+                status[1] = k
+                return
+        val, gx, gy, gz = csf_row(params, 0, rx, ry, rz, vx, vy, vz)
+        value[k] = val
+        check = val - val  # 0 iff finite
+        if want_grad:
+            grad[k, 0] = gx
+            grad[k, 1] = gy
+            grad[k, 2] = gz
+            check += (gx - gx) + (gy - gy) + (gz - gz)
+        if check != 0.0:
+            status[0] = NON_FINITE_RESULT
+            status[1] = k
+            return
 
 
 def warm_up() -> None:

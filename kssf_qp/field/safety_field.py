@@ -9,7 +9,11 @@ relative to the source (use :func:`kssf_qp.field.to_local`, eqs. 3-4), ``gamma``
 
 Shapes: ``r`` is ``(3,)`` (value returns a float, gradient a ``(3,)`` array) or ``(N, 3)``
 (``(N,)`` / ``(N, 3)``); ``v`` is ``None`` (static field, eq. 7), ``(3,)`` (broadcast over
-all rows of ``r``) or the shape of ``r``.
+all rows of ``r``) or the shape of ``r``. A single point is evaluated in plain Python (a
+few hundred ns); an ``(N, 3)`` batch in one compiled loop over the per-row formula that
+:class:`~kssf_qp.field.bank.FieldBank` uses (:func:`kssf_qp.field._numba_kernel.csf_points`),
+or with the numpy reference (:func:`kssf_qp.field.evaluate.csf_numpy`) when numba is
+unavailable or ``KSSF_QP_NO_NUMBA=1``.
 
 Sign convention when gamma is too small (eq. 2)
 -----------------------------------------------
@@ -39,12 +43,30 @@ from pathlib import Path
 import numpy as np
 
 from kssf_qp.errors import FieldInputError
+from kssf_qp.field.backend import numba_enabled
 from kssf_qp.field.evaluate import csf_numpy, pack_params
 from kssf_qp.field.moments import SurfaceMoments, surface_moments
 from kssf_qp.field.shapes import box_mesh
 
 #: Points per chunk in :meth:`SafetyField.gamma_lower_bound` (memory ~ chunk x V x 24 B).
 _BOUND_CHUNK_ELEMENTS = 2_000_000
+
+#: The compiled batch loop, decided once per process: None until first needed, then the
+#: njit function or False (numpy reference).
+_POINTS_KERNEL = None
+_NO_GRAD = np.empty((0, 3))
+
+
+def _points_kernel():
+    """:func:`kssf_qp.field._numba_kernel.csf_points`, or None on the numpy path."""
+    global _POINTS_KERNEL
+    if _POINTS_KERNEL is None:
+        _POINTS_KERNEL = False
+        if numba_enabled():
+            from kssf_qp.field._numba_kernel import csf_points
+
+            _POINTS_KERNEL = csf_points
+    return _POINTS_KERNEL or None
 
 
 def check_gamma(gamma) -> float:
@@ -75,14 +97,14 @@ def _three(x):
     return None
 
 
-def _as_array(name: str, x) -> np.ndarray:
+def _as_array(name: str, x, check_finite: bool = True) -> np.ndarray:
     try:
         a = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise FieldInputError(f"{name} must be an array of numbers: {exc}") from None
     if not (a.shape == (3,) or (a.ndim == 2 and a.shape[1] == 3)):
         raise FieldInputError(f"{name} must have shape (3,) or (N, 3), got {a.shape}")
-    if not np.isfinite(a).all():
+    if check_finite and not np.isfinite(a).all():
         rows = np.atleast_2d(a)
         bad = int(np.flatnonzero(~np.isfinite(rows).all(axis=1))[0])
         raise FieldInputError(f"{name} must be finite; row {bad} is {rows[bad].tolist()}")
@@ -96,7 +118,7 @@ class SafetyField:
     object is immutable; arrays it hands out are read-only.
     """
 
-    __slots__ = ("_gamma", "_hash", "_mom", "_params", "_s")
+    __slots__ = ("_gamma", "_hash", "_mom", "_params", "_rows", "_s")
 
     def __init__(self, moments: SurfaceMoments, gamma: float, mesh_hash: str | None = None):
         """Internal: use the ``from_*`` constructors. ``moments`` must be validated."""
@@ -108,6 +130,7 @@ class SafetyField:
         p = pack_params(moments.m1, moments.cov, moments.k3, self._gamma, moments.bounding_radius)
         p.setflags(write=False)
         self._params = p
+        self._rows = p[None, :]  # (1, N_PARAMS), what the batch kernel reads
         self._s = tuple(float(x) for x in p[:14])  # scalar path: plain Python floats
 
     # ------------------------------------------------------------------ construction
@@ -254,14 +277,15 @@ class SafetyField:
         )
 
     # ------------------------------------------------------------------ evaluation
-    def _batch(self, r, v):
-        """Validated ``(R (N, 3), V (N, 3) | (1, 3) | None, single: bool)``."""
-        R = _as_array("r", r)
+    def _batch(self, r, v, check_finite: bool = True):
+        """Validated ``(R (N, 3), V (N, 3) | (1, 3) | None, single: bool)`` (finiteness
+        left to the caller when ``check_finite`` is false)."""
+        R = _as_array("r", r, check_finite)
         single = R.ndim == 1
         R2 = R.reshape(1, 3) if single else R
         if v is None:
             return R2, None, single
-        V = _as_array("v", v)
+        V = _as_array("v", v, check_finite)
         if V.ndim == 1:
             V = V.reshape(1, 3)
         elif single or V.shape[0] != R2.shape[0]:
@@ -271,18 +295,32 @@ class SafetyField:
         return R2, V, single
 
     def _eval(self, r, v, gradient: bool):
-        R, V, single = self._batch(r, v)
+        kernel = _points_kernel()
+        R, V, single = self._batch(r, v, check_finite=kernel is None)
         Vz = np.zeros((1, 3)) if V is None else V
-        val, grad = csf_numpy(self._params[None, :], R, Vz, gradient)
-        bad = ~np.isfinite(val)
-        if grad is not None:
-            bad |= ~np.isfinite(grad).all(axis=1)
-        if bad.any():
-            k = int(np.flatnonzero(bad)[0])
-            raise FieldInputError(
-                f"field is not finite at row {k} (r = {R[k].tolist()}): inputs too large"
-            )
-        return val, grad, single
+        if kernel is not None:
+            from kssf_qp.field._numba_kernel import NON_FINITE, OK
+
+            val = np.empty(R.shape[0])
+            grad = np.empty((R.shape[0], 3)) if gradient else _NO_GRAD
+            status = np.empty(2, np.int64)
+            kernel(self._rows, R, Vz, gradient, val, grad, status)
+            if status[0] == OK:
+                return val, (grad if gradient else None), single
+            if status[0] == NON_FINITE:
+                self._batch(r, v)  # raises the numpy path's message naming r or v and the row
+            bad_row = int(status[1])
+        else:
+            val, grad = csf_numpy(self._rows, R, Vz, gradient)
+            bad = ~np.isfinite(val)
+            if grad is not None:
+                bad |= ~np.isfinite(grad).all(axis=1)
+            if not bad.any():
+                return val, grad, single
+            bad_row = int(np.flatnonzero(bad)[0])
+        raise FieldInputError(
+            f"field is not finite at row {bad_row} (r = {R[bad_row].tolist()}): inputs too large"
+        )
 
     def _scalar_error(self, r, v):
         self._eval(r, v, True)  # raises with a precise message
@@ -340,6 +378,37 @@ class SafetyField:
                 self._scalar_error(r, v)
         _, grad, single = self._eval(r, v, True)
         return grad[0] if single else grad
+
+    def value_and_gradient(self, r, v=None):
+        """``(CSF, dCSF/dr)`` in one evaluation: ``(float, (3,))`` for ``r (3,)``,
+        ``((N,), (N, 3))`` for ``r (N, 3)`` [m^4/s, m^3/s] (as :meth:`value` and
+        :meth:`gradient`, sharing the terms both need)."""
+        p = _three(r)
+        if p is not None:
+            q = (0.0, 0.0, 0.0) if v is None else _three(v)
+            if q is not None:
+                mx, my, mz, cxx, cyy, czz, cxy, cxz, cyz, kx, ky, kz, trc, g = self._s
+                ux = p[0] - mx
+                uy = p[1] - my
+                uz = p[2] - mz
+                vx, vy, vz = q
+                uu = ux * ux + uy * uy + uz * uz
+                vu = vx * ux + vy * uy + vz * uz
+                cvx = cxx * vx + cxy * vy + cxz * vz
+                cvy = cxy * vx + cyy * vy + cyz * vz
+                cvz = cxz * vx + cyz * vy + czz * vz
+                val = (g * (trc + uu) - (vx * kx + vy * ky + vz * kz) + trc * vu
+                       + 2.0 * (cvx * ux + cvy * uy + cvz * uz) + uu * vu)
+                a = 2.0 * (g + vu)
+                b = trc + uu
+                gx = a * ux + b * vx + 2.0 * cvx
+                gy = a * uy + b * vy + 2.0 * cvy
+                gz = a * uz + b * vz + 2.0 * cvz
+                if math.isfinite(val + gx + gy + gz):
+                    return val, np.array((gx, gy, gz))
+                self._scalar_error(r, v)
+        val, grad, single = self._eval(r, v, True)
+        return (float(val[0]), grad[0]) if single else (val, grad)
 
     def evasive_displacement(self, r, v=None) -> np.ndarray:
         """Eq. 11 before the rotation to world: ``grad / (CSF |grad|)``, body frame.

@@ -87,6 +87,16 @@ def test_bench_field_quick_writes_json(tmp_path, capsys):
     modes = {(r["pairs"], r["mode"]) for r in res["online_batched"]}
     assert (100, "value") in modes and (1000, "value+gradient") in modes
     assert res["per_tick"]["pairs"] == 300
+    rows = res["safety_field_batched"]
+    assert {(r["pairs"], r["mode"]) for r in rows} == {
+        (k, m) for k in (100, 1000) for m in ("value", "gradient", "value_and_gradient")
+    }
+    for r in rows:
+        assert r["ns_per_eval"] > 0 and r["fieldbank_ns_per_eval"] > 0
+        ratio = r["ns_per_eval"] / r["fieldbank_ns_per_eval"]
+        assert r["ratio_to_fieldbank"] == pytest.approx(ratio)
+    assert res["safety_field_batched_ratio_max"] == max(
+        r["ratio_to_fieldbank"] for r in rows if r["pairs"] >= 1000)
     assert "targets:" in capsys.readouterr().out
 
 
