@@ -380,33 +380,11 @@ class SafetyField:
         return grad[0] if single else grad
 
     def value_and_gradient(self, r, v=None):
-        """``(CSF, dCSF/dr)`` in one evaluation: ``(float, (3,))`` for ``r (3,)``,
-        ``((N,), (N, 3))`` for ``r (N, 3)`` [m^4/s, m^3/s] (as :meth:`value` and
-        :meth:`gradient`, sharing the terms both need)."""
-        p = _three(r)
-        if p is not None:
-            q = (0.0, 0.0, 0.0) if v is None else _three(v)
-            if q is not None:
-                mx, my, mz, cxx, cyy, czz, cxy, cxz, cyz, kx, ky, kz, trc, g = self._s
-                ux = p[0] - mx
-                uy = p[1] - my
-                uz = p[2] - mz
-                vx, vy, vz = q
-                uu = ux * ux + uy * uy + uz * uz
-                vu = vx * ux + vy * uy + vz * uz
-                cvx = cxx * vx + cxy * vy + cxz * vz
-                cvy = cxy * vx + cyy * vy + cyz * vz
-                cvz = cxz * vx + cyz * vy + czz * vz
-                val = (g * (trc + uu) - (vx * kx + vy * ky + vz * kz) + trc * vu
-                       + 2.0 * (cvx * ux + cvy * uy + cvz * uz) + uu * vu)
-                a = 2.0 * (g + vu)
-                b = trc + uu
-                gx = a * ux + b * vx + 2.0 * cvx
-                gy = a * uy + b * vy + 2.0 * cvy
-                gz = a * uz + b * vz + 2.0 * cvz
-                if math.isfinite(val + gx + gy + gz):
-                    return val, np.array((gx, gy, gz))
-                self._scalar_error(r, v)
+        """``(CSF, dCSF/dr)``: ``(float, (3,))`` for ``r (3,)``, ``((N,), (N, 3))`` for
+        ``r (N, 3)`` [m^4/s, m^3/s]; a batch is evaluated in one pass (the terms both
+        need computed once), a single point by :meth:`value` and :meth:`gradient`."""
+        if _three(r) is not None and (v is None or _three(v) is not None):
+            return self.value(r, v), self.gradient(r, v)
         val, grad, single = self._eval(r, v, True)
         return (float(val[0]), grad[0]) if single else (val, grad)
 
