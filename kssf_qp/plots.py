@@ -1,11 +1,16 @@
 """Plots of runs (matplotlib, PNG): what ``kssf-qp run`` / ``compare`` / ``reproduce`` write.
 
-* :func:`plot_run`: ``distances.png`` (human / obstacle / other-arm distance vs time),
-  ``m_ee.png`` (m per arm and end-effector position vs time, as the paper's fig. 19),
-  ``joint_velocities.png`` (|qdot_i| / qdot_max_i vs time with the limit at 1, or qdot
-  [rad/s] when no limits are known), ``safety_index.png`` (SF and ee errors vs time).
-* :func:`plot_compare`: the controllers of one task overlaid: ``compare_distances.png``,
-  ``compare_m.png``, ``compare_ee_error.png``, ``compare_joint_speed.png``.
+* :func:`plot_run`: ``distances.png`` (one curve per obstacle / human source, named in
+  the legend, and the other-arm distance vs time), ``m_ee.png`` (m per arm and
+  end-effector position vs time, as the paper's fig. 19), ``joint_velocities.png``
+  (|qdot_i| / qdot_max_i vs time with the limit at 1, or qdot [rad/s] when no limits are
+  known), ``safety_index.png`` (SF and ee errors vs time), ``tick_time.png`` (the control
+  tick's wall time vs time and its histogram, with the period as deadline). Intervals in
+  which the task of any arm is relaxed (m < 1, protective stops left out) are shaded in
+  every time plot.
+* :func:`plot_compare`: the controllers of one task overlaid: ``compare_distances.png``
+  (smallest distance per source kind), ``compare_m.png``, ``compare_ee_error.png``,
+  ``compare_joint_speed.png``, ``compare_tick_time.png`` (distribution of the tick time).
 * :func:`plot_exp2`: increase of the minimum robot-obstacle distance vs approach speed,
   static (eq. 7) vs kinetostatic (eq. 6) field, beside the paper's numbers (sec. 4,
   experiment #2: +19.3 % kinetostatic vs +6.6 % static at the fast speed).
@@ -34,6 +39,8 @@ DIST_KEYS = (
     ("d_self", "other arm"),
 )
 DPI = 110
+#: colour of the shaded relaxed intervals (m < 1)
+RELAXED_RGBA = (1.0, 0.55, 0.0, 0.15)
 
 
 def _out_dir(out_dir: str | Path) -> Path:
@@ -64,6 +71,40 @@ def _speed_ratio(run: RunData, qdot_max: np.ndarray | None) -> np.ndarray | None
     return np.abs(run.qdot) / lim
 
 
+def relaxed_intervals(run: RunData) -> list[tuple[float, float]]:
+    """``[(t_start, t_end), ...]`` [s] where m < 1 on any arm (ticks with a protective stop
+    left out, as in the metrics); each interval spans its samples plus one period."""
+    relaxed = (run.m < 1.0).any(axis=1) & ~run.stopped if run.m.size else np.zeros(0, bool)
+    if not relaxed.any():
+        return []
+    t = run.t
+    dt = run.period_s or (float(np.median(np.diff(t))) if t.size > 1 else 0.0)
+    edges = np.diff(np.concatenate(([0], relaxed.astype(np.int8), [0])))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    return [(float(t[a]), float(t[b] + dt)) for a, b in zip(starts, ends, strict=True)]
+
+
+def _shade(axes, spans: list[tuple[float, float]]) -> None:
+    """Shade the relaxed intervals on every axis; the first axis' legend names them."""
+    for i, ax in enumerate(axes):
+        for k, (a, b) in enumerate(spans):
+            label = "relaxed (m < 1)" if (i == 0 and k == 0) else None
+            ax.axvspan(a, b, color=RELAXED_RGBA, lw=0, label=label, zorder=0)
+
+
+def _source_curves(run: RunData) -> list[tuple[str, np.ndarray]]:
+    """``(label, d (T,))`` per obstacle / human source measured in the run, then the
+    other-arm distance."""
+    out = []
+    for j, src in enumerate(run.sources):
+        d = run.d_source[:, j]
+        if src.kind in ("obstacle", "human") and np.any(np.isfinite(d)):
+            out.append((f"{src.name} ({src.kind})", d))
+    if np.any(np.isfinite(run.d_self)):
+        out.append(("other arm", run.d_self))
+    return out
+
+
 def _joint_names(run: RunData) -> list[str]:
     names = run.meta.get("joint_names")
     n = run.qdot.shape[1]
@@ -90,16 +131,16 @@ def plot_run(
     title = f"{run.meta.get('task', '')} [{run.label}]".strip()
     paths = []
 
+    spans = relaxed_intervals(run)
     fig = Figure(figsize=(8, 4))
     ax = fig.add_subplot(1, 1, 1)
-    shown = 0
-    for key, label in DIST_KEYS:
-        d = getattr(run, key)
-        if np.any(np.isfinite(d)):
-            ax.plot(t, d, label=f"{label} (min {np.nanmin(d):.3f} m)")
-            shown += 1
-    if shown:
-        ax.legend(loc="best")
+    curves = _source_curves(run)
+    _shade([ax], spans)
+    for label, d in curves:
+        ok = np.isfinite(d)
+        ax.plot(t[ok], d[ok], label=f"{label}: min {np.nanmin(d):.3f} m")
+    if curves:
+        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)
         ax.axhline(0.0, color="k", lw=0.8)
     else:
         _no_data(ax, "distances")
@@ -117,7 +158,6 @@ def plot_run(
     ax.set_ylim(-0.05, 1.05)
     ax.set_ylabel("m")
     ax.set_title(f"relaxation m and end-effector position (cf. fig. 19) -- {title}")
-    ax.legend(loc="best")
     ax.grid(True, alpha=0.3)
     for ai, name in enumerate(arms):
         axe = fig.add_subplot(1 + len(arms), 1, 2 + ai, sharex=ax)
@@ -126,6 +166,8 @@ def plot_run(
         axe.set_ylabel(f"{name} EE [m]")
         axe.legend(loc="best", ncol=3)
         axe.grid(True, alpha=0.3)
+    _shade(fig.axes, spans)
+    fig.axes[0].legend(loc="best")
     fig.axes[-1].set_xlabel("t [s]")
     paths.append(_save(fig, out / f"{prefix}m_ee.png"))
 
@@ -144,6 +186,7 @@ def plot_run(
     ax.set_xlabel("t [s]")
     ax.set_title(f"joint velocities -- {title}")
     ax.grid(True, alpha=0.3)
+    _shade([ax], spans)
     ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), ncol=1 + y.shape[1] // 12, fontsize=7)
     paths.append(_save(fig, out / f"{prefix}joint_velocities.png"))
 
@@ -161,10 +204,54 @@ def plot_run(
         ax2.plot(t, np.degrees(run.ee_rot_err[:, ai]), ls="--", label=f"{name} orientation [deg]")
     ax2.set_xlabel("t [s]")
     ax2.set_ylabel("EE error")
-    ax2.legend(loc="best", fontsize=7)
     ax2.grid(True, alpha=0.3)
+    _shade([ax, ax2], spans)
+    ax.legend(loc="best")
+    ax2.legend(loc="best", fontsize=7)
     paths.append(_save(fig, out / f"{prefix}safety_index.png"))
+    paths.append(_save(_tick_time_figure(run, title, spans), out / f"{prefix}tick_time.png"))
     return paths
+
+
+def _tick_time_figure(run: RunData, title: str, spans) -> Figure:
+    """Tick wall time vs t (deadline = the period) above its histogram."""
+    fig = Figure(figsize=(8, 5.5))
+    ax = fig.add_subplot(2, 1, 1)
+    ax2 = fig.add_subplot(2, 1, 2)
+    us = run.tick_us
+    ok = np.isfinite(us)
+    if not ok.any():
+        _no_data(ax, "tick times")
+        return fig
+    period_us = 1e6 * run.period_s if run.period_s else None
+    _shade([ax], spans)
+    ax.plot(run.t[ok], us[ok], lw=0.6, color="C0", label="tick")
+    med, p99 = float(np.median(us[ok])), float(np.percentile(us[ok], 99))
+    ax.axhline(med, color="C2", lw=1.0, label=f"median {med:.0f} us")
+    ax.axhline(p99, color="C1", lw=1.0, ls="--", label=f"p99 {p99:.0f} us")
+    if period_us is not None:
+        late = ok & (us > period_us)
+        ax.axhline(period_us, color="r", lw=1.2, label=f"period {period_us:.0f} us")
+        if late.any():
+            ax.plot(run.t[late], us[late], "rx", ms=4, label=f"over the period: {late.sum()}")
+    ax.set_yscale("log")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("tick wall time [us]")
+    ax.set_title(f"control tick time -- {title}")
+    ax.grid(True, alpha=0.3, which="both")
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)
+    hi = max(float(us[ok].max()), period_us or 0.0)
+    bins = np.geomspace(max(float(us[ok].min()), 1e-3), hi * 1.05, 60)
+    ax2.hist(us[ok], bins=bins, color="C0")
+    if period_us is not None:
+        ax2.axvline(period_us, color="r", lw=1.2, label="period")
+        ax2.legend(loc="best", fontsize=8)
+    ax2.set_xscale("log")
+    ax2.set_yscale("log")
+    ax2.set_xlabel("tick wall time [us]")
+    ax2.set_ylabel("ticks")
+    ax2.grid(True, alpha=0.3, which="both")
+    return fig
 
 
 #: line styles of the compared controllers, in order: later ones dashed and thinner, so a
@@ -253,6 +340,23 @@ def plot_compare(
     ax.legend(loc="best", fontsize=8)
     ax.grid(True, alpha=0.3)
     paths.append(_save(fig, out / "compare_joint_speed.png"))
+
+    fig = Figure(figsize=(8, 4))
+    ax = fig.add_subplot(1, 1, 1)
+    for ci, (name, r) in enumerate(rr.items()):
+        us = np.sort(r.tick_us[np.isfinite(r.tick_us)])
+        if us.size:
+            frac = np.arange(1, us.size + 1) / us.size
+            ax.plot(us, frac, label=f"{name}: median {np.median(us):.0f} us", **_style(ci))
+    if first.period_s:
+        ax.axvline(1e6 * first.period_s, color="r", lw=1.2, label="period")
+    ax.set_xscale("log")
+    ax.set_xlabel("tick wall time [us]")
+    ax.set_ylabel("fraction of ticks <= x")
+    ax.set_title(f"control tick time, controllers compared -- {task}")
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(True, alpha=0.3, which="both")
+    paths.append(_save(fig, out / "compare_tick_time.png"))
     return paths
 
 

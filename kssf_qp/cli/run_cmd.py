@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import signal
 import sys
+import time
 from pathlib import Path
 
 from kssf_qp.cli.progress import ProgressBar
@@ -32,6 +35,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--record", type=Path, default=None, metavar="FILE.html",
                    help="write a self-contained HTML recording of the run")
     p.add_argument("--viz", action="store_true", help="stream the run live to meshcat")
+    p.add_argument("--realtime", action="store_true",
+                   help="pace the run to wall time (with --viz: watch it as it happens)")
+    p.add_argument("--hold", action="store_true",
+                   help="with --viz: keep the live view's server up after the run, until "
+                        "Ctrl-C or SIGTERM")
+    p.add_argument("--viz-host", default=None, metavar="HOST",
+                   help="address the live view's server binds (default 127.0.0.1: this "
+                        "machine only)")
     p.add_argument("--json", type=Path, default=None, metavar="FILE",
                    help="write the metrics as JSON")
     p.set_defaults(func=cmd_run)
@@ -94,14 +105,54 @@ def cmd_validate(args) -> int:
 
 
 def run_one(spec, controller: str, duration_s: float | None, *, label: str | None = None,
-            viz=None, tick_budget_s: float | None = None):
+            viz=None, tick_budget_s: float | None = None, realtime: bool = False):
     from kssf_qp.scenario.build import build_simulation
+    from kssf_qp.sim.pacing import WallClockPacer
 
     sim = build_simulation(spec, controller, duration_s=duration_s,
                            tick_budget_s=tick_budget_s)
-    if viz is not None:
-        sim.on_tick = viz.update
+    hooks = [viz.update] if viz is not None else []
+    if realtime:
+        pacer = WallClockPacer(sim.period_s)
+        hooks.append(lambda frame: pacer(frame.t))
+    if hooks:
+        def on_tick(frame):
+            for hook in hooks:
+                hook(frame)
+
+        sim.on_tick = on_tick
     return sim, sim.run(progress=ProgressBar(label or f"{spec.name} [{controller}]"))
+
+
+@contextlib.contextmanager
+def _sigterm_exits():
+    """Within the block SIGTERM raises SystemExit(143) (Python's default kills at once),
+    so that ``finally`` blocks stop the live view's server and remove its shared memory.
+    SIGINT already raises KeyboardInterrupt."""
+    try:
+        previous = signal.signal(signal.SIGTERM, _raise_exit)
+        installed = True
+    except ValueError:  # not the main thread: leave signals alone
+        installed = False
+    try:
+        yield
+    finally:
+        if installed:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _raise_exit(signum, _frame):
+    raise SystemExit(128 + signum)
+
+
+def _hold(viz) -> None:
+    """Keep the live view up until Ctrl-C / SIGTERM (or until its server stops)."""
+    print(f"holding the live view at {viz.web_url}; Ctrl-C or SIGTERM stops it", flush=True)
+    try:
+        while viz.running:
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        pass
 
 
 def _write_run(sim, result, out: Path) -> list[Path]:
@@ -115,19 +166,31 @@ def _write_run(sim, result, out: Path) -> list[Path]:
 
 
 def cmd_run(args) -> int:
+    if (args.hold or args.viz_host) and not args.viz:
+        flag = "--hold" if args.hold else "--viz-host"
+        raise ConfigError(flag, "needs --viz (it is about the live view)")
     spec = load_task(args.task)
     name = args.controller or spec.default_controller
-    viz = None
-    if args.viz:
-        from kssf_qp.scenario.build import make_live_viewer
+    with _sigterm_exits():
+        viz = None
+        try:
+            if args.viz:
+                from kssf_qp.scenario.build import make_live_viewer
 
-        viz = make_live_viewer(spec)
-    try:
-        sim, result = run_one(spec, name, _duration(args.duration), viz=viz,
-                              tick_budget_s=args.tick_budget_s)
-    finally:
-        if viz is not None:
-            viz.close()
+                viz = make_live_viewer(spec, host=args.viz_host)
+            sim, result = run_one(spec, name, _duration(args.duration), viz=viz,
+                                  tick_budget_s=args.tick_budget_s, realtime=args.realtime)
+            _report_run(args, spec, name, sim, result)
+            if viz is not None and args.hold:
+                _hold(viz)
+        finally:
+            if viz is not None:
+                viz.close()
+    return 0
+
+
+def _report_run(args, spec, name: str, sim, result) -> None:
+    """Print the metrics and write what ``run`` was asked to write."""
     print_table(spec.name, {name: result.metrics})
     if result.stop_log:
         print(f"protective stops: {len(result.stop_log)}; first: t={result.stop_log[0][0]:.3f}"
@@ -144,7 +207,6 @@ def cmd_run(args) -> int:
     if args.json:
         args.json.write_text(json.dumps({"task": spec.name, "controllers": {
             name: result.metrics}}, indent=2))
-    return 0
 
 
 def cmd_compare(args) -> int:

@@ -129,16 +129,22 @@ def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None,
     return sim
 
 
-def make_live_viewer(spec: TaskSpec):
-    """A meshcat live viewer for the task's robot and sources (``run --viz``)."""
+def make_live_viewer(spec: TaskSpec, host: str | None = None):
+    """A meshcat live viewer for the task's robot and sources (``run --viz``), its camera
+    framing the robot at q0 and the sources at t = 0; the server binds ``host``
+    (default 127.0.0.1)."""
+    from kssf_qp.sim.ground_truth import true_pose
     from kssf_qp.viz.live import LiveViewer
+    from kssf_qp.viz.server import DEFAULT_HOST
 
     robot = build_robot(spec)
     sim = build_simulation(spec, ground_truth=False, duration_s=spec.period_s)
     meta = sim.describe()
+    source_T0 = np.stack([true_pose(s, 0.0) for s in sim.sources]) if sim.sources else None
     viewer = LiveViewer(robot.pin_model, robot.visual_model, meta["sources"],
-                        meta["control_points"], meta["arms"], q0=sim.q0)
-    print(f"meshcat live view: {viewer.web_url}")
+                        meta["control_points"], meta["arms"], q0=sim.q0, source_T0=source_T0,
+                        host=host or DEFAULT_HOST)
+    print(f"meshcat live view: {viewer.web_url}", flush=True)
     return viewer
 
 

@@ -54,7 +54,7 @@ def screenshot_recording(
         browser = launch_chromium(p)
         try:
             page = browser.new_page(viewport={"width": size[0], "height": size[1]})
-            page.goto(html.as_uri())
+            page.goto(html.as_uri(), timeout=timeout_ms)
             page.wait_for_function(
                 "() => window.kssfPlayer && (kssfPlayer.ready || kssfPlayer.error)",
                 timeout=timeout_ms,

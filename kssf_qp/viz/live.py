@@ -12,13 +12,16 @@ Content (see :mod:`kssf_qp.viz.scene`): robot meshes, sources, control points, d
 (eq. 11) whose length is ``arrow_max_len_m * |dp0| / max |dp0| seen so far``, m by colour
 (markers red at m = 0 to green at m = 1, in steps of 0.05).
 
-Processes: the meshcat server (``kssf_qp.viz.server``) and the sender are started here and
-both are stopped by :meth:`close` (also on ``with`` exit); the sender also exits by itself
-if this process dies.
+Processes: the meshcat server (``kssf_qp.viz.server``, bound to ``host``, 127.0.0.1 by
+default) and the sender are started here and both are stopped by :meth:`close` (also on
+``with`` exit, and at interpreter exit if the owner forgot). Both also exit by themselves
+if this process dies without closing (the sender then removes the shared-memory slot), so
+even a killed viewer leaves no server on its ports and no ``/dev/shm/kssf-live-*.slot``.
 """
 
 from __future__ import annotations
 
+import atexit
 import collections
 import os
 import pickle
@@ -28,7 +31,6 @@ import threading
 import time
 import webbrowser
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 
@@ -44,9 +46,7 @@ from kssf_qp.sim.run_meta import (
 from kssf_qp.viz.frame_slot import READY, SENT, SHOWN, STOP, FrameSlot, SlotShape
 from kssf_qp.viz.live_sender import NICE, SenderConfig
 from kssf_qp.viz.scene import SceneLayout
-from kssf_qp.viz.server import MeshcatServer, ViewerError
-
-_PKG_ROOT = str(Path(__file__).resolve().parents[2])
+from kssf_qp.viz.server import DEFAULT_HOST, MeshcatServer, ViewerError, child_env
 
 
 class LiveViewer:
@@ -55,10 +55,11 @@ class LiveViewer:
     ``sources_meta``/``control_points``/``arms``: the run meta entries (dicts or names as
     in the run file, or the parsed ``SourceMeta``/``ControlPointMeta``/``ArmMeta``).
     ``fps``: maximum frames sent per second. ``open_browser``: open ``web_url`` in the
-    default browser. ``q0``: the configuration the camera is aimed at (default:
-    Pinocchio's neutral). ``wait_ready_s``: wait that long for the scene to reach the
-    server before returning (0: return at once; ViewerError if it fails). ``web_url`` is
-    the page to open.
+    default browser. ``q0``: the configuration the camera frames (default: Pinocchio's
+    neutral); ``source_T0`` (S,4,4): source poses the camera also frames (None: the robot
+    only). ``host``: the address the server binds. ``wait_ready_s``: wait that long for
+    the scene to reach the server before returning (0: return at once; ViewerError if it
+    fails). ``web_url`` is the page to open.
     """
 
     def __init__(
@@ -74,6 +75,8 @@ class LiveViewer:
         max_triangles: int | None = None,
         open_browser: bool = False,
         q0=None,
+        source_T0=None,
+        host: str = DEFAULT_HOST,
         wait_ready_s: float = 60.0,
     ):
         import pinocchio as pin
@@ -101,25 +104,22 @@ class LiveViewer:
         q0 = pin.neutral(pin_model) if q0 is None else np.asarray(q0, dtype=float).reshape(-1)
         if q0.shape != (self.nq,) or not np.all(np.isfinite(q0)):
             raise ConfigError("q0", f"must be {self.nq} finite numbers, got {q0.shape}")
+        src0 = None if source_T0 is None else _arr(source_T0, (self.shape.S, 4, 4), "source_T0")
         self._pushed = 0
         self._closed = False
         self.log: collections.deque[str] = collections.deque(maxlen=100)
-        self.server = MeshcatServer(nice=NICE)
+        self.server = MeshcatServer(nice=NICE, host=host)
         self.web_url = self.server.web_url
         self.zmq_url = self.server.zmq_url
         self.slot = FrameSlot.create(self.shape)
         try:
-            cfg = SenderConfig(lay, self.zmq_url, self.shape, float(fps), q0, os.getpid())
-            env = dict(os.environ)
-            env["PYTHONPATH"] = os.pathsep.join(
-                p for p in (_PKG_ROOT, env.get("PYTHONPATH", "")) if p
-            )
+            cfg = SenderConfig(lay, self.zmq_url, self.shape, float(fps), q0, os.getpid(), src0)
             self._proc = subprocess.Popen(
                 [sys.executable, "-m", "kssf_qp.viz.live_sender", str(self.slot.path)],
                 stdin=subprocess.PIPE,
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.PIPE,
-                env=env,
+                env=child_env(),
                 start_new_session=True,
             )
             self._drain = threading.Thread(target=self._drain_stderr, daemon=True)
@@ -130,6 +130,7 @@ class LiveViewer:
             self.server.close()
             self.slot.unlink()
             raise
+        atexit.register(self.close)
         if wait_ready_s > 0 and not self.wait_ready(wait_ready_s):
             err = self.error or f"the scene was not sent within {wait_ready_s} s"
             self.close()
@@ -228,6 +229,7 @@ class LiveViewer:
         self._closed = True
         self.server.close()
         self.slot.unlink()
+        atexit.unregister(self.close)
 
     def __enter__(self) -> LiveViewer:
         return self

@@ -6,8 +6,8 @@ pickled :class:`SenderConfig` from stdin, sends the static scene, then at most `
 times a second takes the newest frame of the :class:`~kssf_qp.viz.frame_slot.FrameSlot`
 and sends meshcat ``set_transform`` commands for the nodes that moved (and ``set_object``
 for markers whose m colour level changed, quantised to steps of 0.05). It exits when the
-slot's ``stop`` flag is set, when its parent dies, or on error (message on stderr,
-``ready = -1``).
+slot's ``stop`` flag is set, when its parent dies (then it also removes the slot file the
+parent can no longer remove), or on error (message on stderr, ``ready = -1``).
 """
 
 from __future__ import annotations
@@ -31,7 +31,8 @@ NICE = 10
 
 @dataclass
 class SenderConfig:
-    """What the sender needs: the scene, the server, the slot shape, rate and camera q0."""
+    """What the sender needs: the scene, the server, the slot shape, rate, the camera's
+    q0 and source poses to frame (S,4,4) or None, and the parent's pid."""
 
     layout: SceneLayout
     zmq_url: str
@@ -39,6 +40,7 @@ class SenderConfig:
     fps: float
     q0: np.ndarray
     parent_pid: int
+    source_T0: np.ndarray | None = None
 
 
 def m_level(m: float) -> int:
@@ -58,7 +60,7 @@ class Sender:
 
     def send_static(self) -> None:
         lay = self.cfg.layout
-        for cmd in lay.static_commands() + lay.camera_commands(self.cfg.q0):
+        for cmd in lay.static_commands() + lay.camera_commands(self.cfg.q0, self.cfg.source_T0):
             self.client.send(cmd)
 
     def send_frame(self, f) -> None:
@@ -128,6 +130,7 @@ def main(slot_path: str) -> int:
             if slot.seq() == shown:
                 time.sleep(0.004)
                 if not _parent_alive(cfg.parent_pid):
+                    slot.unlink()
                     return 0
                 continue
             wait = last + period - time.monotonic()

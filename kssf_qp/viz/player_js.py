@@ -11,6 +11,11 @@ It runs after meshcat's viewer (``MeshCat.Viewer``) is created and expects two g
 It exposes ``window.kssfPlayer``: ``ready``, ``nFrames``, ``duration``, ``seek(t)`` (shows
 the frame whose time is nearest to t [s] and returns that frame's time), ``frame(k)``,
 ``play()``, ``pause()``, ``error``. A frame is one sample of the run (no interpolation).
+
+The page opens at the time its address names: ``recording.html#t=4.5`` shows the frame
+nearest to t = 4.5 s (also when the fragment changes later, ``hashchange``); moving the
+slider or pausing writes the shown time back into the fragment, so the address can be
+copied to share that instant.
 """
 
 PLAYER_JS = r"""
@@ -88,10 +93,28 @@ PLAYER_JS = r"""
       requestAnimationFrame(tick);
     };
     player.pause = function () { player.playing = false; btn.textContent = "play"; };
+    function hashTime() {
+      const m = /(?:^#|[#&])t=([-+0-9.eE]+)/.exec(window.location.hash);
+      const t = m ? Number(m[1]) : NaN;
+      return isFinite(t) ? t : null;
+    }
+    function writeHash() {
+      try {
+        history.replaceState(null, "", "#t=" + D.times[player.current].toFixed(3));
+      } catch (e) { /* some file:// contexts refuse: the fragment just stays */ }
+    }
+    const pause = player.pause;
+    player.pause = function () { pause(); writeHash(); };
     btn.onclick = () => (player.playing ? player.pause() : player.play());
-    slider.oninput = () => { player.pause(); player.frame(Number(slider.value)); };
+    slider.oninput = () => { player.pause(); player.frame(Number(slider.value)); writeHash(); };
+    window.addEventListener("hashchange", () => {
+      const t = hashTime();
+      if (t !== null) { player.playing = false; btn.textContent = "play"; player.seek(t); }
+    });
     bar.style.display = "flex";
-    player.frame(0);
+    const t0hash = hashTime();
+    player.startTime = t0hash;
+    if (t0hash !== null) player.seek(t0hash); else player.frame(0);
     player.ready = true;
   } catch (e) {
     player.error = String(e && e.stack ? e.stack : e);

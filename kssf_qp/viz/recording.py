@@ -113,7 +113,7 @@ def write_recording(
         [[layout.color_of(nc, m_k) for nc in layout.colors] for m_k in m], dtype=float
     ).reshape(len(idx), len(layout.colors), 3)
 
-    cmds = layout.static_commands(run.m[0]) + layout.camera_commands(run.q[0])
+    cmds = layout.static_commands(run.m[0]) + layout.camera_commands(run.q[idx], run.source_T[idx])
     scene = [base64.b64encode(umsgpack.packb(c.lower())).decode() for c in cmds]
     data = {
         "fps": float(fps),

@@ -9,7 +9,10 @@ Shared by the live view (``kssf_qp.viz.live``) and the offline recording
   are robot links, already drawn, and are skipped);
 * ``kssf/cp/<name>``: a sphere at each control point, coloured by its arm's m;
 * ``kssf/arrows/<name>``: the evasive displacement dp0 (eq. 11) at each control point (cyan);
-* ``kssf/m/<arm>``: a sphere at each arm's end effector coloured by m (red 0, green 1).
+* ``kssf/m/<arm>``: a sphere at each arm's end effector coloured by m (red 0, green 1);
+* ``kssf/floor``: a floor grid under the robot's lowest point, spanning the framed scene
+  (static; meshcat's own 20 m grid is hidden: seen from above at a distance only its far
+  part shows, as a band that looks as if it were above the robot).
 
 Node paths are meshcat paths (``/meshcat/...``); each node's object sits at
 ``<path>/<object>`` and its transform (4,4, world, SI) on the node itself.
@@ -37,6 +40,23 @@ CP_RADIUS_M = 0.02
 M_INDICATOR_RADIUS_M = 0.04
 #: dp0 arrows are cyan: distinct from the m colours and from robot/source colours.
 ARROW_RGB = np.array([0.1, 0.85, 0.95])
+#: Camera placement (:meth:`SceneLayout.camera_commands`): direction from the framed
+#: centre (world; in front of the robot's +x, to its right, from above), meshcat's vertical
+#: field of view [deg], the narrowest window aspect ratio the framing allows for, and the
+#: distance margin.
+CAMERA_DIRECTION = np.array([0.62, -0.5, 0.3])
+CAMERA_FOV_DEG = 75.0
+CAMERA_MIN_ASPECT = 4.0 / 3.0
+CAMERA_MARGIN = 1.08
+#: The floor grid: node path, line spacing [m] (every 4th line darker: 1 m), margin
+#: around the framed scene [m], colours of the minor and major lines.
+FLOOR_PATH = f"{ROOT}/floor"
+FLOOR_STEP_M = 0.25
+FLOOR_MARGIN_M = 0.5
+FLOOR_RGB = ((0.55, 0.55, 0.6), (0.25, 0.25, 0.3))
+#: Robot configurations a recording's framing and grid height consider at most.
+VIEW_MAX_CONFIGS = 12
+_ROT_X_90 = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
 
 def _safe(name: str) -> str:
@@ -216,28 +236,66 @@ class SceneLayout:
             cmds.append(SetObject(self.marker_object(path, rgb), path=mc_path(path)))
         return cmds
 
-    def camera_commands(self, q0: np.ndarray) -> list:
-        """Place the camera looking at the robot and the grid at its lowest point."""
-        T = self.transforms(np.asarray(q0, dtype=float))[: len(self.robot_paths)]
-        pts = [
-            (T[i, :3, :3] @ m.vertices.T.astype(float)).T + T[i, :3, 3]
-            for i, m in enumerate(self.meshes)
-        ]
-        allp = np.vstack(pts) if pts else np.zeros((1, 3))
+    def robot_points(self, q: np.ndarray) -> np.ndarray:
+        """(K,3) every robot mesh vertex [m, world] at ``q`` ((nq,) one configuration or
+        (F,nq) several; at most :data:`VIEW_MAX_CONFIGS` of them, evenly spread, are used)."""
+        qs = _spread(np.asarray(q, dtype=float).reshape(-1, self.model.nq), VIEW_MAX_CONFIGS)
+        pts = []
+        for qk in qs:
+            T = self.transforms(qk)[: len(self.robot_paths)]
+            pts += [
+                (T[i, :3, :3] @ m.vertices.T.astype(float)).T + T[i, :3, 3]
+                for i, m in enumerate(self.meshes)
+            ]
+        return np.vstack(pts) if pts else np.zeros((1, 3))
+
+    def source_points(self, source_T: np.ndarray | None) -> np.ndarray:
+        """(K,3) every source's box corners / mesh vertices [m, world] at each pose of
+        ``source_T`` ((S,4,4) one instant or (F,S,4,4) several; at most 60 instants)."""
+        pts = []
+        if source_T is not None and self.source_index:
+            poses = np.asarray(source_T, dtype=float).reshape(-1, len(self.sources), 4, 4)
+            poses = _spread(poses, 60)
+            for si in self.source_index:
+                local = _source_points(self.sources[si])
+                for T_wl in poses[:, si]:
+                    if np.all(np.isfinite(T_wl)):
+                        pts.append(local @ T_wl[:3, :3].T + T_wl[:3, 3])
+        return np.vstack(pts) if pts else np.zeros((0, 3))
+
+    def camera_commands(self, q: np.ndarray, source_T: np.ndarray | None = None) -> list:
+        """Camera and floor commands: the view frames the robot at ``q`` ((nq,) or (F,nq),
+        see :meth:`robot_points`) and the sources at ``source_T`` (see
+        :meth:`source_points`); the floor grid lies under the robot's lowest point.
+
+        meshcat's orbit controls look at the world origin of its three.js scene, so the
+        scene root is shifted to put the framed centre there (the ``/meshcat`` subtree and
+        the grid move with it; node poses relative to ``/meshcat`` are unchanged) and the
+        camera rig is moved back by the same amount. The camera sits in the direction
+        :data:`CAMERA_DIRECTION` from the centre, at the distance at which every view point
+        is inside a ``CAMERA_FOV_DEG`` vertical field of view at aspect ratio
+        :data:`CAMERA_MIN_ASPECT` or wider, plus :data:`CAMERA_MARGIN`.
+        """
+        robot_pts = self.robot_points(q)
+        allp = np.vstack([robot_pts, self.source_points(source_T)])
         lo, hi = allp.min(axis=0), allp.max(axis=0)
-        size = float(max(np.linalg.norm(hi - lo), 0.5))
         centre = 0.5 * (lo + hi)
-        eye = centre + size * np.array([0.62, -0.5, 0.3])
-        grid = np.eye(4)
-        grid[2, 3] = lo[2]
-        # meshcat's camera lives in a y-up frame rotated by +90 deg about x: (x, y, z)_world
-        # -> (x, z, -y)_camera-rig
-        rel = eye - centre
-        target = np.eye(4)
-        target[:3, 3] = centre
+        rel = CAMERA_DIRECTION / np.linalg.norm(CAMERA_DIRECTION) * _fit_distance(allp - centre)
+        floor = np.eye(4)
+        floor[2, 3] = robot_pts[:, 2].min()
+        root = np.eye(4)
+        root[:3, :3] = _ROT_X_90.T  # meshcat's z-up world in three.js' y-up scene
+        root[:3, 3] = _ROT_X_90.T @ -centre
+        rig = np.eye(4)
+        rig[:3, 3] = centre
+        # the camera object lives in a frame rotated by +90 deg about x: (x, y, z)_world
+        # -> (x, z, -y)
         return [
-            SetTransform(grid, McPath(("Grid",))),
-            SetTransform(target, McPath(("Cameras", "default"))),
+            SetTransform(root, McPath(())),
+            SetProperty("visible", False, McPath(("Grid",))),
+            SetObject(_floor_object(lo[:2], hi[:2]), path=mc_path(FLOOR_PATH)),
+            SetTransform(floor, mc_path(FLOOR_PATH)),
+            SetTransform(rig, McPath(("Cameras", "default"))),
             SetProperty(
                 "position",
                 [float(rel[0]), float(rel[2]), float(-rel[1])],
@@ -303,6 +361,57 @@ class SceneLayout:
             T[:3, 3] = self.data.oMf[fid].translation
             out.append(T)
         return np.asarray(out, dtype=float).reshape(-1, 4, 4)
+
+
+def _floor_object(lo_xy: np.ndarray, hi_xy: np.ndarray) -> mg.LineSegments:
+    """Grid lines in the plane z = 0 covering [lo_xy, hi_xy] plus FLOOR_MARGIN_M, on
+    multiples of FLOOR_STEP_M (multiples of 1 m in the darker colour)."""
+    step = FLOOR_STEP_M
+    a = np.floor((np.asarray(lo_xy) - FLOOR_MARGIN_M) / step).astype(int)
+    b = np.ceil((np.asarray(hi_xy) + FLOOR_MARGIN_M) / step).astype(int)
+    (x0, y0), (x1, y1) = a * step, b * step
+    pts, cols = [], []
+    for axis in (0, 1):
+        for k in range(a[axis], b[axis] + 1):
+            c = k * step
+            ends = ((c, y0), (c, y1)) if axis == 0 else ((x0, c), (x1, c))
+            pts += [(e[0], e[1], 0.0) for e in ends]
+            cols += [FLOOR_RGB[k % 4 == 0]] * 2
+    geom = mg.PointsGeometry(np.array(pts).T, color=np.array(cols).T)
+    return mg.LineSegments(geom, mg.LineBasicMaterial(vertexColors=True))
+
+
+def _spread(x: np.ndarray, n: int) -> np.ndarray:
+    """At most ``n`` entries of ``x`` (along axis 0), evenly spread, first and last kept."""
+    if len(x) <= n:
+        return x
+    return x[np.unique(np.linspace(0, len(x) - 1, n).astype(int))]
+
+
+def _fit_distance(p: np.ndarray) -> float:
+    """Camera distance from the centre along CAMERA_DIRECTION at which all points ``p``
+    (K,3, relative to the centre) are inside the view frustum, times CAMERA_MARGIN."""
+    back = CAMERA_DIRECTION / np.linalg.norm(CAMERA_DIRECTION)  # centre -> camera
+    right = np.cross(np.array([0.0, 0.0, 1.0]), back)
+    right /= np.linalg.norm(right)
+    up = np.cross(back, right)
+    tan_v = np.tan(np.radians(CAMERA_FOV_DEG) / 2)
+    tan_h = tan_v * CAMERA_MIN_ASPECT
+    z = p @ back
+    need = np.maximum(np.abs(p @ up) / tan_v, np.abs(p @ right) / tan_h) + z
+    return float(max(need.max(), 0.3) * CAMERA_MARGIN)
+
+
+def _source_points(src: SourceMeta) -> np.ndarray:
+    """(K,3) points of a source's geometry in its body frame (box corners, mesh vertices,
+    or the origin when the run holds no geometry)."""
+    g = src.geometry
+    if g is None:
+        return np.zeros((1, 3))
+    if g.kind == "box":
+        corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+        return 0.5 * corners * np.asarray(g.size, dtype=float)
+    return np.asarray(g.vertices, dtype=float)
 
 
 def _hidden() -> np.ndarray:

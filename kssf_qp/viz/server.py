@@ -1,6 +1,9 @@
 """A meshcat 0.3.2 server process we own, and a ZeroMQ client with timeouts.
 
-Works around the known traps of meshcat 0.3.2:
+The server runs :mod:`kssf_qp.viz.meshcat_serve`: meshcat's server bound to one address
+(``127.0.0.1`` by default, so the printed URL is what is reachable and nothing else is),
+stopping by itself when the process that started it is gone. Works around the known
+traps of meshcat 0.3.2:
 
 * the server's stdout/stderr are pipes; if nobody reads them the server blocks once the
   pipe buffer is full (every websocket open/close prints a line). Two daemon threads
@@ -22,11 +25,24 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import umsgpack
 import zmq
 
 from kssf_qp.errors import KssfError
+
+#: Address the live view binds unless told otherwise (loopback: not reachable from outside).
+DEFAULT_HOST = "127.0.0.1"
+_PKG_ROOT = str(Path(__file__).resolve().parents[2])
+
+
+def child_env() -> dict[str, str]:
+    """The environment of a viewer child process: ours, with this package importable."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (_PKG_ROOT, env.get("PYTHONPATH", "")) if p)
+    return env
+
 
 _URL_RE = {"zmq_url": re.compile(r"^zmq_url=(.*)$"), "web_url": re.compile(r"^web_url=(.*)$")}
 
@@ -36,21 +52,25 @@ class ViewerError(KssfError):
 
 
 class MeshcatServer:
-    """Start ``python -m meshcat.servers.zmqserver`` and read its URLs.
+    """Start ``python -m kssf_qp.viz.meshcat_serve`` and read its URLs.
 
-    Attributes: ``zmq_url`` (tcp://127.0.0.1:PORT), ``web_url`` (http://127.0.0.1:PORT/static/),
-    ``pid``, ``log`` (deque of the last 200 lines it printed). ``nice`` > 0 lowers the
-    server's CPU priority by that much (the live view uses it so the control loop wins).
+    Attributes: ``zmq_url`` (tcp://HOST:PORT), ``web_url`` (http://HOST:PORT/static/),
+    ``host``, ``pid``, ``log`` (deque of the last 200 lines it printed). ``host``: the one
+    address both ports bind. ``nice`` > 0 lowers the server's CPU priority by that much
+    (the live view uses it so the control loop wins).
     """
 
-    def __init__(self, start_timeout_s: float = 20.0, nice: int = 0):
+    def __init__(self, start_timeout_s: float = 20.0, nice: int = 0, host: str = DEFAULT_HOST):
         self.log: collections.deque[str] = collections.deque(maxlen=200)
+        self.host = str(host)
         self._proc = subprocess.Popen(
-            [sys.executable, "-u", "-m", "meshcat.servers.zmqserver"],
+            [sys.executable, "-u", "-m", "kssf_qp.viz.meshcat_serve", "--host", self.host,
+             "--parent-pid", str(os.getpid())],
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             start_new_session=True,
+            env=child_env(),
         )
         self.pid = self._proc.pid
         if nice > 0:
