@@ -132,23 +132,7 @@ def plot_run(
     paths = []
 
     spans = relaxed_intervals(run)
-    fig = Figure(figsize=(8, 4))
-    ax = fig.add_subplot(1, 1, 1)
-    curves = _source_curves(run)
-    _shade([ax], spans)
-    for label, d in curves:
-        ok = np.isfinite(d)
-        ax.plot(t[ok], d[ok], label=f"{label}: min {np.nanmin(d):.3f} m")
-    if curves:
-        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)
-        ax.axhline(0.0, color="k", lw=0.8)
-    else:
-        _no_data(ax, "distances")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("distance [m]")
-    ax.set_title(f"robot distances -- {title}")
-    ax.grid(True, alpha=0.3)
-    paths.append(_save(fig, out / f"{prefix}distances.png"))
+    paths.append(_save(distance_figure(run, title, spans), out / f"{prefix}distances.png"))
 
     arms = [a.name for a in run.arms]
     fig = Figure(figsize=(8, 3 + 2.5 * len(arms)))
@@ -209,11 +193,33 @@ def plot_run(
     ax.legend(loc="best")
     ax2.legend(loc="best", fontsize=7)
     paths.append(_save(fig, out / f"{prefix}safety_index.png"))
-    paths.append(_save(_tick_time_figure(run, title, spans), out / f"{prefix}tick_time.png"))
+    paths.append(_save(tick_time_figure(run, title, spans), out / f"{prefix}tick_time.png"))
     return paths
 
 
-def _tick_time_figure(run: RunData, title: str, spans) -> Figure:
+def distance_figure(run: RunData, title: str, spans) -> Figure:
+    """Distance to each obstacle / human source (legend: name, kind, minimum) and to the
+    other arm vs t, relaxed intervals ``spans`` shaded."""
+    fig = Figure(figsize=(8, 4))
+    ax = fig.add_subplot(1, 1, 1)
+    curves = _source_curves(run)
+    _shade([ax], spans)
+    for label, d in curves:
+        ok = np.isfinite(d)
+        ax.plot(run.t[ok], d[ok], label=f"{label}: min {np.nanmin(d):.3f} m")
+    if curves:
+        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8)
+        ax.axhline(0.0, color="k", lw=0.8)
+    else:
+        _no_data(ax, "distances")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("distance [m]")
+    ax.set_title(f"robot distances -- {title}")
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+def tick_time_figure(run: RunData, title: str, spans) -> Figure:
     """Tick wall time vs t (deadline = the period) above its histogram."""
     fig = Figure(figsize=(8, 5.5))
     ax = fig.add_subplot(2, 1, 1)
