@@ -74,6 +74,10 @@ RUN_ARRAYS: tuple[ArraySpec, ...] = (
 #: Names of :data:`RUN_ARRAYS`, in order.
 ARRAY_NAMES: tuple[str, ...] = tuple(a.name for a in RUN_ARRAYS)
 
+#: The array that defines each size symbol (checked first, so that a mismatch is reported
+#: on the array that disagrees with it).
+SIZE_SOURCES = {"T": "t", "n": "q", "A": "m", "S": "source_T", "P": "dp0"}
+
 #: Keys the ``meta`` JSON must hold for the viewer and plots (the run file also carries
 #: ``robot_yaml``, ``joint_names``, ``period_s``, ``controller``, ``task``, ``q_min``,
 #: ``q_max``, ``qdot_max``, ``stops``; they are optional here).
@@ -175,8 +179,10 @@ class RunData:
                 "run.meta", f"missing keys {missing_meta}; meta holds {list(META_KEYS)}"
             )
         sizes: dict[str, int] = {}
-        checked = {spec.name: _check(spec, np.asarray(arrays[spec.name]), sizes)
-                   for spec in RUN_ARRAYS}
+        first = [s for s in RUN_ARRAYS if s.name in SIZE_SOURCES.values()]
+        rest = [s for s in RUN_ARRAYS if s.name not in SIZE_SOURCES.values()]
+        done = {s.name: _check(s, np.asarray(arrays[s.name]), sizes) for s in first + rest}
+        checked = {k: done[k] for k in ARRAY_NAMES}
         t = checked["t"]
         if t.shape[0] < 1:
             raise ConfigError("run.t", "must hold at least one sample, got 0")

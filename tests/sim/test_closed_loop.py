@@ -8,6 +8,7 @@ import yaml
 
 from kssf_qp.scenario.build import build_simulation
 from kssf_qp.scenario.task import load_task
+from kssf_qp.sim.ground_truth import true_pose
 from kssf_qp.sim.metrics import METRIC_NAMES
 from kssf_qp.sim.run_file import load_run
 
@@ -84,3 +85,24 @@ def test_run_file_round_trip_and_metrics(tmp_path):
     k = 50
     d = sim.ground_truth.distances(back.q[k], back.t[k])
     assert abs(d.obstacle - back.d_obstacle[k]) < 1e-9
+
+
+def test_run_file_holds_one_distance_curve_per_source(tmp_path):
+    spec = load_task(TASKS / "exp4_task_relaxation.yaml")
+    sim = build_simulation(spec, "none", duration_s=0.2)
+    back = load_run(sim.run().save(tmp_path / "run.npz"))
+    names = [s.name for s in back.sources]
+    assert back.d_source.shape == (back.n_samples, len(names)) and len(names) == 8
+    measured = np.flatnonzero(np.isfinite(back.d_human))
+    assert measured.size >= 2
+    # the merged curve is the smallest of the per-source ones; those are coal distances of
+    # the recorded state to each source's true pose, in the order of meta.sources
+    np.testing.assert_array_equal(back.d_human[measured],
+                                  np.min(back.d_source[measured], axis=1))
+    checker = sim.ground_truth.checker
+    for k in measured[[0, -1]]:
+        poses = [true_pose(s, back.t[k]) for s in sim.sources]
+        np.testing.assert_allclose(back.d_source[k], checker.external_distances(back.q[k], poses),
+                                   atol=1e-12)
+    assert np.all(np.isnan(np.delete(back.d_source, measured, axis=0)))  # not measured: NaN
+    assert len(set(np.round(back.d_source[measured[0]], 9))) > 1  # distinct curves, not merged
