@@ -38,7 +38,7 @@ from kssf_qp.sim.run_meta import (
 @dataclass(frozen=True)
 class ArraySpec:
     """One array of a run file: name, shape (symbols T, n, A, S, P or integers), kind
-    (``"float"`` or ``"bool"``), whether NaN is allowed, and what it holds."""
+    (``"float"``, ``"int"`` or ``"bool"``), whether NaN is allowed, and what it holds."""
 
     name: str
     shape: tuple[str | int, ...]
@@ -66,6 +66,11 @@ RUN_ARRAYS: tuple[ArraySpec, ...] = (
     ArraySpec("tick_us", ("T",), "float", True, "wall time of the control tick [us]"),
     ArraySpec("stopped", ("T",), "bool", False, "protective stop (qdot = 0) on this tick"),
     ArraySpec("nonfinite", ("T",), "bool", False, "the controller returned a non-finite qdot"),
+    ArraySpec("slack", ("T",), "float", True,
+              "largest slack the hard safety rows needed on this tick (0: all held)"),
+    ArraySpec("fallback", ("T",), "bool", False,
+              "the solve with safety rows failed; the last command, scaled, was sent"),
+    ArraySpec("constraint_rows", ("T",), "int", False, "hard safety rows in this tick's QP"),
     ArraySpec("source_T", ("T", "S", 4, 4), "float", False, "true pose T_wl of each source"),
     ArraySpec("dp0", ("T", "P", 3), "float", True, "evasive displacement per control point"),
     ArraySpec("cp_pos", ("T", "P", 3), "float", True, "control point positions, world [m]"),
@@ -104,6 +109,9 @@ class RunData:
     tick_us: np.ndarray
     stopped: np.ndarray
     nonfinite: np.ndarray
+    slack: np.ndarray
+    fallback: np.ndarray
+    constraint_rows: np.ndarray
     source_T: np.ndarray
     dp0: np.ndarray
     cp_pos: np.ndarray
@@ -253,6 +261,10 @@ def _check(spec: ArraySpec, x: np.ndarray, sizes: dict[str, int]) -> np.ndarray:
             raise ConfigError(where, f"must have shape {shape} with {dim}={want}, got {x.shape}")
     if spec.kind == "bool":
         x = x.astype(bool)
+    elif spec.kind == "int":
+        if not (np.issubdtype(x.dtype, np.integer) or x.dtype == bool):
+            raise ConfigError(where, f"must hold integers, got dtype {x.dtype}")
+        x = x.astype(np.int64)
     else:
         x = np.ascontiguousarray(x, dtype=float)
         if spec.nan:
