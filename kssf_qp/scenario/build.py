@@ -149,25 +149,30 @@ def provenance(spec: TaskSpec) -> dict:
             "kssf_qp_version": kssf_qp.__version__}
 
 
-def make_live_viewer(spec: TaskSpec):
-    """A meshcat live viewer for the task's robot and sources (``run --viz``)."""
+def make_live_viewer(spec: TaskSpec, host: str | None = None):
+    """A meshcat live viewer for the task's robot and sources (``run --viz``), its camera
+    framing the robot at q0 and the sources at t = 0; the server binds ``host``
+    (default 127.0.0.1)."""
+    from kssf_qp.sim.ground_truth import true_pose
     from kssf_qp.viz.live import LiveViewer
+    from kssf_qp.viz.server import DEFAULT_HOST
 
     robot = build_robot(spec)
     sim = build_simulation(spec, ground_truth=False, duration_s=spec.period_s)
     meta = sim.describe()
+    source_T0 = np.stack([true_pose(s, 0.0) for s in sim.sources]) if sim.sources else None
     viewer = LiveViewer(robot.pin_model, robot.visual_model, meta["sources"],
-                        meta["control_points"], meta["arms"], q0=sim.q0)
-    print(f"meshcat live view: {viewer.web_url}")
+                        meta["control_points"], meta["arms"], q0=sim.q0, source_T0=source_T0,
+                        host=host or DEFAULT_HOST)
+    print(f"meshcat live view: {viewer.web_url}", flush=True)
     return viewer
 
 
 def write_recording(path: Path, sim, result) -> None:
     """A self-contained HTML recording of a finished run."""
     from kssf_qp.viz.recording import write_recording as _write
-    from kssf_qp.viz.run_data import RunData
 
-    run = RunData.from_arrays(result.arrays, result.meta)
+    run = result.run_data()
     try:
         _write(path, sim.robot.pin_model, sim.robot.visual_model, run, title=sim.meta.get("task"))
     except OSError as exc:
