@@ -8,7 +8,7 @@ name: baxter_approach
 description: Human-kind boxes flying at random points of Baxter's arms, 0.25-2.0 m/s.
 seed: 2
 n: 1000
-controllers: [none, pinv, hqp]
+controllers: [none, pinv, hqp, hqp_field_only]
 task: ../tasks/exp4_task_relaxation.yaml
 family:
   type: approach

@@ -7,7 +7,7 @@ name: baxter_reach
 description: A tracked person reaching random points of Baxter's arms.
 seed: 3
 n: 1000
-controllers: [none, pinv, hqp]
+controllers: [none, pinv, hqp, hqp_field_only]
 task: ../tasks/exp4_task_relaxation.yaml
 family:
   type: reach

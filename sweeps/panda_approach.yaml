@@ -8,7 +8,7 @@ name: panda_approach
 description: Human-kind boxes flying at random points of the Panda, 0.25-2.0 m/s.
 seed: 1
 n: 1000
-controllers: [none, pinv, hqp]
+controllers: [none, pinv, hqp, hqp_field_only]
 task: ../tasks/panda_moving_obstacle.yaml
 family:
   type: approach
