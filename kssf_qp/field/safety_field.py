@@ -42,8 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
-from kssf_qp.errors import FieldInputError
 from kssf_qp._jit import enabled as numba_enabled
+from kssf_qp.errors import FieldInputError
 from kssf_qp.field.evaluate import csf_numpy, pack_params
 from kssf_qp.field.moments import SurfaceMoments, surface_moments
 from kssf_qp.field.shapes import box_mesh

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from kssf_qp._jit import enabled as numba_enabled
 from kssf_qp.errors import FieldInputError
 from kssf_qp.field import SafetyField, safety_field
-from kssf_qp._jit import enabled as numba_enabled
 from kssf_qp.field.evaluate import csf_numpy
 
 from .helpers import random_mesh
