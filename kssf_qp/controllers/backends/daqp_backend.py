@@ -9,11 +9,14 @@ call builds its work space). ``iter_limit`` bounds the work of one solve; an exh
 limit is a failed solve (the caller falls back, see ``hqp.py``).
 
 The box is passed as DAQP's simple bounds (the first ``n`` entries of the bound
-vectors); infinite bounds are sent as +-1e30, DAQP's infinity. The primal tolerance is
-1e-6 (a row may be exceeded by that much, m/s for distance rows): the null-space levels
-have more rows than variables (the box as ``N z`` rows) and tighter tolerances made more
-of those degenerate solves fail (in 100 random 3-level cascades with rows: 10, 30 and 39
-lower-level failures at 1e-6, 1e-9 and 1e-12).
+vectors); infinite bounds are sent as +-1e30, DAQP's infinity. The level Hessians are
+only positive semidefinite up to the cascade's 1e-9 regularisation (a 6-D task on 7
+joints, cond(H) ~ 4e9): DAQP's proximal-point mode (``eps_prox`` 1e-6) solves the
+original problem on them, where its plain mode reported false infeasibility (exp3's
+level 1 with 48 rows). The primal tolerance is 1e-6 (a row may be exceeded by that
+much, m/s for distance rows). Measured on 100 random 3-level cascades with 1-11 rows
+(``tests/controllers/test_cascade_constraints.py``'s problems): DAQP solved every level,
+ProxQP (padded rows) left 12 lower levels degraded.
 """
 
 from __future__ import annotations
@@ -70,7 +73,8 @@ class DaqpLevelSolver:
             x, _f, flag, info = self._daqp.solve(
                 np.ascontiguousarray(H, dtype=float), np.ascontiguousarray(g, dtype=float),
                 np.ascontiguousarray(A, dtype=float), _finite_bounds(bu), _finite_bounds(bl),
-                iter_limit=self.iter_limit, primal_tol=max(self.settings.eps_abs, 1e-6))
+                iter_limit=self.iter_limit, primal_tol=max(self.settings.eps_abs, 1e-6),
+                eps_prox=1e-6)
         except (ValueError, RuntimeError, TypeError) as exc:
             return QPResult(None, False, f"daqp raised {exc}", -1)
         it = int(info.get("iterations", -1))
