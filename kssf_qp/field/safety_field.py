@@ -15,8 +15,8 @@ Sign convention when gamma is too small (eq. 2)
 -----------------------------------------------
 The elementary field ``|d|^2 (gamma - d.v)`` is positive only while
 ``gamma > |d| |v|``; eq. 2 asks ``gamma >= max_s |r_s - r| |v|``. Below that bound the
-cumulative field can be zero or negative and eq. 11's direction ``grad / (CSF |grad|)``
-flips: it would push the point *towards* the source. Therefore:
+cumulative field can be zero or negative, and eq. 11's ``grad / (CSF |grad|)`` is then
+meaningless (its sign follows CSF's). Therefore:
 
 * :meth:`value` and :meth:`gradient` return the true signed polynomial values (they are
   what the equations say, and tests need them);
@@ -29,6 +29,18 @@ flips: it would push the point *towards* the source. Therefore:
   (finite and ``CSF > 0``) and ``bound_ok`` (a cheap sufficient test of eq. 2), and its
   ``displacement`` (eq. 11) is zero on rows where ``valid`` is false, so the controller
   can see and count them.
+
+Eq. 2 does not make the displacement repulsive
+----------------------------------------------
+A positive field is not enough for eq. 11 to push the point away. For a relative
+velocity with a component toward the source the gradient's component away from the
+source's centroid falls linearly with the speed and turns negative above
+:func:`~kssf_qp.field.reversal.gradient_reversal_speed`, on the approach line
+``2 gamma |u| / (3 |u|^2 + tr C + 2 C_uu)`` (``u = r - m1``). That threshold lies well
+inside eq. 2's admissible speeds far from the source (gamma 2.75, a forearm box,
+``|u|`` = 0.8 m: reversal above 2.27 m/s, eq. 2 up to 3.2 m/s). :meth:`evasive_displacement`
+does not refuse such points: the field there is positive and the displacement is eq. 11's;
+callers that need a repulsive direction check the threshold.
 """
 
 from __future__ import annotations
@@ -345,9 +357,10 @@ class SafetyField:
         """Eq. 11 before the rotation to world: ``grad / (CSF |grad|)``, body frame.
 
         ``(3,)`` or ``(N, 3)`` [1/(m^4/s)]. Raises :class:`FieldInputError` if at any row
-        CSF is not strictly positive (gamma below eq. 2's bound there: the displacement
-        would point towards the source) or the gradient is zero (direction undefined,
-        e.g. the static field at ``r = m1``).
+        CSF is not strictly positive (gamma below eq. 2's bound there) or the gradient is
+        zero (direction undefined, e.g. the static field at ``r = m1``). A positive field
+        does not make the displacement point away from the source: above
+        :func:`~kssf_qp.field.reversal.gradient_reversal_speed` it points toward it.
         """
         p = _three(r)
         if p is not None:
