@@ -79,6 +79,15 @@ def scan_reversal_speed(field: SafetyField, r: np.ndarray, w: np.ndarray,
     return math.inf
 
 
+def _from_on(d: np.ndarray, mask: np.ndarray) -> float | None:
+    """The smallest ``d[i]`` with ``mask`` true from ``i`` to the end; None if the last is
+    false."""
+    if not mask[-1]:
+        return None
+    off = np.flatnonzero(~mask)
+    return float(d[0] if off.size == 0 else d[off[-1] + 1])
+
+
 def _line(field: SafetyField, w_out: np.ndarray, half: float, cfg: GradientConfig) -> dict:
     """Thresholds along the approach line ``r = d w_out`` (approach velocity ``-s w_out``)."""
     d = np.linspace(half + 0.02, cfg.distance_max_m, cfg.n_distances)
@@ -95,7 +104,13 @@ def _line(field: SafetyField, w_out: np.ndarray, half: float, cfg: GradientConfi
     rel = np.abs(scan[finite] - closed[finite]) / closed[finite]
     eq2 = cfg.gamma / far
     cap = cfg.gamma / (d + field.bounding_radius)
-    below_eq2, below_cap = closed < eq2, closed < cap
+    # where the threshold lies below eq. 2's limit / the cap: on a fine line (0.4 mm)
+    fine = np.linspace(half + 1e-3, cfg.distance_max_m, 4000)
+    Rf = fine[:, None] * w_out
+    s_fine = gradient_reversal_speed(field, Rf)
+    far_f = np.sqrt(((field.vertices[None] - Rf[:, None]) ** 2).sum(-1)).max(axis=1)
+    below_eq2 = s_fine < cfg.gamma / far_f
+    below_cap = s_fine < cfg.gamma / (fine + field.bounding_radius)
     return {
         "distance_m": d.tolist(),
         "closed_form_mps": closed.tolist(),
@@ -105,10 +120,10 @@ def _line(field: SafetyField, w_out: np.ndarray, half: float, cfg: GradientConfi
         "eq2_mps": eq2.tolist(),
         "evasion_cap_mps": cap.tolist(),
         "csf_zero_mps": csf_zero.tolist(),
-        # the smallest distance from which the reversal sets in below eq. 2's speed
-        "reversal_within_eq2_from_m": float(d[below_eq2][0]) if below_eq2.any() else None,
+        # the distance from which on the reversal sets in below eq. 2's speed limit ...
+        "reversal_within_eq2_from_m": _from_on(fine, below_eq2),
         # ... and below the speed the controllers scale relative velocities to
-        "reversal_within_cap_from_m": float(d[below_cap][0]) if below_cap.any() else None,
+        "reversal_within_cap_from_m": _from_on(fine, below_cap),
     }
 
 
@@ -131,8 +146,9 @@ def run_gradient(cfg: GradientConfig = GradientConfig()) -> dict:
 
     Keys: ``box_size_m``, ``gamma``, ``weighting``, ``trC``, ``lines`` (per direction:
     the threshold arrays, ``max_rel_diff`` of scan vs closed form,
-    ``reversal_within_eq2_from_m``, ``reversal_within_cap_from_m``), ``grids`` (per
-    direction, for the figure),
+    ``reversal_within_eq2_from_m``, ``reversal_within_cap_from_m``: the distance from
+    which on, out to ``distance_max_m``, the threshold is below that speed limit, on a
+    0.4 mm grid; None if not at ``distance_max_m``), ``grids`` (per direction),
     ``example`` (the worked point), ``max_rel_diff`` (over both lines), ``formula``.
     """
     field = SafetyField.box(np.asarray(cfg.box_size, float), cfg.gamma)

@@ -87,10 +87,12 @@ def build_sources(spec: TaskSpec):
 
 def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None, *,
                      duration_s: float | None = None, ground_truth: bool = True,
-                     tick_budget_s: float | None = None):
+                     tick_budget_s: float | None = None, robot=None):
     """The simulation of ``spec`` with ``controller`` (default: the task's default).
 
     ``tick_budget_s`` overrides the task's ``tick_budget_s`` (the fail-safe's overrun limit).
+    ``robot``: a model from :func:`build_robot` for a task with the same robot, field and
+    ``self_collision`` (building Baxter takes seconds; runs of task variants share one).
     """
     from kssf_qp.robot.collision import CollisionChecker
     from kssf_qp.sim.ground_truth import GroundTruth
@@ -104,7 +106,8 @@ def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None,
         spec = replace(spec, tick_budget_s=float(tick_budget_s))
     name = controller or spec.default_controller
     try:
-        robot = build_robot(spec)
+        if robot is None:
+            robot = build_robot(spec)
         q0 = initial_q(spec, robot)
         kin0 = robot.kinematics(q0, np.zeros(robot.n))
         arms = [a.name for a in robot.arms]
