@@ -94,6 +94,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument("--controller", default="pinv", choices=("pinv", "hqp"))
     q.add_argument("--quick", action="store_true",
                    help="tiny runs (smoke test; the numbers mean nothing)")
+    q.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                   help="fig. 5 timing clock (cpu: this process's CPU time, shared machines)")
     q.set_defaults(func=cmd_all)
 
 
@@ -182,5 +184,5 @@ def cmd_gradient(args) -> int:
 def cmd_all(args) -> int:
     from kssf_qp.reproduce.report import run_all
 
-    run_all(args.out, controller=args.controller, quick=args.quick)
+    run_all(args.out, controller=args.controller, quick=args.quick, clock=args.clock)
     return 0

@@ -28,18 +28,7 @@ import math
 import numpy as np
 
 from kssf_qp.errors import FieldInputError
-
-
-def _rows(name: str, x) -> np.ndarray:
-    try:
-        a = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise FieldInputError(f"{name} must be an array of numbers: {exc}") from None
-    if not (a.shape == (3,) or (a.ndim == 2 and a.shape[1] == 3)):
-        raise FieldInputError(f"{name} must have shape (3,) or (N, 3), got {a.shape}")
-    if not np.isfinite(a).all():
-        raise FieldInputError(f"{name} must be finite, got {a.tolist()}")
-    return np.atleast_2d(a)
+from kssf_qp.field.safety_field import _as_array
 
 
 def gradient_reversal_speed(field, r, direction=None):
@@ -55,7 +44,7 @@ def gradient_reversal_speed(field, r, direction=None):
     :class:`~kssf_qp.errors.FieldInputError` for ``r`` at the centroid (no radial
     direction), a zero direction or mismatched shapes.
     """
-    R = _rows("r", r)
+    R = np.atleast_2d(_as_array("r", r))
     single = np.ndim(r) == 1
     u = R - np.asarray(field.m1)
     n_u = np.sqrt((u * u).sum(axis=1))
@@ -66,7 +55,7 @@ def gradient_reversal_speed(field, r, direction=None):
     if direction is None:
         w = -uh
     else:
-        W = _rows("direction", direction)
+        W = np.atleast_2d(_as_array("direction", direction))
         if W.shape[0] != R.shape[0] and W.shape[0] != 1:
             raise FieldInputError(
                 f"direction must have shape (3,) or the shape of r {R.shape}, got {W.shape}"

@@ -82,8 +82,8 @@ class Exp2Run:
     ``protective_stops`` (ticks with qdot = 0 commanded), ``self_collision_pairs``
     (link-source pairs acting between the arms), ``reversed_gradient_ticks`` (ticks at
     which the kinetostatic gradient pointed toward the forearm at some control point;
-    0 for the static field), ``ee_speed_max_mps`` (the right end effector's largest
-    speed) and ``profile`` (time series for the figure)."""
+    0 for the static field), ``ee_speed_at_arrival_mps`` (the right end effector's speed
+    when the forearm comes to rest) and ``profile`` (time series for the figure)."""
 
     speed_mps: float
     reached_speed_mps: float
@@ -97,7 +97,7 @@ class Exp2Run:
     protective_stops: int
     self_collision_pairs: int
     reversed_gradient_ticks: int
-    ee_speed_max_mps: float
+    ee_speed_at_arrival_mps: float
     profile: dict = field(repr=False, compare=False)
 
 
@@ -217,6 +217,7 @@ def _one_run(raw: dict, path: Path, controller: str, speed: float, mode: str,
     from kssf_qp.field import SafetyField
     from kssf_qp.scenario.build import build_simulation
     from kssf_qp.scenario.task import parse_task
+    from kssf_qp.world.motion import motion_from_config
 
     spec = parse_task(raw, path)
     sim = build_simulation(spec, controller, robot=robot)
@@ -246,10 +247,11 @@ def _one_run(raw: dict, path: Path, controller: str, speed: float, mode: str,
     profile = {"t": a["t"][k].tolist(), "box_speed_mps": v_box[k].tolist(),
                "ee_speed_mps": v_ee[k].tolist(), "distance_m": d_h[k].tolist()}
     final = d_h[np.isfinite(d_h)]
+    arrive = round(motion_from_config(box["motion"], "motion").t_end / dt)
     return Exp2Run(speed, float(v_box.max()), float(box["motion"]["a_max"]), mode, controller,
                    float(d), float(final[-1]), t_min, float(spec.duration_s),
                    int(res.metrics["protective_stops"]), int(pairs), reversed_ticks,
-                   float(v_ee.max()), profile)
+                   float(v_ee[min(arrive, len(v_ee) - 1)]), profile)
 
 
 def _pct(a: float, b: float) -> float:
@@ -275,8 +277,9 @@ def run_exp2(
     ``fast_over_slow_pct`` ``{frozen, static, kinetostatic}``, ``min_distance_m`` and
     ``final_distance_m`` ``{frozen, static, kinetostatic}`` (lists [m]),
     ``frozen_final_distance_m`` (list [m]), ``t_min_s`` and ``protective_stops`` (same
-    layout), ``reversed_gradient_ticks`` (kinetostatic runs, list), ``ee_speed_max_mps``
-    (the right end effector's largest speed, same layout as ``t_min_s``), ``definition``,
+    layout), ``reversed_gradient_ticks`` (kinetostatic runs, list),
+    ``ee_speed_at_arrival_mps`` (the right end effector's speed when the forearm comes to
+    rest, same layout as ``t_min_s``), ``definition``,
     ``paper``, ``controller``, ``task``, ``settle_s``, ``accel_fraction``, ``travel_m``,
     ``period_s``, ``self_collision_active`` (True if the built robot still has arm-arm
     link sources although the task says ``self_collision: false``), ``profiles``
@@ -335,7 +338,7 @@ def run_exp2(
         "protective_stops": {mode: [r.protective_stops for r in rs]
                              for mode, rs in runs.items()},
         "reversed_gradient_ticks": [r.reversed_gradient_ticks for r in runs["kinetostatic"]],
-        "ee_speed_max_mps": {mode: [r.ee_speed_max_mps for r in rs]
+        "ee_speed_at_arrival_mps": {mode: [r.ee_speed_at_arrival_mps for r in rs]
                              for mode, rs in runs.items()},
         "self_collision_active": any(r.self_collision_pairs > 0 for rs in runs.values()
                                      for r in rs),

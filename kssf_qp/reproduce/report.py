@@ -52,12 +52,12 @@ def _table1_rows(t1: dict[str, dict]) -> list[tuple[str, str, str, str, str]]:
                     lo, hi = res["seed_range"][rep][k]
                     extra = f" (seeds 0-{res['seeds'] - 1}: means {lo:.2f}-{hi:.2f})"
                 rows.append((f"Table 1, {rep}: {what} mean +- SD", _pm(p, k, sd, unit),
-                             _pm(o, k, sd, unit) + extra, res["setup_text"],
+                             _pm(o, k, sd, unit) + extra, f"{res['setup']} setup",
                              _versus(o[k], p[k], p[sd])))
         m = res["measured"]
         below = [k for k in m["line"] if m["line"][k] < m["mesh"][k]]
         rows.append(("Table 1: line below mesh", "in all 6 statistics",
-                     f"in {len(below)} of 6", res["setup_text"],
+                     f"in {len(below)} of 6", f"{res['setup']} setup",
                      "same ordering" if len(below) == 6 else
                      "ordering differs in " + ", ".join(k for k in m["line"] if k not in below)))
     return rows
@@ -73,8 +73,7 @@ def _exp2_rows(runs: list[dict]) -> list[tuple[str, str, str, str, str]]:
                 f"{res['frozen_final_distance_m'][i] * 100:.1f} cm")
 
     def setup(res):
-        return (f"{res['controller']}, travel {res['travel_m']:.2f} m, trapezoid reaching each "
-                f"peak speed, speeds {', '.join(f'{s:g}' for s in res['speeds_mps'])} m/s")
+        return f"exp. 2 setup, {res['controller']}"
 
     rows = []
     for mode, paper in (("static", main["paper"]["static_fast_pct"]),
@@ -95,13 +94,13 @@ def _exp2_rows(runs: list[dict]) -> list[tuple[str, str, str, str, str]]:
                  setup(main),
                  (f"same ordering, {gain_paper / max(gains):.0f} x smaller gain" if ok else
                   "not reproduced (kinetostatic not ahead)")))
-    ee = main["ee_speed_max_mps"]
+    ee = main["ee_speed_at_arrival_mps"]
     grows = all(ee[m][-1] > ee[m][0] for m in ("static", "kinetostatic"))
     rows.append(("Exp. 2: faster arm, faster evasion (fig. 16 b, e)", "yes",
-                 f"peak end-effector speed {ee['static'][0]:.3f} -> {ee['static'][-1]:.3f} m/s "
-                 f"(static), {ee['kinetostatic'][0]:.3f} -> {ee['kinetostatic'][-1]:.3f} m/s "
-                 f"(kinetostatic), slowest -> fastest arm", setup(main),
-                 "reproduced" if grows else "not reproduced"))
+                 f"end-effector speed when the forearm stops {ee['static'][0]:.3f} -> "
+                 f"{ee['static'][-1]:.3f} m/s (static), {ee['kinetostatic'][0]:.3f} -> "
+                 f"{ee['kinetostatic'][-1]:.3f} m/s (kinetostatic), slowest -> fastest arm",
+                 setup(main), "reproduced" if grows else "not reproduced"))
     rev = main["reversed_gradient_ticks"]
     rows.append(("Exp. 2: gradient toward the forearm during kinetostatic runs", "(not discussed)",
                  ", ".join(f"{n} ticks at {s:g} m/s" for n, s in
@@ -115,7 +114,7 @@ def _gradient_rows(g: dict) -> list[tuple[str, str, str, str, str]]:
     ex = g["example"]
     across, along = g["lines"]["across"], g["lines"]["along"]
     box = "x".join(f"{x:g}" for x in g["box_size_m"])
-    setup = f"box {box} m, gamma {g['gamma']:g}, approach on the line through the centre"
+    setup = f"box {box} m, gamma {g['gamma']:g}, approach line through the box centre"
     holds_eq2 = across["reversal_within_eq2_from_m"] is not None
     return [
         ("Sec. 3.2: eq. 11 'ensures a repulsive motion'", "claimed",
@@ -144,9 +143,9 @@ def _m(x) -> str:
 def _fig5_rows(f: dict) -> list[tuple[str, str, str, str, str]]:
     on, fit, p = f["online_us"], f["fit"], f["paper"]
     n = [r["triangles"] for r in f["offline"]]
-    setup = (f"this machine ({f['machine']['cpu_count']} cores, shared), medians, "
-             f"N {min(n)} to {max(n):,}; paper: {p['machine']}, N {p['triangles_range'][0]} to "
-             f"{p['triangles_range'][1]:,}")
+    setup = (f"this machine ({f['machine']['cpu_count']} cores, shared), {f['clock']} clock, "
+             f"medians, N {min(n)} to {max(n):,}; paper: {p['machine']}, N "
+             f"{p['triangles_range'][0]} to {p['triangles_range'][1]:,}")
     const = on["max_over_min"] < 1.5
     linear = 0.85 < fit["loglog_slope"] < 1.15
     return [
@@ -172,19 +171,37 @@ def verdict_rows(t1: dict, exp2_runs: list[dict], grad: dict, fig5: dict) -> lis
             + _fig5_rows(fig5))
 
 
+def setup_lines(t1: dict, exp2_runs: list[dict]) -> list[str]:
+    """One line per setup named in the table's setup column."""
+    out = [f"**{name} setup** (Table 1): {res['setup_text']}; {res['draws']} draws, "
+           f"seeds 0-{res['seeds'] - 1}" for name, res in t1.items()]
+    e = exp2_runs[0]
+    out.append(
+        f"**exp. 2 setup**: Baxter, controller {e['controller']}, virtual forearm box on a "
+        f"straight line, travel " + " and ".join(f"{r['travel_m']:.2f} m (frozen gap "
+                                                   f"{min(r['frozen_final_distance_m']) * 100:.1f}"
+                                                   f" cm)" for r in exp2_runs)
+        + f", trapezoid accelerating over {e['accel_fraction']} of it so that each peak "
+        f"speed is reached, peak speeds {', '.join(f'{s:g}' for s in e['speeds_mps'])} m/s, "
+        f"task relaxed (m = 0), increase over the frozen robot (`none`)")
+    return out
+
+
 def render_markdown(rows: list[tuple], texts: dict[str, str], figures: dict[str, str],
-                    command: str) -> str:
-    """``REPRODUCTION.md``: the verdict table, then each reproduction's text and figure."""
+                    command: str, setups: list[str] = ()) -> str:
+    """``REPRODUCTION.md``: the setups, the verdict table, then each reproduction's text
+    and figure."""
     out = ["# Paper reproductions: side by side", "",
            f"Generated by `{command}`; the choices behind each setup are explained in "
            "[`docs/REPRODUCTION.md`](../REPRODUCTION.md). Verdict rules: Table 1 means agree "
            "when within the paper's SD; experiment #2 is compared in sign and ordering (its "
            "percentages scale with the frozen robot's gap, which the paper does not give); "
            "fig. 5 is constant when the on-line times vary by less than 1.5 x over N and "
-           "linear when the log-log slope is 0.85-1.15.", "",
-           "| what | paper | ours | setup | verdict |", "|---|---|---|---|---|"]
+           "linear when the log-log slope is 0.85-1.15.", ""]
+    out += [f"- {line}" for line in setups]
+    out += ["", "| what | paper | ours | setup | verdict |", "|---|---|---|---|---|"]
     for row in rows:
-        out.append("| " + " | ".join(str(c).replace("|", "/") for c in row) + " |")
+        out.append("| " + " | ".join(str(c).replace("|", "\\|") for c in row) + " |")
     for name, text in texts.items():
         out += ["", f"## {name}", "", "```", text, "```"]
         for fig in (figures.get(name) or []):
@@ -198,11 +215,13 @@ def _write(out: Path, name: str, res: dict, text: str) -> None:
 
 
 def run_all(out_dir: str | Path, controller: str = "pinv", quick: bool = False,
-            progress: Callable[[str], None] | None = print) -> dict:
+            clock: str = "wall", progress: Callable[[str], None] | None = print) -> dict:
     """Run every reproduction and write its files into ``out_dir`` (module docstring).
 
     ``quick``: a few draws, one exp. 2 speed at one travel, a coarse gradient grid and the
-    quick benchmark -- for smoke tests, not for the numbers. Returns ``{table1, exp2,
+    quick benchmark -- for smoke tests, not for the numbers. ``clock``: the benchmark's
+    clock (``wall`` or ``cpu``, this process's CPU time: steadier on a shared machine).
+    Returns ``{table1, exp2,
     exp2_second, gradient, fig5, rows, report}`` (``exp2_second`` None when quick)."""
     from kssf_qp.reproduce import exp2, fig5, gradient, table1, text
     from kssf_qp.reproduce.figures import plot_fig5, plot_gradient_reversal
@@ -240,7 +259,7 @@ def run_all(out_dir: str | Path, controller: str = "pinv", quick: bool = False,
     _write(out, "gradient", g, text.gradient_text(g))
 
     say("fig. 5 (field benchmark) ...")
-    f5 = fig5.run_fig5(quick=quick)
+    f5 = fig5.run_fig5(quick=quick, clock=clock)
     plot_fig5(f5, out / "fig5.png")
     _write(out, "fig5", f5, text.fig5_text(f5))
 
@@ -251,9 +270,10 @@ def run_all(out_dir: str | Path, controller: str = "pinv", quick: bool = False,
     figures = {"Experiment #2": ["exp2_fig16.png", "exp2.png"],
                "Gradient reversal": ["gradient_reversal.png"], "Fig. 5": ["fig5.png"]}
     cmd = f"kssf-qp reproduce all --out {out_dir}" + (" --quick" if quick else "") + (
-        f" --controller {controller}" if controller != "pinv" else "")
+        f" --controller {controller}" if controller != "pinv" else "") + (
+        f" --clock {clock}" if clock != "wall" else "")
     report = out / "REPRODUCTION.md"
-    report.write_text(render_markdown(rows, texts, figures, cmd))
+    report.write_text(render_markdown(rows, texts, figures, cmd, setup_lines(t1, runs)))
     say(f"wrote {report}")
     return {"table1": t1, "exp2": e2, "exp2_second": e2b, "gradient": g, "fig5": f5,
             "rows": rows, "report": str(report)}

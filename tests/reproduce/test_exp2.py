@@ -30,7 +30,7 @@ def test_cli_json_keys_and_paper(fast_result):
                 "kinetostatic_increase_pct", "increase_cm", "kinetostatic_over_static_pct",
                 "fast_over_slow_pct", "min_distance_m", "final_distance_m",
                 "frozen_final_distance_m", "definition", "paper", "t_min_s",
-                "protective_stops", "reversed_gradient_ticks", "ee_speed_max_mps",
+                "protective_stops", "reversed_gradient_ticks", "ee_speed_at_arrival_mps",
                 "travel_m", "accel_fraction", "plots"):
         assert key in res, key
     assert "profiles" not in res  # the bulky time series stay out of the JSON
