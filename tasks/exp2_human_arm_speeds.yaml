@@ -5,8 +5,9 @@
 # box approaches. The paper compares three peak speeds (slow to fast) and the static field
 # (eq. 7) against the kinetostatic one (eq. 6). This file is the medium speed with the
 # kinetostatic field; `kssf-qp reproduce exp2` (kssf_qp/reproduce/exp2.py) loads it and
-# changes `sources[0].motion.v_max` (0.25, 0.5, 1.0 m/s), `field.kinetic` and the duration
-# (arrival + 0.5 s), and compares each run with the `none` controller (robot frozen).
+# changes `sources[0].motion.v_max` (0.25 to 2.5 m/s), `a_max` (so that each peak speed is
+# reached: v^2 / (2 x 0.25 x distance)), `field.kinetic` and the duration (arrival + 0.5 s),
+# and compares each run with the `none` controller (robot frozen).
 #
 # gamma = 2.75 m^2/s by the rule of sec. 4.1: eq. 2 with a human-robot distance of 1 m, the
 # ISO 10218 TCP speed 0.25 m/s and the human walking speed 2.5 m/s gives gamma >= 2.75.
@@ -48,8 +49,8 @@ sources:
       direction: [-1.0, 0.0, 0.0]
       distance: 0.60       # [m] stops with its centre at x = 0.98 m: the near face is 3.0 cm
                            # from the wrist of the frozen robot (coal)
-      v_max: 0.5           # [m/s] peak speed (exp2.py: 0.25, 0.5, 1.0)
-      a_max: 2.0           # [m/s^2]
+      v_max: 0.5           # [m/s] peak speed (exp2.py: 0.25 to 2.5)
+      a_max: 2.0           # [m/s^2] (exp2.py sets it per speed; 2.0 caps the peak at 1.1 m/s)
       t_start: 0.5         # [s]
 controllers:
   # k_v as in exp1. SF counts the forearm only (sf_sources: human). With the robot frozen

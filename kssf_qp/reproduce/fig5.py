@@ -33,7 +33,9 @@ def summarize(bench: dict) -> dict:
     """Fit and on-line spread from a :func:`kssf_qp.bench.field.run` result (see module
     docstring). Keys: ``offline`` (the bench rows), ``fit`` ``{a_s, b_s_per_triangle,
     loglog_slope, r2, min_triangles}``, ``online_us`` ``{min, median, max,
-    max_over_min}``, ``paper``, ``machine``, ``clock``, ``quick``."""
+    max_over_min, loglog_slope}`` (the slope of log time against log N over all meshes:
+    0 when the time does not depend on N, whatever the scatter), ``paper``, ``machine``,
+    ``clock``, ``quick``."""
     rows = sorted(bench["offline"], key=lambda r: r["triangles"])
     n = np.array([r["triangles"] for r in rows], float)
     t = np.array([r["seconds"] for r in rows])
@@ -51,7 +53,8 @@ def summarize(bench: dict) -> dict:
         "fit": {"a_s": float(a), "b_s_per_triangle": float(b), "loglog_slope": slope,
                 "r2": r2, "min_triangles": int(n[big].min())},
         "online_us": {"min": float(on.min()), "median": float(np.median(on)),
-                      "max": float(on.max()), "max_over_min": float(on.max() / on.min())},
+                      "max": float(on.max()), "max_over_min": float(on.max() / on.min()),
+                      "loglog_slope": float(np.polyfit(np.log(n), np.log(on), 1)[0])},
         "paper": PAPER,
         "machine": bench.get("machine"),
         "clock": bench.get("clock"),

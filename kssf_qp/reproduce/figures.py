@@ -104,7 +104,7 @@ def plot_exp2_profiles(res: dict, out_path: str | Path) -> Path:
 
 
 def plot_fig5(res: dict, out_path: str | Path) -> Path:
-    """(a) off-line time [s] vs triangles N (log-log, with the fitted a + b N), the
+    """(a) off-line time [s] vs triangles N (log-log, with a + b N over the fitted range), the
     paper's range of N shaded; (b) on-line time of one ``value(r, v)`` [us] vs N with
     the paper's 0.9 us."""
     rows = res["offline"]
@@ -115,7 +115,7 @@ def plot_fig5(res: dict, out_path: str | Path) -> Path:
     ax = fig.add_subplot(1, 2, 1)
     ax.loglog(n, t, "o-", color="C3", label="off-line: SafetyField.from_mesh (median)")
     fit = res["fit"]
-    nn = np.logspace(np.log10(n.min()), np.log10(n.max()), 50)
+    nn = np.logspace(np.log10(fit["min_triangles"]), np.log10(n.max()), 50)  # fitted range
     ax.loglog(nn, fit["a_s"] + fit["b_s_per_triangle"] * nn, "--", color="C0",
               label=f"linear fit a + b N (b = {fit['b_s_per_triangle'] * 1e9:.1f} ns)")
     lo, hi = res["paper"]["triangles_range"]
@@ -126,7 +126,7 @@ def plot_fig5(res: dict, out_path: str | Path) -> Path:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8, loc="upper left")
     ax = fig.add_subplot(1, 2, 2)
-    ax.semilogx(n, on, "o-", color="C3", label="this machine: value(r, v), one point")
+    ax.semilogx(n, on, "o", color="C3", label="this machine: value(r, v), one point")
     ax.axhline(res["paper"]["online_us"], color="k", ls="--",
                label=f"paper: approx. {res['paper']['online_us']} us (i7-4650U)")
     ax.set_ylim(0.0, max(2.0, 1.3 * float(on.max())))

@@ -143,15 +143,17 @@ def _m(x) -> str:
 def _fig5_rows(f: dict) -> list[tuple[str, str, str, str, str]]:
     on, fit, p = f["online_us"], f["fit"], f["paper"]
     n = [r["triangles"] for r in f["offline"]]
-    setup = (f"this machine ({f['machine']['cpu_count']} cores, shared), {f['clock']} clock, "
-             f"medians, N {min(n)} to {max(n):,}; paper: {p['machine']}, N "
-             f"{p['triangles_range'][0]} to {p['triangles_range'][1]:,}")
-    const = on["max_over_min"] < 1.5
+    load = f["machine"].get("load_average_1min")
+    setup = (f"this machine ({f['machine']['cpu_count']} cores, shared"
+             + (f", load average {load:.1f}" if load is not None else "")
+             + f"), {f['clock']} clock, medians, N {min(n)} to {max(n):,}; paper: "
+             f"{p['machine']}, N {p['triangles_range'][0]} to {p['triangles_range'][1]:,}")
+    const = abs(on["loglog_slope"]) < 0.05
     linear = 0.85 < fit["loglog_slope"] < 1.15
     return [
         ("Fig. 5b: on-line time of one evaluation", f"approx. {p['online_us']} us, constant",
-         f"{on['median']:.2f} us median ({on['min']:.2f}-{on['max']:.2f}), max/min "
-         f"{on['max_over_min']:.2f}", setup,
+         f"{on['median']:.2f} us median over N ({on['min']:.2f}-{on['max']:.2f}), log-log "
+         f"slope against N {on['loglog_slope']:+.3f}", setup,
          ("constant in N" if const else "not constant in N")
          + f", {on['median'] / p['online_us']:.1f} x the paper's"),
         ("Fig. 5a: off-line time O(N)", "approx. linear in N",
@@ -165,8 +167,9 @@ def verdict_rows(t1: dict, exp2_runs: list[dict], grad: dict, fig5: dict) -> lis
     """Rows ``(what, paper, ours, setup, verdict)`` from the four results. Rules: Table 1
     means agree when within the paper's SD; exp. 2 compares signs and orderings (its
     percentages depend on the frozen gap); the gradient claim fails if the threshold falls
-    below eq. 2's speed anywhere on the lines; fig. 5 is constant if the on-line times vary
-    by less than 1.5 x over N and linear if the log-log slope is within 0.85-1.15."""
+    below eq. 2's speed anywhere on the lines; fig. 5's on-line time is constant if the
+    log-log slope of time against N is below 0.05 in magnitude (scatter from a shared
+    machine is not a trend), its off-line time linear if that slope is within 0.85-1.15."""
     return (_table1_rows(t1) + _exp2_rows(exp2_runs) + _gradient_rows(grad)
             + _fig5_rows(fig5))
 
@@ -196,8 +199,9 @@ def render_markdown(rows: list[tuple], texts: dict[str, str], figures: dict[str,
            "[`docs/REPRODUCTION.md`](../REPRODUCTION.md). Verdict rules: Table 1 means agree "
            "when within the paper's SD; experiment #2 is compared in sign and ordering (its "
            "percentages scale with the frozen robot's gap, which the paper does not give); "
-           "fig. 5 is constant when the on-line times vary by less than 1.5 x over N and "
-           "linear when the log-log slope is 0.85-1.15.", ""]
+           "fig. 5's on-line time is constant when the log-log slope of time against N is "
+           "below 0.05 in magnitude, its off-line time linear when that slope is 0.85-1.15.",
+           ""]
     out += [f"- {line}" for line in setups]
     out += ["", "| what | paper | ours | setup | verdict |", "|---|---|---|---|---|"]
     for row in rows:

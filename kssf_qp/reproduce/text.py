@@ -122,7 +122,7 @@ def fig5_text(res: dict) -> str:
                f"{f['b_s_per_triangle'] * 1e9:.2f} ns x N (r^2 {f['r2']:.4f}), log-log slope "
                f"{f['loglog_slope']:.3f}")
     out.append(f"on-line: {on['min']:.2f}-{on['max']:.2f} us over N (median {on['median']:.2f}, "
-               f"max/min {on['max_over_min']:.2f})")
+               f"max/min {on['max_over_min']:.2f}, log-log slope {on['loglog_slope']:+.3f})")
     out.append(f"paper: on-line approx. {p['online_us']} us, off-line {p['offline']}; "
                f"{p['machine']}, N {p['triangles_range'][0]} to {p['triangles_range'][1]:,}")
     return "\n".join(out)

@@ -67,6 +67,11 @@ def test_fig5_summary_recovers_a_known_line():
     assert res["fit"]["min_triangles"] == 1000 and res["fit"]["r2"] == pytest.approx(1.0)
     assert 0.5 < res["fit"]["loglog_slope"] < 1.0  # the constant bends the small end
     assert res["online_us"]["max_over_min"] == pytest.approx(1.05)
+    assert 0 < res["online_us"]["loglog_slope"] < 0.01  # +1 % per mesh over 5 decades
+    flat = fig5.summarize({"offline": [dict(r, online_value_us=(2.0, 5.0)[i % 2])
+                                       for i, r in enumerate(rows)]})
+    assert abs(flat["online_us"]["loglog_slope"]) < 0.05  # scatter without a trend
+    assert flat["online_us"]["max_over_min"] == 2.5
 
 
 @pytest.fixture(scope="module")
