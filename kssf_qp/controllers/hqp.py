@@ -75,13 +75,13 @@ QP objects are created once per level with fixed sizes and reused (``backends/``
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from kssf_qp._jit import kernels
 from kssf_qp.controllers.backends import SolverSettings, make_level_solver
 from kssf_qp.controllers.base import ControlInput, ControlOutput
 from kssf_qp.controllers.config import HqpConfig, TaskSpec
@@ -112,12 +112,7 @@ from kssf_qp.controllers.tasks import (
 )
 from kssf_qp.errors import ConfigError
 
-try:
-    if os.environ.get("KSSF_QP_NO_NUMBA") == "1":
-        raise ImportError("numba disabled by KSSF_QP_NO_NUMBA=1")
-    from kssf_qp.controllers import _cascade_kernels as _ck
-except ImportError:  # pragma: no cover - numba is a dependency
-    _ck = None
+_ck = kernels("kssf_qp.controllers._cascade_kernels")
 
 
 def null_space_svd(A: np.ndarray, N: np.ndarray | None, d_next: int) -> np.ndarray:
@@ -322,6 +317,7 @@ class Cascade:
         self.last_rows = 0
         self._cap = 0
         self._cz = self._lz = self._uz = np.zeros(0)
+        self._slack_x: np.ndarray | None = None
         self.use_numba = _ck is not None if use_numba is None else (use_numba and _ck is not None)
         self._prog = _Program(self.levels, self.dims, n, self.arms) if self.use_numba else None
         if self._prog is not None:
@@ -390,6 +386,7 @@ class Cascade:
         feasible set from being a single point). None when the solve failed."""
         G, h, w = c
         soft = (w > 0.0) & (h < 0.0)
+        self._slack_x = None
         if not soft.any():
             return np.asarray(h, dtype=float)
         n = self.n
@@ -408,6 +405,7 @@ class Cascade:
         if not res.ok:
             return None
         sv = np.maximum(res.x[n:], 0.0)
+        self._slack_x = np.clip(res.x[:n], lb, ub)
         heff = np.array(h, dtype=float)
         need = sv > 0.0
         if need.any():
@@ -417,6 +415,18 @@ class Cascade:
             smax = float(sv.max())
             self.last_slack = smax if smax > 1e-6 else 0.0
         return heff
+
+    def safe_command(self, c: Constraint, lb: np.ndarray, ub: np.ndarray) -> np.ndarray | None:
+        """The command of the top level alone: the least-violating, smallest ``qdot`` in the
+        box (the slack level's solution; with no row to soften, ``min |qdot|^2`` subject to
+        the rows). What the controller sends when a task level with rows fails; None if
+        this solve fails too."""
+        if self._slack_x is not None:
+            return self._slack_x
+        n = self.n
+        res = self.slack_solver.solve(2.0 * np.eye(n), np.zeros(n), c.G, _neg_inf(c.m),
+                                      np.asarray(c.h, dtype=float), lb, ub)
+        return np.clip(res.x, lb, ub) if res.ok else None
 
     def _row_buffers(self, M: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Work space for a null-space level with M general rows (grown as needed)."""
@@ -662,6 +672,7 @@ class HqpController:
         self.failsafe.reset()
         self.cascade.reset()
         self.refs.reset()
+        self.relaxation.reset()
         self._qdot_prev = np.zeros(self.n)
         self.degraded_levels = 0
         self.fallbacks = 0
@@ -713,7 +724,7 @@ class HqpController:
         cons = None
         if self.constraints:
             cons = self.constraint_rows(kin, q, f.sources)
-            if not (np.isfinite(cons.G).all() and not np.isnan(cons.h).any()):
+            if cons.m and not (np.isfinite(cons.G).all() and not np.isnan(cons.h).any()):
                 return self._stop(inp, "non-finite constraint rows", t0, m=m, sf=ev.sf,
                                   dp0=ev.dp0)
         res = self.cascade.solve(ctx, lb, ub, ta, cons)
@@ -723,9 +734,12 @@ class HqpController:
         if res.qdot is None:
             if cons is None or not cons.m or not (res.reason or "").startswith("solver"):
                 return self._stop(inp, res.reason or "solver", t0, m=m, sf=ev.sf, dp0=ev.dp0)
-            # a solve with safety rows failed (iteration budget, or no command in the box
-            # meets the softened rows): the last command scaled into the box, counted
-            qdot = _scaled_into(self._qdot_prev, lb, ub)
+            # a task level with safety rows failed (iteration budget, a degenerate active
+            # set): the top level's own command (least violation, smallest qdot), else the
+            # last command scaled into the box; counted, not a stop
+            qdot = self.cascade.safe_command(cons, lb, ub)
+            if qdot is None:
+                qdot = _scaled_into(self._qdot_prev, lb, ub)
             fallback = True
             self.fallbacks += 1
         else:

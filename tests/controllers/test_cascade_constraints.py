@@ -93,7 +93,7 @@ def test_cascade_with_rows_equals_independent_lexicographic_solve(use_numba):
                 costs.append(0.5 * xr @ H @ xr + g @ xr)
             assert costs, f"trial {trial} level {k}: no reference solve"
             f_hi, f_lo = costs[0], costs[-1]  # tightest and widest feasible widening
-            eps = 1e-6 * max(1.0, abs(f_hi))  # solver tolerance
+            eps = 5e-6 * max(1.0, abs(f_hi))  # the row solver's primal tolerance is 1e-6
             assert f_lo - eps <= f <= f_hi + eps, (
                 f"trial {trial} level {k}: cost {f} outside [{f_lo}, {f_hi}]")
             f_ref = f_hi
@@ -163,3 +163,25 @@ def test_slack_level_softens_only_what_no_command_can_meet(use_numba):
     c2 = Constraint(G[1:], h[1:], np.array([1e4, 0.0]))
     cas.solve(None, lb, ub, None, c2)
     assert cas.last_slack == 0.0
+
+
+def test_row_solvers_agree_where_both_solve():
+    """The levels with rows solved by DAQP (default) and by ProxQP (padded rows): where both
+    solve every level (no failed or degraded level), they give the same command."""
+    rng = np.random.default_rng(34)
+    n = 7
+    agreed = 0
+    for trial in range(20):
+        levels, lb, ub, c = _problem(rng, n)
+        out = {}
+        for rb in ("daqp", "proxsuite"):
+            cas = Cascade(levels, n, "proxsuite", SolverSettings(eps_abs=1e-10, max_iter=4000),
+                          1e-9, row_backend=rb)
+            res = cas.solve(None, lb, ub, None, c)
+            out[rb] = (res.qdot, cas.degraded)
+        if any(x is None or deg for x, deg in out.values()):
+            continue
+        agreed += 1
+        a, b = np.asarray(out["daqp"][0]), np.asarray(out["proxsuite"][0])
+        assert np.allclose(a, b, atol=1e-5), f"trial {trial}: {a} vs {b}"
+    assert agreed >= 10
