@@ -29,7 +29,7 @@ and twist (``SourceState`` for external sources, ``kin.link_poses/link_v_o/link_
 for link sources). Static (eq. 7) or kinetostatic (eq. 6) per source: ``SourceState.kinetic``
 for external sources, ``EvasionConfig.self_kinetic`` for link sources.
 
-CSF <= 0 (gamma below the bound of eq. 2) would flip eq. 11. Two mechanisms prevent it:
+CSF <= 0 (gamma below the bound of eq. 2) would flip eq. 11. Two mechanisms prevent that:
 
 * *velocity admissibility* (eq. 2): before the field is evaluated, the relative velocity
   of each pair is scaled down, keeping its direction, to at most
@@ -43,6 +43,12 @@ CSF <= 0 (gamma below the bound of eq. 2) would flip eq. 11. Two mechanisms prev
 * a floor: the value is floored at ``csf_floor`` so the displacement keeps the gradient
   direction with the largest allowed magnitude ``1 / csf_floor``; such pairs are counted
   in ``EvasionResult.n_floored``.
+
+Neither keeps the *direction* repulsive: with CSF > 0 and eq. 2 satisfied, the
+kinetostatic gradient still points toward a source that approaches fast enough
+(``kssf_qp.field.gradient_reversal_speed``; for a forearm box the velocity cap does not
+prevent it beyond 0.24 m across the box, ``docs/REPRODUCTION.md``). That is what
+``gradient_guard`` is for.
 
 The pair index arrays (which control point, which source, which field row), the scatter
 matrices and the kernel's scratch buffers are built once per layout (robot + the tuple of
