@@ -4,8 +4,8 @@
 (capsule, capsule) pairs within ``d_i`` (:func:`kssf_qp.robot._distance_kernels.distance_pairs`)
 and writes one velocity-damper row per pair; :func:`damper_rows_np` is the numpy
 reference (the formulas of ``distance.py``'s docstring written out with explicit
-witness-point Jacobians). numba's disk cache is invalidated by changes to this file only:
-after editing the distance kernels, delete this module's ``__pycache__/*.nbi|*.nbc``.
+witness-point Jacobians). A box source's row uses the distance ``d - tau max(n^T v_s,
+0)`` with its lookahead time ``tau`` (column 28; ``distance.py``).
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ import numpy as np
 from kssf_qp.robot import _distance_kernels as dk
 
 #: floats per source in the packed source array: T_wl (16), v_o (3), omega (3), box
-#: centre in frame l (3), half extents (3)
-SRC_COLS = 28
+#: centre in frame l (3), half extents (3), lookahead time [s] (1)
+SRC_COLS = 29
 
 
 def unpack_sources_np(S: np.ndarray):
@@ -50,7 +50,9 @@ def damper_rows_np(E, radius, cap_o, cap_J, S, pairs, d_i, d_s, xi, slack_weight
         row = witness_row_np(cap_J[c], cap_o[c], pr.w_robot[k], n)
         if pr.kind[k] == dk.KIND_BOX:
             v_s = v_o[b] + np.cross(om[b], pr.w_other[k] - p_wl[b])
-            G[k], h[k] = -row, rate - n @ v_s
+            nv = n @ v_s
+            tau = np.asarray(S, dtype=float).reshape(-1, SRC_COLS)[b, 28]
+            G[k], h[k] = -row, rate - nv - xi / (d_i - d_s) * tau * max(nv, 0.0)
         else:
             G[k] = -(row - witness_row_np(cap_J[b], cap_o[b], pr.w_other[k], n))
             h[k] = rate
@@ -107,7 +109,8 @@ def damper_rows(E, radius, cap_o, cap_J, S, pairs, d_i, d_s, xi, slack_weight, o
             vx = S[o2, 16] + (oy * rz - oz * ry)
             vy = S[o2, 17] + (oz * rx - ox * rz)
             vz = S[o2, 18] + (ox * ry - oy * rx)
-            hk -= nx * vx + ny * vy + nz * vz
+            nv = nx * vx + ny * vy + nz * vz
+            hk -= nv + scale * S[o2, 28] * max(nv, 0.0)  # lookahead: d - tau n^T v_s
         else:
             _row(cap_J, cap_o, o2, of[k, 4], of[k, 5], of[k, 6], nx, ny, nz, 1.0, G, k)
         h[k] = hk

@@ -57,7 +57,7 @@ import numpy as np
 from kssf_qp.controllers.limits._distance_rows import SRC_COLS, damper_rows
 from kssf_qp.controllers.limits.constraint import Constraint, ConstraintTick
 from kssf_qp.errors import ConfigError, KssfError
-from kssf_qp.robot._distance_kernels import KIND_BOX, PairResult
+from kssf_qp.robot._distance_kernels import PairResult
 
 #: source kinds a DistanceLimit can use
 KINDS = ("obstacle", "human", "self")
@@ -88,7 +88,10 @@ class DistanceLimit:
     """Velocity-damper rows between ``robot.capsules`` and the tick's sources (module
     docstring). ``d_s`` >= 0 [m] safety distance, ``d_i`` > ``d_s`` [m] influence distance,
     ``xi`` > 0 [m/s] the approach rate allowed at ``d_i``, ``sources`` a subset of
-    :data:`KINDS`, ``slack_weight`` >= 0 (the weight of rows that ``qdot = 0`` violates).
+    :data:`KINDS`, ``slack_weight`` >= 0 (the weight of rows that ``qdot = 0`` violates),
+    ``lookahead_s`` >= 0 [s]: a tracked (human) source is seen late, so its rows use the
+    distance ``d - lookahead_s max(n^T v_s, 0)`` it reaches by approaching that long at
+    its tracked velocity (a receding source is not credited; obstacles get none).
     ``path`` prefixes the key paths of configuration errors."""
 
     name = "distance"
@@ -143,10 +146,12 @@ class DistanceLimit:
         self._S = S
         self._ST = S[:, :16].reshape(-1, 4, 4)  # views of the packed array
         self._SV, self._SW, self._SG = S[:, 16:19], S[:, 19:22], S[:, 22:28]
+        self._SL = S[:, 28]
         self._slot_field += [None] * (len(S) - len(self._slot_field))
 
     def pack_sources(self, sources) -> np.ndarray:
-        """(B, SRC_COLS) rows ``[T_wl (16), v_o, omega, box centre in l, half extents]`` of
+        """(B, SRC_COLS) rows ``[T_wl (16), v_o, omega, box centre in l, half extents,
+        lookahead]`` of
         the valid sources whose kind counts (not "self"), in the order given. The rows are
         a view of a buffer that the next call overwrites."""
         kinds = self._box_kinds
@@ -161,6 +166,7 @@ class DistanceLimit:
             ST[b] = s.T_wl
             SV[b] = s.v_o
             SW[b] = s.omega
+            self._SL[b] = self.lookahead_s if s.kind == "human" else 0.0
             if slot[b] is not s.field:  # box geometry: rewritten only when the field changes
                 self._SG[b] = self._box(s.field)
                 slot[b] = s.field
@@ -189,27 +195,7 @@ class DistanceLimit:
                                oi, of, G, h, w)  # fmt: skip
         self.n_pairs, self.min_distance = int(m), float(d_min)
         self._m = int(m)
-        if self.lookahead_s > 0.0 and m:
-            self._look_ahead(tick.sources, m, h, w)
         return Constraint(G[:m], h[:m], w[:m])
-
-    def _look_ahead(self, sources, m: int, h: np.ndarray, w: np.ndarray) -> None:
-        """Tracked (human) sources are seen ``lookahead_s`` late: their distance is taken
-        as ``d - lookahead_s max(n^T v_s, 0)``, the distance after they approach for that
-        long at their tracked velocity (receding sources are not credited)."""
-        human = np.array([s.kind == "human" for s in sources
-                          if s.valid and s.kind in self._box_kinds], dtype=bool)
-        if not human.any():
-            return
-        oi, of = self._oi[:m], self._of[:m]
-        box = oi[:, 2] == KIND_BOX
-        rows = np.flatnonzero(box & human[np.where(box, oi[:, 1], 0)])
-        if rows.size == 0:
-            return
-        scale = self.xi / (self.d_i - self.d_s)
-        approach = scale * (of[rows, 0] - self.d_s) - h[rows]  # n^T v_s of the rows
-        h[rows] -= scale * self.lookahead_s * np.maximum(approach, 0.0)
-        w[rows] = np.where(h[rows] < 0.0, self.slack_weight, 0.0)
 
     @property
     def last_pairs(self) -> PairResult:
