@@ -2,7 +2,8 @@
 
 Every input error raised by ``kssf_qp`` is a :class:`KssfError`. Messages say what was
 wrong and what is allowed; configuration errors name the key path
-(``tasks.ee_left.gain: must be > 0, got -1``).
+(``tasks.ee_left.gain: must be > 0, got -1``). Input that is accepted but suspicious gives
+a :class:`KssfWarning` (through :mod:`warnings`).
 """
 
 from __future__ import annotations
@@ -47,3 +48,9 @@ class SolverError(KssfError):
 
 class StateError(KssfError):
     """A robot state (q, qdot) of the wrong shape or with non-finite entries."""
+
+
+class KssfWarning(UserWarning):
+    """Input that is accepted but probably not what was meant (an open mesh, a source that
+    overlaps the robot at t = 0, an arm without redundancy for its task). The message is
+    one line that names the file and key path, like a :class:`ConfigError`'s."""

@@ -24,16 +24,16 @@ from __future__ import annotations
 import argparse
 import copy
 import time
-from pathlib import Path
 
 import numpy as np
 
 from kssf_qp.bench import timing
+from kssf_qp.data import TASKS_DIR
+from kssf_qp.yaml_file import read_yaml
 
 BENCH_NAME = "sources"
 BENCH_HELP = "per-tick cost of the danger sources' states (rigid motions, the tracked human)"
 
-REPO = Path(__file__).resolve().parents[2]
 PERIOD_S = 0.004
 TARGETS = {"static_state_us_max": 1.5, "constant_twist_state_us_max": 1.5}
 
@@ -86,12 +86,10 @@ def _baxter(number: int, repeat: int, clock: str) -> dict:
 
 
 def _human_sources(tracker: bool):
-    import yaml
-
     from kssf_qp.world import sources_from_config
 
-    task = REPO / "tasks" / "exp3_human_coexistence.yaml"
-    cfg = yaml.safe_load(task.read_text())
+    task = TASKS_DIR / "exp3_human_coexistence.yaml"
+    cfg = read_yaml(task)
     sc = copy.deepcopy(cfg["sources"])
     if not tracker:
         for s in sc:

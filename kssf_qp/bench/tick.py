@@ -34,7 +34,6 @@ import numpy as np
 BENCH_NAME = "tick"
 BENCH_HELP = "per-tick time of the controllers (kinematics + fields + controller)"
 
-REPO = Path(__file__).resolve().parents[2]
 PERIOD_S = 0.004
 TARGETS_US = {"baxter_full": {"hqp_median": 150.0, "hqp_p99": 400.0}, "panda_free":
               {"median": 25.0}}
@@ -168,7 +167,7 @@ def run_tick_bench(json_path: str | Path | None = None, *, n_ticks: int = 2000,
     for case in cases:
         rname = "baxter" if case.startswith("baxter") else "panda"
         if rname not in robots:
-            robots[rname] = RobotModel.from_yaml(REPO / "robots" / f"{rname}.yaml")
+            robots[rname] = RobotModel.from_name(rname)
         robot = robots[rname]
         sources = _box_sources(case)
         q0 = np.asarray(robot.q_neutral, dtype=float)

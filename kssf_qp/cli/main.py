@@ -5,7 +5,8 @@ Each command group lives in its own module under ``kssf_qp.cli`` and exposes
 the parsed ``argparse.Namespace`` and returning an exit code).
 
 Exit codes: 0 on success, 2 on bad input (a :class:`~kssf_qp.errors.KssfError`, printed
-on stderr), 1 on failure.
+on stderr), 1 on failure. A :class:`~kssf_qp.errors.KssfWarning` is one line on stderr
+(``kssf-qp: warning: ...``) and does not change the exit code.
 """
 
 from __future__ import annotations
@@ -14,12 +15,13 @@ import argparse
 import importlib
 import os
 import sys
+import warnings
 
 # The control loop's linear algebra is on matrices of a few dozen rows: BLAS worker
 # threads only add latency (see kssf_qp/controllers/blas_threads.py). Set before numpy loads.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from kssf_qp.errors import KssfError
+from kssf_qp.errors import KssfError, KssfWarning
 
 #: Command modules, in the order their commands appear in ``--help``.
 COMMAND_MODULES = [
@@ -35,6 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="kssf-qp",
         description="Kinetostatic safety field + task-priority QP control for redundant arms.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name in COMMAND_MODULES:
@@ -42,7 +45,30 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def version() -> str:
+    """The installed distribution's version (the package's own in a bare checkout)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    try:
+        return dist_version("kssf-qp")
+    except PackageNotFoundError:
+        from kssf_qp import __version__
+
+        return __version__
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None,
+                  _default=warnings.showwarning):
+    """KssfWarnings as one line ``kssf-qp: warning: ...``; others as Python shows them."""
+    if issubclass(category, KssfWarning):
+        print(f"kssf-qp: warning: {message}", file=file or sys.stderr)
+    else:
+        _default(message, category, filename, lineno, file, line)
+
+
 def main(argv: list[str] | None = None) -> int:
+    warnings.showwarning = _show_warning
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

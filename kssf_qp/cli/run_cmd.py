@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from kssf_qp.cli.out_paths import check_out_dir, check_out_file
 from kssf_qp.cli.progress import ProgressBar
 from kssf_qp.errors import ConfigError
 from kssf_qp.scenario.task import CONTROLLER_NAMES, load_task
@@ -116,6 +117,9 @@ def _write_run(sim, result, out: Path) -> list[Path]:
 
 
 def cmd_run(args) -> int:
+    check_out_dir(args.out, "--out")
+    check_out_file(args.record, "--record")
+    check_out_file(args.json, "--json")
     spec = load_task(args.task)
     name = args.controller or spec.default_controller
     viz = None
@@ -143,6 +147,7 @@ def cmd_run(args) -> int:
         write_recording(args.record, sim, result)
         print(f"wrote {args.record}")
     if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"task": spec.name, "controllers": {
             name: result.metrics}}, indent=2))
     return 0
@@ -155,6 +160,9 @@ def cmd_compare(args) -> int:
             raise ConfigError("--controllers", f"unknown controller {n!r}; known: "
                                                f"{', '.join(CONTROLLER_NAMES)}")
     duration = _duration(args.duration)
+    check_out_dir(args.out, "--out")
+    check_out_file(args.json, "--json")
+    check_out_file(args.markdown, "--markdown")
     specs = [load_task(t) for t in args.task]      # validate every file before running
     several = len(specs) > 1
     results = []

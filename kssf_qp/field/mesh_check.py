@@ -60,3 +60,35 @@ def check_mesh(vertices, faces) -> MeshArrays:
             f"indices are 0..{v.shape[0] - 1}"
         )
     return MeshArrays(np.ascontiguousarray(v), np.ascontiguousarray(f))
+
+
+class Closedness(NamedTuple):
+    """How far a triangle mesh is from a closed surface: ``boundary_edges`` (edges of one
+    triangle only: holes, an open surface) and ``nonmanifold_edges`` (edges of three or
+    more triangles: doubled or branching surfaces). Both 0 for a closed manifold mesh."""
+
+    boundary_edges: int
+    nonmanifold_edges: int
+
+    @property
+    def closed(self) -> bool:
+        return self.boundary_edges == 0 and self.nonmanifold_edges == 0
+
+
+def closedness(vertices, faces) -> Closedness:
+    """Count the boundary and non-manifold edges of a mesh (arrays as :func:`check_mesh`'s).
+
+    Vertices at exactly the same coordinates are one vertex (an STL file stores every
+    triangle's own corners); triangles with two equal corners have no edges."""
+    v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    f = np.asarray(faces, dtype=np.intp).reshape(-1, 3)
+    if len(f) == 0:
+        return Closedness(0, 0)
+    _, inverse = np.unique(v, axis=0, return_inverse=True)
+    ff = inverse.reshape(-1)[f]
+    ff = ff[(ff[:, 0] != ff[:, 1]) & (ff[:, 1] != ff[:, 2]) & (ff[:, 0] != ff[:, 2])]
+    edges = np.sort(np.concatenate([ff[:, [0, 1]], ff[:, [1, 2]], ff[:, [2, 0]]]), axis=1)
+    if len(edges) == 0:
+        return Closedness(0, 0)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    return Closedness(int(np.count_nonzero(counts == 1)), int(np.count_nonzero(counts > 2)))

@@ -32,13 +32,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
+from kssf_qp.data import TASKS_DIR
 from kssf_qp.errors import ConfigError
+from kssf_qp.yaml_file import read_yaml
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
 #: The task file the runs are derived from.
-TASK_FILE = REPO_ROOT / "tasks" / "exp2_human_arm_speeds.yaml"
+TASK_FILE = TASKS_DIR / "exp2_human_arm_speeds.yaml"
 #: Peak speeds of the forearm [m/s], slow to fast (ISO 10218's 0.25 m/s to 1 m/s).
 SPEEDS_MPS: tuple[float, ...] = (0.25, 0.5, 1.0)
 #: The paper's fast-speed increases [%] (sec. 4.3).
@@ -88,10 +88,7 @@ def read_task(task_file: str | Path = TASK_FILE) -> dict:
     path = Path(task_file)
     if not path.is_file():
         raise ConfigError(str(path), "task file not found")
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(str(path), f"not valid YAML: {exc}") from None
+    raw = read_yaml(path, "task file")
     src = raw.get("sources") if isinstance(raw, dict) else None
     if not isinstance(src, list) or len(src) <= FOREARM or not isinstance(src[FOREARM], dict):
         raise ConfigError(f"{path}: sources", "must hold the forearm box as its first entry")

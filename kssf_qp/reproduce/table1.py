@@ -26,14 +26,11 @@ link, the same for every point of a non-rotating link).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
 from kssf_qp.field import SafetyField
-
-REPO_ROOT = Path(__file__).resolve().parents[2]
 
 #: The paper's Table 1 (line, triangle mesh): percentages and degrees.
 PAPER = {
@@ -61,7 +58,7 @@ def baxter_forearm(link: str = "right_upper_forearm") -> LinkMesh:
     """Baxter's upper forearm (visual mesh ``W0.DAE``) and its URDF centre of mass."""
     from kssf_qp.robot import RobotModel
 
-    robot = RobotModel.from_yaml(REPO_ROOT / "robots" / "baxter.yaml")
+    robot = RobotModel.from_name("baxter")
     src = next(s for s in robot.link_sources if s.name == link)
     cp = next(c for c in robot.control_points if c.frame_name == src.frame_name)
     return LinkMesh(link, np.asarray(src.field.vertices), np.asarray(src.field.faces),

@@ -1,4 +1,4 @@
-"""Robot YAML schema (``robots/*.yaml``): parsing and structural validation.
+"""Robot file schema (``kssf_qp/data/robots/*.yaml``, or any file): parsing and validation.
 
 This module checks the *shape* of the file (known keys, types, finite numbers, allowed
 choices) and returns a frozen :class:`RobotConfig`. Names that can only be checked against the
@@ -10,7 +10,10 @@ URDF (joints, frames, links) are checked by :mod:`kssf_qp.robot.model`, which ra
 Schema (``?`` = optional, defaults in brackets)::
 
     name: str
-    urdf: str                        # relative to example-robot-data's robots folder
+    urdf: str                        # the URDF: package://PKG/PATH (found in package_dirs),
+                                     # or a path, relative to this robot file's folder
+    package_dirs?: [str]             # folders that hold ROS packages (PKG/...), relative to
+                                     # this file; example-robot-data's is always searched
     controlled_joints: [str]         # the q vector is these joints, in the URDF (model) order
     locked_joints?: {joint: float}   # values [rad|m] for joints held fixed; every other joint
                                      # that is not controlled is locked at its neutral value
@@ -43,10 +46,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from kssf_qp import config_reader as cr
 from kssf_qp.errors import ConfigError
+from kssf_qp.yaml_file import read_yaml
 
 GEOMETRY_KINDS = ("visual", "collision")
 WEIGHTINGS = ("triangle", "area")
@@ -99,6 +101,8 @@ class RobotConfig:
     acting: Mapping[str, tuple[str, ...]] | None = None
     exclude_pairs: tuple[tuple[str, str], ...] = ()
     touch_margin_m: float = DEFAULT_TOUCH_MARGIN_M
+    package_dirs: tuple[str, ...] = ()
+    base_dir: Path | None = None  #: folder the relative paths are resolved against
 
 
 def config_error(source: str, key: str, message: str) -> ConfigError:
@@ -151,6 +155,7 @@ def _number_map(value: Any, key: str, **bounds: float) -> dict[str, float]:
 _TOP_KEYS = (
     "name",
     "urdf",
+    "package_dirs",
     "controlled_joints",
     "locked_joints",
     "q_neutral",
@@ -162,20 +167,25 @@ _TOP_KEYS = (
 )
 
 
-def parse_robot_config(doc: Any, source: str = "<robot yaml>") -> RobotConfig:
+def parse_robot_config(
+    doc: Any, source: str = "<robot yaml>", base_dir: str | Path | None = None
+) -> RobotConfig:
     """Validate the structure of a loaded robot YAML document; see the module docstring.
 
-    Errors read ``<source>: <key path>: <message>`` (as :func:`config_error`'s)."""
+    ``base_dir``: the folder relative ``urdf`` and ``package_dirs`` are resolved against
+    (the robot file's; None: the working directory). Errors read
+    ``<source>: <key path>: <message>`` (as :func:`config_error`'s)."""
     try:
-        return _parse(doc, source)
+        return _parse(doc, source, None if base_dir is None else Path(base_dir))
     except ConfigError as exc:
         raise config_error(source, exc.path, exc.message) from None
 
 
-def _parse(doc: Any, source: str) -> RobotConfig:
+def _parse(doc: Any, source: str, base_dir: Path | None) -> RobotConfig:
     top = _R.check_keys(doc, "", _TOP_KEYS, required=("name", "urdf", "controlled_joints", "arms"))
     name = _R.string(top["name"], "name")
     urdf = _R.string(top["urdf"], "urdf")
+    package_dirs = _string_list(top.get("package_dirs") or [], "package_dirs")
     controlled = _string_list(top["controlled_joints"], "controlled_joints")
     if not controlled:
         raise ConfigError("controlled_joints", "must list at least one joint")
@@ -316,6 +326,8 @@ def _parse(doc: Any, source: str) -> RobotConfig:
         acting=acting,
         exclude_pairs=tuple(pairs),
         touch_margin_m=margin,
+        package_dirs=package_dirs,
+        base_dir=base_dir,
     )
 
 
@@ -324,16 +336,8 @@ def load_robot_config(path: str | Path, overrides: Mapping[str, Any] | None = No
 
     Errors name the file and the key path. A missing or unparsable file is a ConfigError too.
     """
-    p = Path(path)
     source = str(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(source, f"cannot read robot file: {exc.strerror or exc}") from exc
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(source, f"not valid YAML: {exc}") from exc
+    doc = read_yaml(path, "robot file")
     if doc is None:
         raise ConfigError(source, "empty robot file")
     if overrides:
@@ -342,4 +346,4 @@ def load_robot_config(path: str | Path, overrides: Mapping[str, Any] | None = No
         if not isinstance(overrides, Mapping):
             raise ConfigError("overrides", f"must be a mapping, got {type(overrides).__name__}")
         doc = deep_merge(doc, overrides)
-    return parse_robot_config(doc, source)
+    return parse_robot_config(doc, source, Path(path).resolve().parent)

@@ -1,12 +1,14 @@
 """RobotModel: a Pinocchio robot reduced to its controlled joints, described by a YAML file.
 
-Built by :meth:`RobotModel.from_yaml` from ``robots/<name>.yaml`` (schema in
-:mod:`kssf_qp.robot.config`) and the URDF of the ``example-robot-data`` wheel:
+Built by :meth:`RobotModel.from_yaml` from a robot file (schema in
+:mod:`kssf_qp.robot.config`; the shipped ones by :meth:`RobotModel.from_name`) and the URDF
+it names (:mod:`kssf_qp.robot.urdf`; example-robot-data's or any other):
 
 * the full URDF model is reduced (``pin.buildReducedModel``) to the controlled joints; every
   other joint is locked at its ``locked_joints`` value (else its neutral value). The q vector
   is the controlled joints in model (URDF tree) order, ``robot.joint_names``; every
-  controlled joint must be 1-dof (nq = nv = 1), so ``q`` and ``qdot`` are both (n,).
+  controlled joint must be 1-dof (revolute, prismatic, or continuous read as revolute), so
+  ``q`` and ``qdot`` are both (n,).
 * limits are the URDF's, with YAML overrides; the neutral posture is 0 clipped to the limits
   unless given.
 * control points (sec. 3.2, Remark 4): by default one per moving arm link, the link's centre
@@ -31,12 +33,12 @@ import numpy as np
 import pinocchio as pin
 
 from kssf_qp.errors import KssfError, RobotDataError
-from kssf_qp.robot import data as robot_data
 from kssf_qp.robot.config import RobotConfig, config_error, load_robot_config
 from kssf_qp.robot.inertials import body_frame_id, joint_body_com, link_inertial
 from kssf_qp.robot.link_fields import LinkFieldCache
 from kssf_qp.robot.link_meshes import link_mesh
 from kssf_qp.robot.records import Arm, ControlPoint, LinkSource
+from kssf_qp.robot.urdf import load_urdf
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -58,8 +60,9 @@ class RobotModel:
     (n,); ``q_min``, ``q_max`` (n,) [rad]; ``qdot_max`` (n,) [rad/s]; ``q_neutral`` (n,)
     [rad]; ``arms``; ``control_points``; ``link_sources``; ``self_collision``;
     ``pin_model``, ``collision_model``, ``visual_model`` (reduced); ``config`` (the validated
-    YAML); ``urdf_path``; ``full_model`` (unreduced, for reference); ``link_meshes``
-    (a :class:`LinkMesh` per link source, in its frame); ``field_cache`` (the
+    YAML); ``urdf_path``; ``package_dirs`` (where its meshes were found);
+    ``continuous_joints`` (read as revolute); ``full_model`` (unreduced, for reference);
+    ``link_meshes`` (a :class:`LinkMesh` per link source, in its frame); ``field_cache`` (the
     :class:`LinkFieldCache` used, with its hit/build counters; None without fields).
     """
 
@@ -73,17 +76,10 @@ class RobotModel:
         self.config = cfg = config
         src = cfg.source
         self.name = cfg.name
-        self.urdf_path = robot_data.resolve_robot_file(cfg.urdf, what="URDF")
-        pkg = robot_data.package_dirs()
-        try:
-            full = pin.buildModelFromUrdf(str(self.urdf_path))
-            coll = pin.buildGeomFromUrdf(full, str(self.urdf_path), pin.COLLISION, package_dirs=pkg)
-            vis = pin.buildGeomFromUrdf(full, str(self.urdf_path), pin.VISUAL, package_dirs=pkg)
-        except (RuntimeError, ValueError, OSError) as exc:
-            raise RobotDataError(
-                f"{src}: cannot load URDF {self.urdf_path}: {exc}; reinstall with "
-                "`pip install --force-reinstall example-robot-data`"
-            ) from exc
+        urdf = load_urdf(cfg)
+        self.urdf_path, self.package_dirs = urdf.path, urdf.package_dirs
+        self.continuous_joints = urdf.continuous
+        full, coll, vis = urdf.model, urdf.collision, urdf.visual
         self.full_model = full
 
         # ---- joints: controlled / locked ------------------------------------------------
@@ -100,8 +96,8 @@ class RobotModel:
                 raise config_error(
                     src,
                     f"controlled_joints[{i}]",
-                    f"joint {jn!r} has nq={jm.nq}, nv={jm.nv}; only 1-dof joints "
-                    "(revolute, prismatic) can be controlled",
+                    f"joint {jn!r} ({jm.shortname()}) has nq={jm.nq}, nv={jm.nv}; only "
+                    "1-dof joints (revolute, continuous, prismatic) can be controlled",
                 )
         q_full = pin.neutral(full)
         for jn, val in cfg.locked_joints.items():
@@ -260,6 +256,22 @@ class RobotModel:
         tools that only need kinematics or geometry).
         """
         return cls(load_robot_config(path, overrides), cache=cache, build_fields=build_fields)
+
+    @classmethod
+    def from_name(
+        cls,
+        name: str,
+        overrides: Mapping[str, Any] | None = None,
+        *,
+        cache: LinkFieldCache | None = None,
+        build_fields: bool = True,
+    ) -> RobotModel:
+        """Build a robot shipped with the package (``kssf_qp.data.robot_names()``: baxter,
+        panda, xarm7, ...) by name; arguments as :meth:`from_yaml`."""
+        from kssf_qp.data import robot_file
+
+        return cls.from_yaml(robot_file(name, "name"), overrides, cache=cache,
+                             build_fields=build_fields)
 
     # ------------------------------------------------------------------------------------
     def _check_chain(self, arm_cfg, arm_index: int) -> None:

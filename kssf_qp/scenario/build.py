@@ -8,21 +8,72 @@ task file and the key path.
 
 from __future__ import annotations
 
+import warnings
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from kssf_qp.errors import ConfigError, KssfError
+from kssf_qp.errors import ConfigError, KssfError, KssfWarning
 from kssf_qp.scenario.task import TaskSpec, build_trajectory, load_task
+from kssf_qp.sim.ground_truth import true_pose
+from kssf_qp.yaml_file import read_yaml
 
 
 def _prefixed(spec: TaskSpec, exc: ConfigError) -> ConfigError:
+    """``exc`` naming the task file, unless it already names it or the robot file."""
     where = str(spec.path)
-    if exc.path.startswith(where):
+    if exc.path.startswith((where, str(spec.robot_yaml))):
         return exc
     return ConfigError(f"{where}: {exc.path}" if exc.path else where, exc.message)
+
+
+@contextmanager
+def _warnings_in_file(spec: TaskSpec):
+    """Re-issue the :class:`KssfWarning` s raised inside with the task file's name in front
+    (as :func:`_prefixed` does for errors); other warnings pass unchanged."""
+    where = str(spec.path)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            yield
+        finally:
+            pending = list(caught)
+    for w in pending:
+        text = str(w.message)
+        if issubclass(w.category, KssfWarning) and not text.startswith(where):
+            warnings.warn(KssfWarning(f"{where}: {text}"), stacklevel=3)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+
+def _warn_no_redundancy(robot, arm: str) -> None:
+    """A warning when ``arm`` has no joint to spare for its 6-D pose target."""
+    k = len(robot.arm(arm).joint_idx)
+    if k > 6:
+        return
+    what = ("no redundancy: the safety field can act only by relaxing (giving up) the "
+            "target") if k == 6 else "fewer joints than a pose has: it cannot track a 6-D pose"
+    warnings.warn(KssfWarning(
+        f"targets.{arm}: arm {arm!r} of robot {robot.name!r} has {k} joints for a 6-D pose "
+        f"target, {what}"), stacklevel=3)
+
+
+def _warn_overlaps(spec: TaskSpec, checker, sources, q0) -> None:
+    """A warning for every source whose true geometry overlaps the robot at t = 0."""
+    if not sources:
+        return
+    d = checker.external_distances(q0, [true_pose(s, 0.0) for s in sources])
+    names = [str(sc.get("name", "")) for sc in spec.sources]
+    for s, dist in zip(sources, d, strict=True):
+        if not dist <= 0.0:
+            continue
+        key = next((f"sources[{i}]" for i, n in enumerate(names)
+                    if n and (s.name == n or s.name.startswith(n + "."))), "sources")
+        warnings.warn(KssfWarning(
+            f"{key}: source {s.name!r} overlaps the robot at t = 0 (distance {dist:.3g} m): "
+            "the run starts in collision"), stacklevel=3)
 
 
 def build_robot(spec: TaskSpec):
@@ -32,7 +83,8 @@ def build_robot(spec: TaskSpec):
                                   "weighting": spec.field.weighting}}
     if not spec.self_collision:
         # the override is deep-merged: name every arm with an empty list of acting arms
-        arms = (yaml.safe_load(spec.robot_yaml.read_text()) or {}).get("arms") or {}
+        doc = read_yaml(spec.robot_yaml, "robot file")
+        arms = (doc.get("arms") if isinstance(doc, dict) else None) or {}
         overrides["self_collision"] = {"acting": {arm: [] for arm in arms}}
     return RobotModel.from_yaml(spec.robot_yaml, overrides)
 
@@ -92,12 +144,17 @@ def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None,
 
     ``tick_budget_s`` overrides the task's ``tick_budget_s`` (the fail-safe's overrun limit).
     """
+    if not isinstance(spec, TaskSpec):
+        spec = load_task(spec)
+    with _warnings_in_file(spec):
+        return _build_simulation(spec, controller, duration_s, ground_truth, tick_budget_s)
+
+
+def _build_simulation(spec: TaskSpec, controller, duration_s, ground_truth, tick_budget_s):
     from kssf_qp.robot.collision import CollisionChecker
     from kssf_qp.sim.ground_truth import GroundTruth
     from kssf_qp.sim.simulator import Simulation
 
-    if not isinstance(spec, TaskSpec):
-        spec = load_task(spec)
     if tick_budget_s is not None:
         if not tick_budget_s > 0:
             raise ConfigError("tick_budget_s", f"must be > 0 [s], got {tick_budget_s:g}")
@@ -114,6 +171,7 @@ def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None,
                 raise ConfigError(f"targets.{arm}", f"unknown arm; the robot's arms: "
                                                     f"{', '.join(arms)}")
             targets[arm] = build_trajectory(tcfg, np.array(kin0.ee_pose(arm)))
+            _warn_no_redundancy(robot, arm)
         sources, _humans = build_sources(spec)
         ctrl = make_controller(spec, name, robot)
     except ConfigError as exc:
@@ -122,6 +180,7 @@ def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None,
     if ground_truth:
         checker = CollisionChecker(robot, [s.geometry() for s in sources])
         gt = GroundTruth(checker, sources, self_distance=spec.self_distance)
+        _warn_overlaps(spec, checker, sources, q0)
     meta = {"task": spec.name, "task_file": str(spec.path), "robot_yaml": str(spec.robot_yaml)}
     sim = Simulation(robot, ctrl, targets, sources, q0=q0, period_s=spec.period_s,
                      duration_s=duration_s or spec.duration_s, ground_truth=gt,

@@ -5,7 +5,8 @@ error names its key path)::
 
     name: exp1_self_collision          # optional, defaults to the file name
     description: ...                   # free text
-    robot: baxter                      # robots/<name>.yaml, or a path to a robot YAML
+    robot: baxter                      # a shipped robot (kssf_qp/data/robots/<name>.yaml),
+                                       # or a robot file's path (relative: to this file)
     duration_s: 20.0                   # simulated time [s], > 0
     period_s: 0.004                    # control period [s], > 0 (250 Hz)
     tick_budget_s: 0.004               # compute time per tick before a protective stop [s]
@@ -41,10 +42,11 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-import yaml
 
 from kssf_qp import config_reader as cr
+from kssf_qp import data
 from kssf_qp.errors import ConfigError
+from kssf_qp.yaml_file import read_yaml
 
 TOP_KEYS = (
     "name", "description", "robot", "duration_s", "period_s", "tick_budget_s", "initial_q",
@@ -52,8 +54,6 @@ TOP_KEYS = (
     "self_collision", "controllers", "default_controller", "targets", "sources", "metrics",
 )
 CONTROLLER_NAMES = ("none", "pinv", "hqp")
-REPO_ROOT = Path(__file__).resolve().parents[2]
-ROBOTS_DIR = REPO_ROOT / "robots"
 
 
 @dataclass(frozen=True)
@@ -87,25 +87,30 @@ class TaskSpec:
 
 
 def resolve_robot(value: str, path: str, base: Path) -> Path:
-    candidates = [ROBOTS_DIR / f"{value}.yaml", base / value, Path(value)]
+    """A shipped robot's file (``value`` a name), else the robot file at ``value``
+    relative to the task file's folder ``base``."""
+    candidates = [data.ROBOTS_DIR / f"{value}.yaml", base / value]
     for c in candidates:
-        if c.is_file():
+        if value and c.is_file():
             return c.resolve()
-    known = sorted(p.stem for p in ROBOTS_DIR.glob("*.yaml"))
-    raise ConfigError(path, f"unknown robot {value!r}; known: {', '.join(known)} "
-                            "(or a path to a robot YAML file)")
+    raise ConfigError(path, f"unknown robot {value!r}; shipped robots: "
+                            f"{', '.join(data.robot_names())} (or a robot file's path, "
+                            f"relative to the task file)")
 
 
 def load_task(path: str | Path, *, overrides: dict | None = None) -> TaskSpec:
-    """Read and validate a task file (structure and values; sub-layers validate later)."""
+    """Read and validate a task file (structure and values; sub-layers validate later).
+
+    ``path`` may also name a shipped example task (``panda_reach``)."""
     path = Path(path)
     where = str(path)
     if not path.is_file():
-        raise ConfigError(where, "task file not found")
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(where, f"not valid YAML: {exc}") from None
+        if str(path) in data.task_names():
+            path = data.task_file(str(path))
+        else:
+            raise ConfigError(where, "task file not found (shipped example tasks: "
+                                     f"{', '.join(data.task_names())})")
+    raw = read_yaml(path, "task file")
     if overrides:
         raw = {**raw, **overrides}
     return parse_task(raw, path)

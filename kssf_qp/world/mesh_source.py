@@ -7,6 +7,7 @@ twist come from a :class:`~kssf_qp.world.motion.Motion`.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -14,8 +15,9 @@ from typing import Any
 import numpy as np
 
 from kssf_qp.config_reader import join, rewrap
-from kssf_qp.errors import ConfigError
+from kssf_qp.errors import ConfigError, KssfWarning, MeshError
 from kssf_qp.field import SafetyField
+from kssf_qp.field.mesh_check import closedness
 from kssf_qp.world._checks import WEIGHTINGS, as_float, as_str, check_keys
 from kssf_qp.world.motion import Motion, Static, motion_from_config
 from kssf_qp.world.rigid_source import RigidSource
@@ -86,9 +88,34 @@ class MeshSource(RigidSource):
             else Static(np.eye(4))
         )
         try:
-            return cls.from_file(
+            source = cls.from_file(
                 cfg["name"], file, gamma, motion, cfg.get("kind", "obstacle"),
                 cfg.get("scale", 1.0), weighting, cfg.get("kinetic", kinetic),
             )  # fmt: skip
         except ConfigError as exc:
             raise rewrap(exc, path) from None
+        except MeshError as exc:
+            msg = str(exc)
+            raise ConfigError(join(path, "file"),
+                              msg if file.name in msg else f"{file.name}: {msg}") from None
+        warn_if_open(source.field, join(path, "file"), file.name)
+        return source
+
+
+def warn_if_open(field: SafetyField, key: str, name: str) -> None:
+    """A :class:`KssfWarning` at ``key`` when the field's mesh is not a closed manifold.
+
+    The field is the sum of its triangles' fields (eqs. 6-8): where a surface has holes it
+    is weaker than the solid's, and doubled triangles count twice."""
+    c = closedness(field.vertices, field.faces)
+    if c.closed:
+        return
+    what = []
+    if c.boundary_edges:
+        what.append(f"open: {c.boundary_edges} boundary edges")
+    if c.nonmanifold_edges:
+        what.append(f"non-manifold: {c.nonmanifold_edges} edges shared by 3+ triangles")
+    warnings.warn(KssfWarning(
+        f"{key}: mesh {name} is not a closed surface ({'; '.join(what)}); its field sums "
+        "the triangles it has, so it is weaker at holes and counts doubled faces twice"),
+        stacklevel=2)

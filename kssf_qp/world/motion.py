@@ -179,9 +179,12 @@ class Waypoints:
 
     def __init__(self, poses: Sequence[Any], times: Any, accel_fraction: float = 0.25):
         self.times = readonly(check_times(times, "times"))
-        if not isinstance(poses, Sequence | np.ndarray) or len(poses) != len(self.times):
+        if not isinstance(poses, Sequence | np.ndarray):
+            raise ConfigError("poses", f"must be a list of poses, got {type(poses).__name__}")
+        if len(poses) != len(self.times):
             raise ConfigError(
-                "poses", f"must be a list of {len(self.times)} poses (one per time), got {poses!r}"
+                "poses", f"must hold one pose per entry of times: {len(self.times)} times, "
+                f"got {len(poses)} poses"
             )
         self.poses = readonly(np.stack([as_pose(T, join("poses", i)) for i, T in enumerate(poses)]))
         self.accel_fraction = as_float(accel_fraction, "accel_fraction", positive=True)

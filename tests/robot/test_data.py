@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from kssf_qp.errors import RobotDataError
+from kssf_qp.errors import ConfigError, RobotDataError
 from kssf_qp.robot import RobotModel, data
 
 from .conftest import PANDA_YAML
@@ -50,5 +50,8 @@ def test_env_override_that_is_not_a_directory(fresh_lookup, tmp_path):
 
 def test_robots_dir_without_the_urdf(fresh_lookup, tmp_path):
     fresh_lookup.setenv(data.ROBOTS_DIR_ENV, str(tmp_path))
-    with pytest.raises(RobotDataError, match=r"URDF 'panda_description/urdf/panda.urdf' not found"):
+    with pytest.raises(ConfigError) as ei:
         RobotModel.from_yaml(PANDA_YAML, build_fields=False)
+    msg = str(ei.value)
+    assert msg.startswith(f"{PANDA_YAML}: urdf: package://example-robot-data/robots/panda_")
+    assert "not found" in msg and "\n" not in msg

@@ -1,7 +1,7 @@
 # Franka Emika Panda from example-robot-data: a 7-DOF single arm. Schema:
-# kssf_qp/robot/config.py.
+# docs/ROBOTS.md.
 name: panda
-urdf: panda_description/urdf/panda.urdf
+urdf: package://example-robot-data/robots/panda_description/urdf/panda.urdf
 
 controlled_joints: [panda_joint1, panda_joint2, panda_joint3, panda_joint4,
                     panda_joint5, panda_joint6, panda_joint7]

@@ -1,7 +1,7 @@
 # Baxter (Rethink Robotics) from example-robot-data: the 14-DOF dual arm that stands in for
-# the paper's ABB FRIDA. Schema: kssf_qp/robot/config.py.
+# the paper's ABB FRIDA. Schema: docs/ROBOTS.md.
 name: baxter
-urdf: baxter_description/urdf/baxter.urdf
+urdf: package://example-robot-data/robots/baxter_description/urdf/baxter.urdf
 
 # q = [q_left (7); q_right (7)] as in sec. 4.2 of the paper.
 controlled_joints: [left_s0, left_s1, left_e0, left_e1, left_w0, left_w1, left_w2,

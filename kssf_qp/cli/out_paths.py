@@ -1,0 +1,51 @@
+"""Output paths of a command (``--out DIR``, ``--record FILE``, ...), checked before it runs.
+
+A simulation can take minutes; a path that cannot be written must fail at once, in one line
+that names the option, not in a traceback after the run. Nothing is created here: the
+check walks up to the first folder that exists and asks whether it is a writable folder.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from kssf_qp.errors import ConfigError
+
+
+def _creatable(path: Path, option: str) -> None:
+    """``path`` (absent) could be created: its first existing ancestor is a writable folder."""
+    parent = path.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ConfigError(option, f"cannot create {path}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError(option, f"cannot create {path}: folder {parent} is not writable")
+
+
+def check_out_dir(path: Path | None, option: str) -> None:
+    """``path`` is a folder (existing or to be created) the run may write into."""
+    if path is None:
+        return
+    if path.exists():
+        if not path.is_dir():
+            raise ConfigError(option, f"{path} exists and is not a folder; give a folder "
+                                      "(existing or new) for the outputs")
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise ConfigError(option, f"folder {path} is not writable")
+        return
+    _creatable(path, option)
+
+
+def check_out_file(path: Path | None, option: str) -> None:
+    """``path`` is a file (existing, to be replaced, or new) the run may write."""
+    if path is None:
+        return
+    if path.is_dir():
+        raise ConfigError(option, f"{path} is a folder; give a file name")
+    if path.exists():
+        if not os.access(path, os.W_OK):
+            raise ConfigError(option, f"file {path} is not writable")
+        return
+    _creatable(path, option)

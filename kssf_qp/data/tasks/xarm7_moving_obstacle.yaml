@@ -1,0 +1,30 @@
+# The xArm7 holds its flange pose while a 20 cm box sweeps toward its elbow along a straight
+# line (trapezoidal velocity profile) and back: the 7-DOF arm has one degree of redundancy
+# to keep its elbow away without moving the flange.
+name: xarm7_moving_obstacle
+description: xArm7 holds its flange pose while a box sweeps toward its elbow and back.
+robot: xarm7
+duration_s: 8.0
+period_s: 0.004
+# the fail-safe's compute-time limit per tick is lifted to 1 s so that a simulated result
+# does not depend on the host's load; overruns are still counted in deadline_misses.
+tick_budget_s: 1.0
+field:
+  gamma: 2.75            # eq. 2 with 1 m, 0.25 m/s and 2.5 m/s (sec. 4.1)
+  weighting: triangle
+  kinetic: true
+targets:
+  arm: hold
+sources:
+  - type: box
+    name: box
+    kind: obstacle
+    size: [0.2, 0.2, 0.2]
+    motion:
+      type: waypoints
+      poses:
+        - {position: [0.05, 0.65, 0.62]}
+        - {position: [0.05, 0.22, 0.62]}
+        - {position: [0.05, 0.65, 0.62]}
+      times: [1.0, 3.5, 6.5]
+      accel_fraction: 0.25

@@ -1,0 +1,50 @@
+"""Reading a YAML file (task, robot, any other) with one-line errors that name the file.
+
+PyYAML's own messages span several lines and name the text ``"<unicode string>"``, not the
+file; here a syntax error reads ``path:LINE:COLUMN: not valid YAML: <problem> (<context>)``
+(the form editors jump to), as a :class:`~kssf_qp.errors.ConfigError`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from kssf_qp.errors import ConfigError
+
+
+def yaml_error(source: str, exc: yaml.YAMLError) -> ConfigError:
+    """The one-line ConfigError of a PyYAML error raised while parsing ``source``."""
+    if isinstance(exc, yaml.MarkedYAMLError):
+        mark = exc.problem_mark or exc.context_mark
+        problem = " ".join(str(exc.problem or "syntax error").split())
+        context = ""
+        if exc.context:
+            context = " ".join(str(exc.context).split())
+            cm = exc.context_mark
+            if cm is not None and cm is not mark:
+                context += f" at line {cm.line + 1}, column {cm.column + 1}"
+            context = f" ({context})"
+        where = f"{source}:{mark.line + 1}:{mark.column + 1}" if mark is not None else source
+        return ConfigError(where, f"not valid YAML: {problem}{context}")
+    return ConfigError(source, f"not valid YAML: {' '.join(str(exc).split())}")
+
+
+def read_yaml(path: str | Path, what: str = "file") -> Any:
+    """The document of the YAML file ``path`` (None when it is empty).
+
+    ``what`` names the file in the unreadable-file message (``cannot read task file``).
+    Raises :class:`ConfigError` whose path is the file name."""
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(source, f"not a text file (byte {exc.start}: {exc.reason})") from None
+    except OSError as exc:
+        raise ConfigError(source, f"cannot read {what}: {exc.strerror or exc}") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise yaml_error(source, exc) from None
