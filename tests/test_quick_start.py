@@ -21,7 +21,7 @@ def _quick_start() -> list[str]:
 
 
 def test_ci_runs_the_readme_test_command_as_written():
-    first, second = _quick_start()
+    _, second = _quick_start()
     assert second == 'pip install -e ".[dev]" && pytest'
     ci = [ln.strip() for ln in (REPO / ".ci" / "run").read_text().splitlines()
           if ln.strip() and not ln.lstrip().startswith("#")]

@@ -43,7 +43,7 @@ CASES = [
     ("missing duration", _with(duration_s=None), "duration_s", "required"),
     ("negative duration", _with(duration_s=-1), "duration_s", "must be > 0"),
     ("period above duration", _with(period_s=0.5, duration_s=0.2), "period_s", "<= duration_s"),
-    ("unknown robot", _with(robot="kuka"), "robot", "known: "),
+    ("unknown robot", _with(robot="kuka"), "robot", "shipped robots: "),
     ("gamma <= 0", _with(field={"gamma": 0}), "field.gamma", "must be > 0"),
     ("bad weighting", _with(field={"weighting": "volume"}), "field.weighting", "triangle"),
     ("unknown controller", _with(controllers={"mpc": {}}), "controllers.mpc", "unknown key"),

@@ -1,0 +1,243 @@
+"""Malformed or suspicious input beyond the schema: YAML syntax, mesh files, poses/times,
+a missing URDF, output paths, and the warnings (open mesh, overlap at t = 0, an arm without
+redundancy). Every error is one line naming the file and key (or CLI option)."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+import yaml
+
+from kssf_qp.cli.main import main
+from kssf_qp.errors import ConfigError, KssfWarning
+from kssf_qp.reproduce.exp2 import read_task
+from kssf_qp.scenario import build
+from kssf_qp.scenario.build import build_simulation
+from kssf_qp.scenario.task import load_task
+
+HOLD = {"robot": "panda", "duration_s": 0.1, "targets": {"arm": "hold"}}
+FAR = {"type": "static", "pose": {"position": [1.5, 0.0, 0.5]}}
+
+
+_ROBOTS: dict = {}
+
+
+@pytest.fixture(autouse=True)
+def _robot_once(monkeypatch):
+    """Build each robot once for the whole module (the tests are about the task's input)."""
+    real = build.build_robot
+
+    def cached(spec):
+        key = (str(spec.robot_yaml), spec.self_collision, spec.field)
+        if key not in _ROBOTS:
+            _ROBOTS[key] = real(spec)
+        return _ROBOTS[key]
+
+    monkeypatch.setattr(build, "build_robot", cached)
+
+
+def _task(tmp_path: Path, cfg, name="task.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(cfg if isinstance(cfg, str) else yaml.safe_dump(cfg))
+    return p
+
+
+def _error(path: Path, controller="none") -> str:
+    with pytest.raises(ConfigError) as ei:
+        build_simulation(load_task(path), controller, ground_truth=False)
+    msg = str(ei.value)
+    assert "\n" not in msg and "array(" not in msg, msg
+    return msg
+
+
+def _kssf_warnings(path: Path, **kw) -> list[str]:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        build_simulation(load_task(path), "none", **kw)
+    out = [str(w.message) for w in caught if issubclass(w.category, KssfWarning)]
+    assert all("\n" not in m for m in out)
+    return out
+
+
+# ---------------------------------------------------------------- YAML syntax
+def test_yaml_syntax_error_in_a_task_names_file_line_and_column(tmp_path):
+    p = _task(tmp_path, "robot: panda\nduration_s: [0.1\ntargets: {arm: hold}\n")
+    with pytest.raises(ConfigError) as ei:
+        load_task(p)
+    assert str(ei.value) == (f"{p}:3:8: not valid YAML: expected ',' or ']', but got ':' "
+                             "(while parsing a flow sequence at line 2, column 13)")
+
+
+def test_yaml_syntax_error_in_a_robot_file_names_the_robot_file(tmp_path):
+    (tmp_path / "bot.yaml").write_text("name: bot\nurdf: [x\n")
+    p = _task(tmp_path, {**HOLD, "robot": "bot.yaml"})
+    msg = _error(p)
+    assert msg.startswith(f"{tmp_path / 'bot.yaml'}:3:1: not valid YAML: ")
+    assert "unicode string" not in msg and str(p) not in msg
+
+
+def test_yaml_syntax_error_in_another_yaml_file(tmp_path):
+    p = _task(tmp_path, "sources:\n\t- x\n")
+    with pytest.raises(ConfigError, match=rf"^{p}:2:1: not valid YAML: found character"):
+        read_task(p)
+
+
+# ---------------------------------------------------------------- sources
+def test_poses_times_mismatch_is_one_line_without_arrays(tmp_path):
+    motion = {"type": "waypoints", "poses": [{"position": [1, 0, 0]}, {"position": [1, 1, 0]}],
+              "times": [1.0]}
+    p = _task(tmp_path, {**HOLD, "sources": [
+        {"type": "box", "name": "b", "size": [0.1, 0.1, 0.1], "motion": motion}]})
+    assert _error(p) == (f"{p}: sources[0].motion.poses: must hold one pose per entry of "
+                         "times: 1 times, got 2 poses")
+
+
+def _mesh_task(tmp_path, name: str):
+    return _task(tmp_path, {**HOLD, "sources": [
+        {"type": "mesh", "name": "m", "file": name, "motion": FAR}]})
+
+
+@pytest.mark.parametrize("content,what", [
+    (b"", "holds no triangles"),
+    (b"hello, this is not a mesh\n", "holds no triangles"),
+])
+def test_unusable_stl_names_the_task_file_and_key(tmp_path, content, what):
+    (tmp_path / "m.stl").write_bytes(content)
+    msg = _error(_mesh_task(tmp_path, "m.stl"))
+    assert msg.startswith(f"{tmp_path / 'task.yaml'}: sources[0].file: ")
+    assert f"m.stl {what}" in msg
+
+
+def test_zero_area_mesh_names_the_task_file_and_key(tmp_path):
+    V = np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0]])
+    trimesh.Trimesh(V, [[0, 1, 2]], process=False).export(tmp_path / "flat.stl")
+    msg = _error(_mesh_task(tmp_path, "flat.stl"))
+    assert msg.startswith(f"{tmp_path / 'task.yaml'}: sources[0].file: flat.stl: all 1 "
+                          "triangles are degenerate")
+
+
+def test_open_and_non_manifold_meshes_warn(tmp_path):
+    box = trimesh.creation.box(extents=(0.2, 0.2, 0.2))
+    trimesh.Trimesh(box.vertices, box.faces[:-2], process=False).export(tmp_path / "open.stl")
+    p = _mesh_task(tmp_path, "open.stl")
+    assert _kssf_warnings(p, ground_truth=False) == [
+        f"{p}: sources[0].file: mesh open.stl is not a closed surface (open: 4 boundary "
+        "edges); its field sums the triangles it has, so it is weaker at holes and counts "
+        "doubled faces twice"]
+    doubled = trimesh.Trimesh(np.vstack([box.vertices, box.vertices + np.array([0.2, 0, 0])]),
+                              np.vstack([box.faces, box.faces + 8]), process=False)
+    doubled.export(tmp_path / "two.stl")   # two boxes sharing a face: 4 edges of 4 triangles
+    (w,) = _kssf_warnings(_mesh_task(tmp_path, "two.stl"), ground_truth=False)
+    assert "non-manifold: 4 edges shared by 3+ triangles" in w
+    box.export(tmp_path / "closed.stl")
+    assert _kssf_warnings(_mesh_task(tmp_path, "closed.stl"), ground_truth=False) == []
+
+
+def test_box_overlapping_the_robot_at_t0_warns(tmp_path):
+    def boxed(position):
+        return _task(tmp_path, {**HOLD, "sources": [
+            {"type": "box", "name": "far", "size": [0.1, 0.1, 0.1], "motion": FAR},
+            {"type": "box", "name": "b", "size": [0.3, 0.3, 0.3],
+             "motion": {"type": "static", "pose": {"position": position}}}]})
+
+    p = boxed([0.3, 0.0, 0.5])
+    (w,) = _kssf_warnings(p)
+    assert w.startswith(f"{p}: sources[1]: source 'b' overlaps the robot at t = 0 (distance -")
+    assert w.endswith(" m): the run starts in collision")
+    assert _kssf_warnings(boxed([0.3, 0.8, 0.5])) == []
+
+
+# ---------------------------------------------------------------- robots
+def test_missing_urdf_in_a_task_names_the_robot_file_and_key(tmp_path):
+    bot = tmp_path / "bot.yaml"
+    bot.write_text("name: bot\nurdf: urdf/bot.urdf\ncontrolled_joints: [j]\n"
+                   "arms: {arm: {joints: [j], ee_frame: f}}\n")
+    assert _error(_task(tmp_path, {**HOLD, "robot": "bot.yaml"})) == (
+        f"{bot}: urdf: no such file: {tmp_path / 'urdf' / 'bot.urdf'} (relative paths are "
+        "relative to the robot file's folder)")
+
+
+def test_an_arm_without_redundancy_warns(tmp_path):
+    joints = [f"j2s6s200_joint_{i}" for i in range(1, 7)]
+    (tmp_path / "kinova.yaml").write_text(yaml.safe_dump({
+        "name": "kinova",
+        "urdf": "package://example-robot-data/robots/kinova_description/robots/kinova.urdf",
+        "controlled_joints": joints,
+        "q_neutral": {"j2s6s200_joint_2": 2.618, "j2s6s200_joint_3": 1.5707,
+                      "j2s6s200_joint_5": 2.618},
+        "arms": {"arm": {"joints": joints, "ee_frame": "j2s6s200_end_effector"}}}))
+    p = _task(tmp_path, {**HOLD, "robot": "kinova.yaml"})
+    assert _kssf_warnings(p, ground_truth=False) == [
+        f"{p}: targets.arm: arm 'arm' of robot 'kinova' has 6 joints for a 6-D pose target, "
+        "no redundancy: the safety field can act only by relaxing (giving up) the target"]
+    assert _kssf_warnings(_task(tmp_path, HOLD, "panda.yaml"), ground_truth=False) == []
+
+
+def test_shipped_robot_from_another_directory_holds_its_pose(tmp_path, monkeypatch):
+    """`robot: xarm7` in a task outside the repository; the `none` controller holds the
+    flange pose exactly (q does not move)."""
+    monkeypatch.chdir(tmp_path)
+    p = _task(tmp_path, {**HOLD, "robot": "xarm7", "duration_s": 0.2})
+    sim = build_simulation(load_task(p), "none", ground_truth=False)
+    res = sim.run()
+    assert sim.robot.name == "xarm7" and sim.robot.n == 7
+    assert res.metrics["ticks"] == 50
+    np.testing.assert_allclose(res.arrays["q"], np.broadcast_to(sim.q0, res.arrays["q"].shape),
+                               atol=1e-12)
+    assert res.metrics["ee_position_error_max_m"] < 1e-9
+
+
+# ---------------------------------------------------------------- CLI
+@pytest.fixture
+def no_simulation(monkeypatch):
+    """Fail the test if a command gets as far as building a simulation."""
+    def refuse(*a, **k):
+        raise AssertionError("the simulation was built before the output path was checked")
+    monkeypatch.setattr(build, "build_simulation", refuse)
+
+
+def test_out_path_that_is_a_file_fails_before_the_run(tmp_path, capsys, no_simulation):
+    p = _task(tmp_path, HOLD)
+    (tmp_path / "taken").write_text("x")
+    assert main(["run", str(p), "--out", str(tmp_path / "taken")]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"kssf-qp: error: --out: {tmp_path / 'taken'} exists and is not a folder; "
+                   "give a folder (existing or new) for the outputs\n")
+    assert main(["compare", str(p), "--out", str(tmp_path / "taken")]) == 2
+
+
+@pytest.mark.parametrize("option", ["--record", "--json"])
+def test_bad_output_file_fails_before_the_run(tmp_path, capsys, no_simulation, option):
+    p = _task(tmp_path, HOLD)
+    (tmp_path / "afile").write_text("x")
+    assert main(["run", str(p), option, str(tmp_path / "afile" / "x.html")]) == 2
+    assert capsys.readouterr().err == (
+        f"kssf-qp: error: {option}: cannot create {tmp_path / 'afile' / 'x.html'}: "
+        f"{tmp_path / 'afile'} is a file, not a folder\n")
+    assert main(["run", str(p), option, str(tmp_path)]) == 2
+    assert capsys.readouterr().err == (
+        f"kssf-qp: error: {option}: {tmp_path} is a folder; give a file name\n")
+
+
+def test_version(capsys):
+    from kssf_qp import __version__
+
+    with pytest.raises(SystemExit) as ei:
+        main(["--version"])
+    assert ei.value.code == 0
+    assert capsys.readouterr().out == f"kssf-qp {__version__}\n"
+
+
+def test_warnings_print_as_one_line(tmp_path, capsys):
+    box = trimesh.creation.box(extents=(0.2, 0.2, 0.2))
+    trimesh.Trimesh(box.vertices, box.faces[:-2], process=False).export(tmp_path / "open.stl")
+    p = _mesh_task(tmp_path, "open.stl")
+    with warnings.catch_warnings():
+        assert main(["validate", str(p)]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith(f"kssf-qp: warning: {p}: sources[0].file: mesh open.stl is not a "
+                          "closed surface") and err.count("\n") == 1
