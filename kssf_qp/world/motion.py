@@ -183,8 +183,8 @@ class Waypoints:
             raise ConfigError("poses", f"must be a list of poses, got {type(poses).__name__}")
         if len(poses) != len(self.times):
             raise ConfigError(
-                "poses", f"must hold one pose per entry of times: {len(self.times)} times, "
-                f"got {len(poses)} poses"
+                "poses", f"must be a list of {len(self.times)} poses (one per entry of times), "
+                f"got {len(poses)}"
             )
         self.poses = readonly(np.stack([as_pose(T, join("poses", i)) for i, T in enumerate(poses)]))
         self.accel_fraction = as_float(accel_fraction, "accel_fraction", positive=True)

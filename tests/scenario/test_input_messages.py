@@ -92,8 +92,8 @@ def test_poses_times_mismatch_is_one_line_without_arrays(tmp_path):
               "times": [1.0]}
     p = _task(tmp_path, {**HOLD, "sources": [
         {"type": "box", "name": "b", "size": [0.1, 0.1, 0.1], "motion": motion}]})
-    assert _error(p) == (f"{p}: sources[0].motion.poses: must hold one pose per entry of "
-                         "times: 1 times, got 2 poses")
+    assert _error(p) == (f"{p}: sources[0].motion.poses: must be a list of 1 poses (one per "
+                         "entry of times), got 2")
 
 
 def _mesh_task(tmp_path, name: str):

@@ -24,7 +24,14 @@ sources:
       type: waypoints
       poses:
         - {position: [0.05, 0.65, 0.62]}
-        - {position: [0.05, 0.22, 0.62]}
+        - {position: [0.05, 0.16, 0.62]}
         - {position: [0.05, 0.65, 0.62]}
       times: [1.0, 3.5, 6.5]
       accel_fraction: 0.25
+controllers:
+  pinv:
+    evasion: {k_v: 0.5}
+    relaxation: {delta: 14.0, eps: 0.25}   # SF is 5.0 with the box far, about 16 at its closest
+  hqp:
+    evasion: {k_v: 0.5}
+    relaxation: {delta: 14.0, eps: 0.25}   # SF is 5.0 with the box far, about 16 at its closest
