@@ -58,17 +58,24 @@ def version() -> str:
         return __version__
 
 
+_shown: set[str] = set()
+
+
 def _show_warning(message, category, filename, lineno, file=None, line=None,
                   _default=warnings.showwarning):
-    """KssfWarnings as one line ``kssf-qp: warning: ...``; others as Python shows them."""
+    """KssfWarnings as one line ``kssf-qp: warning: ...``, each text once per command (a
+    comparison builds the same task once per controller); others as Python shows them."""
     if issubclass(category, KssfWarning):
-        print(f"kssf-qp: warning: {message}", file=file or sys.stderr)
+        if str(message) not in _shown:
+            _shown.add(str(message))
+            print(f"kssf-qp: warning: {message}", file=file or sys.stderr)
     else:
         _default(message, category, filename, lineno, file, line)
 
 
 def main(argv: list[str] | None = None) -> int:
     warnings.showwarning = _show_warning
+    _shown.clear()
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

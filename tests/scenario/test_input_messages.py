@@ -238,6 +238,10 @@ def test_warnings_print_as_one_line(tmp_path, capsys):
     p = _mesh_task(tmp_path, "open.stl")
     with warnings.catch_warnings():
         assert main(["validate", str(p)]) == 0
-    err = capsys.readouterr().err
-    assert err.startswith(f"kssf-qp: warning: {p}: sources[0].file: mesh open.stl is not a "
-                          "closed surface") and err.count("\n") == 1
+        err = capsys.readouterr().err
+        assert err.startswith(f"kssf-qp: warning: {p}: sources[0].file: mesh open.stl is not "
+                              "a closed surface") and err.count("\n") == 1
+        # a comparison builds the task once per controller: the warning is printed once
+        assert main(["compare", str(p), "--controllers", "none,pinv", "--duration",
+                     "0.008"]) == 0
+        assert capsys.readouterr().err.count("kssf-qp: warning: ") == 1
