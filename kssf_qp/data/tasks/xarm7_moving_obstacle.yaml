@@ -28,10 +28,14 @@ sources:
         - {position: [0.05, 0.65, 0.62]}
       times: [1.0, 3.5, 6.5]
       accel_fraction: 0.25
+# k_v: the gain of the evasive joint velocity qdot0 = k_v sum J_v^T dp0 (eq. 12). delta: SF is 5.0
+# with the box far and about 17 at its closest; (1 - eps) delta = 22.5 is not reached, so
+# the flange pose is held throughout and the arm evades in its null space alone. A box that
+# came closer would relax the pose (m < 1) above SF = 22.5.
 controllers:
   pinv:
-    evasion: {k_v: 0.5}
-    relaxation: {delta: 14.0, eps: 0.25}   # SF is 5.0 with the box far, about 16 at its closest
+    evasion: {k_v: 2.0}
+    relaxation: {delta: 30.0, eps: 0.25}
   hqp:
-    evasion: {k_v: 0.5}
-    relaxation: {delta: 14.0, eps: 0.25}   # SF is 5.0 with the box far, about 16 at its closest
+    evasion: {k_v: 2.0}
+    relaxation: {delta: 30.0, eps: 0.25}
