@@ -32,19 +32,27 @@ def yaml_error(source: str, exc: yaml.YAMLError) -> ConfigError:
     return ConfigError(source, f"not valid YAML: {' '.join(str(exc).split())}")
 
 
-def read_yaml(path: str | Path, what: str = "file") -> Any:
-    """The document of the YAML file ``path`` (None when it is empty).
-
-    ``what`` names the file in the unreadable-file message (``cannot read task file``).
+def read_yaml_bytes(path: str | Path, what: str = "file") -> tuple[Any, bytes]:
+    """The document of the YAML file ``path`` (None when it is empty) and the file's bytes
+    (for hashing). ``what`` names the file in the messages (``task file not found``).
     Raises :class:`ConfigError` whose path is the file name."""
     source = str(path)
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(source, f"{what} not found")
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        raw = p.read_bytes()
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ConfigError(source, f"not a text file (byte {exc.start}: {exc.reason})") from None
     except OSError as exc:
         raise ConfigError(source, f"cannot read {what}: {exc.strerror or exc}") from None
     try:
-        return yaml.safe_load(text)
+        return yaml.safe_load(text), raw
     except yaml.YAMLError as exc:
         raise yaml_error(source, exc) from None
+
+
+def read_yaml(path: str | Path, what: str = "file") -> Any:
+    """The document of the YAML file ``path``, as :func:`read_yaml_bytes` reads it."""
+    return read_yaml_bytes(path, what)[0]

@@ -28,6 +28,7 @@ import math
 import numba
 import numpy as np
 
+from kssf_qp.controllers._pose_kernels import pose_error6
 from kssf_qp.controllers.tasks.base import (
     CODE_CART_REP,
     CODE_DAMPING,
@@ -158,40 +159,6 @@ DONE, NEED_SOLVE, NONFINITE = 0, 1, 2
 
 
 @numba.njit(cache=True, nogil=True)
-def pose_error6(Td, T, e):
-    """The 6-D pose error of ``pose_error.pose_error`` into ``e`` (6,): ``[p_d - p;
-    vec(Q_d Q^{-1})]`` with the scalar part >= 0 (Shepperd's method, same branches)."""
-    m00 = Td[0, 0] * T[0, 0] + Td[0, 1] * T[0, 1] + Td[0, 2] * T[0, 2]
-    m01 = Td[0, 0] * T[1, 0] + Td[0, 1] * T[1, 1] + Td[0, 2] * T[1, 2]
-    m02 = Td[0, 0] * T[2, 0] + Td[0, 1] * T[2, 1] + Td[0, 2] * T[2, 2]
-    m10 = Td[1, 0] * T[0, 0] + Td[1, 1] * T[0, 1] + Td[1, 2] * T[0, 2]
-    m11 = Td[1, 0] * T[1, 0] + Td[1, 1] * T[1, 1] + Td[1, 2] * T[1, 2]
-    m12 = Td[1, 0] * T[2, 0] + Td[1, 1] * T[2, 1] + Td[1, 2] * T[2, 2]
-    m20 = Td[2, 0] * T[0, 0] + Td[2, 1] * T[0, 1] + Td[2, 2] * T[0, 2]
-    m21 = Td[2, 0] * T[1, 0] + Td[2, 1] * T[1, 1] + Td[2, 2] * T[1, 2]
-    m22 = Td[2, 0] * T[2, 0] + Td[2, 1] * T[2, 1] + Td[2, 2] * T[2, 2]
-    tr = m00 + m11 + m22
-    if tr >= max(m00, m11, m22):
-        s = math.sqrt(max(tr + 1.0, 0.0)) * 2.0
-        w, x, y, z = 0.25 * s, (m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s
-    elif m00 >= m11 and m00 >= m22:
-        s = math.sqrt(max(1.0 + m00 - m11 - m22, 0.0)) * 2.0
-        w, x, y, z = (m21 - m12) / s, 0.25 * s, (m01 + m10) / s, (m02 + m20) / s
-    elif m11 >= m22:
-        s = math.sqrt(max(1.0 + m11 - m00 - m22, 0.0)) * 2.0
-        w, x, y, z = (m02 - m20) / s, (m01 + m10) / s, 0.25 * s, (m12 + m21) / s
-    else:
-        s = math.sqrt(max(1.0 + m22 - m00 - m11, 0.0)) * 2.0
-        w, x, y, z = (m10 - m01) / s, (m02 + m20) / s, (m12 + m21) / s, 0.25 * s
-    if w < 0.0:
-        w, x, y, z = -w, -x, -y, -z
-    nq = math.sqrt(w * w + x * x + y * y + z * z)
-    for i in range(3):
-        e[i] = Td[i, 3] - T[i, 3]
-    e[3], e[4], e[5] = x / nq, y / nq, z / nq
-
-
-@numba.njit(cache=True, nogil=True)
 def box_bounds(q, v_lo, v_hi, p_lo, p_hi, k, lb, ub):
     """``limits/``: the velocity box ``[v_lo, v_hi]`` intersected with the position box
     ``k (p_lo - q) <= qdot <= k (p_hi - q)`` as in ``limits.box.intersect`` (never empty)
@@ -308,7 +275,7 @@ def program_layout(n, K, T, R, M, V):
 
 @numba.njit(cache=True, nogil=True)
 def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0, qdot0,
-               lb, ub):
+               lb, ub, G, hc, cz, lz, uz):
     """Levels ``k0 ..`` of the cascade of ``hqp.Cascade`` (module docstring of ``hqp.py``),
     on a program packed into ``ints``, ``flts``, ``buf`` (:func:`program_layout`).
 
@@ -324,11 +291,18 @@ def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_
     on 1/0). ``work`` (3 n^2 + 5 n,) holds ``H`` (n, n), ``g``, ``Hz`` (d, d), ``gz``,
     ``N`` (n, d), ``lo``, ``hi``, ``x`` in this order (:func:`work_offsets`).
 
+    General rows ``G qdot <= hc`` (``G`` (M, n), ``hc`` (M,), M may be 0) hold on every
+    level: level 1 checks them in its shortcut; on level k >= 2 the level's constraint
+    matrix is ``C = [N; G N]`` (n + M, d) with bounds ``lz = [lo; -inf]``, ``uz = [hi; hc
+    - G x]``, written into ``cz`` (flat, at least (n + M) d), ``lz``, ``uz`` (n + M,), and
+    the shortcut and :func:`small_qp` see all of them.
+
     Returns ``DONE``; ``NEED_SOLVE`` with ``info[0] = k`` when level k needs the solver:
-    level 1 reads ``(H, g, lb, ub)``, level k >= 2 ``(Hz, gz, N, lo, hi)`` (``lo``/``hi``
-    the rows' bounds widened by ``relax``); the caller then calls again with ``k0 = k``,
-    ``resume`` True and the solver's answer in ``z`` (zeros: keep the higher levels'
-    solution); ``NONFINITE`` with ``info[0] = k`` if level k's objective is not finite.
+    level 1 reads ``(H, g, lb, ub)`` (and ``G``, ``hc``), level k >= 2 ``(Hz, gz, N, lo,
+    hi)`` -- with general rows ``(Hz, gz, C, lz, uz)`` -- (bounds widened by ``relax``);
+    the caller then calls again with ``k0 = k``, ``resume`` True and the solver's answer
+    in ``z`` (zeros: keep the higher levels' solution); ``NONFINITE`` with ``info[0] =
+    k`` if level k's objective is not finite.
     """
     n, K, T, R, M, V = ints[0], ints[1], ints[2], ints[3], ints[4], ints[5]
     oi, of, ob = program_layout(n, K, T, R, M, V)
@@ -359,6 +333,7 @@ def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_
                   tflt[:, 1], tvec, q, ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0, qdot0, A, b,
                   w, Ib, Iw)
     noC = np.zeros((0, n))
+    Mg = G.shape[0]
     for k in range(k0, K):
         r = levint[0, k]
         ni = levint[1, k]
@@ -370,7 +345,8 @@ def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_
                 info[0] = k
                 return NONFINITE
             if k == 0:
-                if use_shortcut and shortcut(H, g, noC, lb, ub, z[:n]):
+                if use_shortcut and shortcut(H, g, noC, lb, ub, z[:n]) and (
+                        Mg == 0 or _rows_ok(G, hc, z[:n])):
                     _clip_into(z[:n], lb, ub, x)
                 else:
                     info[0] = 0
@@ -382,13 +358,19 @@ def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_
                 for j in range(n):
                     lo[j] = lb[j] - x[j]
                     hi[j] = ub[j] - x[j]
-                if use_shortcut and shortcut(Hz, gz, N, lo, hi, z[:d]):
+                if Mg == 0:
+                    C, cl, cu = N, lo, hi
+                else:
+                    C = cz[:(n + Mg) * d].reshape((n + Mg, d))
+                    cl, cu = lz[:n + Mg], uz[:n + Mg]
+                    _stack_rows(N, G, hc, x, lo, hi, C, cl, cu)
+                if use_shortcut and shortcut(Hz, gz, C, cl, cu, z[:d]):
                     _apply_step(x, N, z[:d], lb, ub)
                 else:
-                    for j in range(n):
-                        lo[j] -= relax
-                        hi[j] += relax
-                    if use_shortcut and d <= 2 and small_qp(Hz, gz, N, lo, hi, z[:d]):
+                    for j in range(cl.shape[0]):
+                        cl[j] -= relax
+                        cu[j] += relax
+                    if use_shortcut and d <= 2 and small_qp(Hz, gz, C, cl, cu, z[:d]):
                         _apply_step(x, N, z[:d], lb, ub)
                     else:
                         info[0] = k
@@ -410,6 +392,41 @@ def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_
             work[oN:oN + n * dn] = Nn.ravel()
             Nprev[k + 1, :n * dn] = Nn.ravel()
     return DONE
+
+
+@numba.njit(cache=True, nogil=True)
+def _rows_ok(G, hc, x):
+    """``G x <= hc + 1e-12`` row by row (False on NaN)."""
+    for i in range(G.shape[0]):
+        s = 0.0
+        for j in range(G.shape[1]):
+            s += G[i, j] * x[j]
+        if not s <= hc[i] + 1e-12:
+            return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _stack_rows(N, G, hc, x, lo, hi, C, cl, cu):
+    """A null-space level's constraint rows with general rows: ``C = [N; G N]`` (n + M,
+    d), ``cl = [lo; -inf]``, ``cu = [hi; hc - G x]``."""
+    n, d = N.shape
+    for i in range(n):
+        for a in range(d):
+            C[i, a] = N[i, a]
+        cl[i] = lo[i]
+        cu[i] = hi[i]
+    for r in range(G.shape[0]):
+        gx = 0.0
+        for j in range(n):
+            gx += G[r, j] * x[j]
+        for a in range(d):
+            s = 0.0
+            for j in range(n):
+                s += G[r, j] * N[j, a]
+            C[n + r, a] = s
+        cl[n + r] = -np.inf
+        cu[n + r] = hc[r] - gx
 
 
 @numba.njit(cache=True, nogil=True)

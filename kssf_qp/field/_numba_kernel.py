@@ -2,7 +2,7 @@
 
 Importing this module imports numba; the kernel is compiled on its first call for the
 argument types seen (read-only inputs, as handed out by other layers, are a distinct
-type) and cached on disk (``cache=True``), so later processes load it in milliseconds.
+type) and cached on disk (:mod:`kssf_qp._jit`), so later processes load it in milliseconds.
 :func:`warm_up` (called by ``FieldBank``) keeps that first call out of the control loop.
 It is optional: :class:`~kssf_qp.field.bank.FieldBank` falls back
 to the numpy implementation when numba is missing or ``KSSF_QP_NO_NUMBA=1`` is set.
@@ -19,14 +19,16 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
-#: Status codes returned by :func:`csf_kernel` in ``status[0]`` (row in ``status[1]``).
-OK, BAD_INDEX, NON_FINITE = 0, 1, 2
+from kssf_qp._jit import njit
+
+#: Status codes returned by :func:`csf_kernel` and :func:`csf_points` in ``status[0]``
+#: (row in ``status[1]``): a bad index, a non-finite input, a non-finite result.
+OK, BAD_INDEX, NON_FINITE, NON_FINITE_RESULT = 0, 1, 2, 3
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def check_rows(n_fields, index, r, v, status):
     """Validation pass: ``status = (code, first bad row)``; cheap reductions first."""
     status[0] = OK
@@ -61,7 +63,7 @@ def check_rows(n_fields, index, r, v, status):
                 return
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@njit(error_model="numpy")
 def csf_row(params, j, rx, ry, rz, vx, vy, vz):
     """CSF and dCSF/dr of the field in row ``j`` of the stacked ``params (F, N_PARAMS)``
     (:mod:`kssf_qp.field.evaluate`: eqs. 6/8 in centred moment form, Remark 2) at the
@@ -99,7 +101,7 @@ def csf_row(params, j, rx, ry, rz, vx, vy, vz):
             a * uz + b * vz + 2.0 * cvz)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@njit(error_model="numpy")
 def csf_kernel(params, index, r, v, want_grad, value, grad, disp, valid, bound_ok, status):
     """CSF, gradient and eq. 11 displacement, ``valid``, eq.-2 sufficient test, per row.
 
@@ -136,6 +138,49 @@ def csf_kernel(params, index, r, v, want_grad, value, grad, disp, valid, bound_o
         uz = r[k, 2] - params[j, 2]
         dist = math.sqrt(ux * ux + uy * uy + uz * uz) + params[j, 14]
         bound_ok[k] = dist * math.sqrt(vx * vx + vy * vy + vz * vz) <= params[j, 13]
+
+
+@njit(error_model="numpy")
+def csf_points(params, r, v, want_grad, value, grad, status):
+    """One field (row 0 of ``params (1, N_PARAMS)``) at ``N`` points: the batch path of
+    :meth:`SafetyField.value` / ``.gradient`` / ``.value_and_gradient``.
+
+    ``r (N, 3)``; ``v (N, 3)`` or ``(1, 3)`` (one velocity for every point). Writes
+    ``value (N,)`` and, when ``want_grad``, ``grad (N, 3)``. ``status (2,)`` = (code, row):
+    ``NON_FINITE`` for the first row whose ``r`` or ``v`` is not finite (checked before
+    that row is evaluated), ``NON_FINITE_RESULT`` for the first row whose value or
+    gradient overflowed; the loop stops at the first error.
+    """
+    status[0] = OK
+    status[1] = -1
+    vstep = 1 if v.shape[0] == r.shape[0] else 0
+    for k in range(r.shape[0]):
+        kv = k * vstep
+        rx = r[k, 0]
+        ry = r[k, 1]
+        rz = r[k, 2]
+        vx = v[kv, 0]
+        vy = v[kv, 1]
+        vz = v[kv, 2]
+        s = 0.0 * (rx + ry + rz + vx + vy + vz)  # nan iff an input is inf or nan
+        if s != 0.0:
+            if not (math.isfinite(rx) and math.isfinite(ry) and math.isfinite(rz)
+                    and math.isfinite(vx) and math.isfinite(vy) and math.isfinite(vz)):
+                status[0] = NON_FINITE
+                status[1] = k
+                return
+        val, gx, gy, gz = csf_row(params, 0, rx, ry, rz, vx, vy, vz)
+        value[k] = val
+        check = val - val  # 0 iff finite
+        if want_grad:
+            grad[k, 0] = gx
+            grad[k, 1] = gy
+            grad[k, 2] = gz
+            check += (gx - gx) + (gy - gy) + (gz - gz)
+        if check != 0.0:
+            status[0] = NON_FINITE_RESULT
+            status[1] = k
+            return
 
 
 def warm_up() -> None:

@@ -17,7 +17,7 @@ import numpy as np
 from kssf_qp.config_reader import join, rewrap
 from kssf_qp.errors import ConfigError, KssfWarning, MeshError
 from kssf_qp.field import SafetyField
-from kssf_qp.field.mesh_check import closedness
+from kssf_qp.field.mesh_topology import edge_topology
 from kssf_qp.world._checks import WEIGHTINGS, as_float, as_str, check_keys
 from kssf_qp.world.motion import Motion, Static, motion_from_config
 from kssf_qp.world.rigid_source import RigidSource
@@ -107,14 +107,14 @@ def warn_if_open(field: SafetyField, key: str, name: str) -> None:
 
     The field is the sum of its triangles' fields (eqs. 6-8): where a surface has holes it
     is weaker than the solid's, and doubled triangles count twice."""
-    c = closedness(field.vertices, field.faces)
-    if c.closed:
+    t = edge_topology(field.vertices, field.faces)
+    if t.closed and t.manifold:
         return
     what = []
-    if c.boundary_edges:
-        what.append(f"open: {c.boundary_edges} boundary edges")
-    if c.nonmanifold_edges:
-        what.append(f"non-manifold: {c.nonmanifold_edges} edges shared by 3+ triangles")
+    if not t.closed:
+        what.append(f"open: {t.open_edges} of {t.edges} edges border one triangle only")
+    if not t.manifold:
+        what.append(f"non-manifold: {t.nonmanifold_edges} edges shared by 3+ triangles")
     warnings.warn(KssfWarning(
         f"{key}: mesh {name} is not a closed surface ({'; '.join(what)}); its field sums "
         "the triangles it has, so it is weaker at holes and counts doubled faces twice"),

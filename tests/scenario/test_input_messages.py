@@ -125,9 +125,9 @@ def test_open_and_non_manifold_meshes_warn(tmp_path):
     trimesh.Trimesh(box.vertices, box.faces[:-2], process=False).export(tmp_path / "open.stl")
     p = _mesh_task(tmp_path, "open.stl")
     assert _kssf_warnings(p, ground_truth=False) == [
-        f"{p}: sources[0].file: mesh open.stl is not a closed surface (open: 4 boundary "
-        "edges); its field sums the triangles it has, so it is weaker at holes and counts "
-        "doubled faces twice"]
+        f"{p}: sources[0].file: mesh open.stl is not a closed surface (open: 4 of 16 edges "
+        "border one triangle only); its field sums the triangles it has, so it is weaker at "
+        "holes and counts doubled faces twice"]
     doubled = trimesh.Trimesh(np.vstack([box.vertices, box.vertices + np.array([0.2, 0, 0])]),
                               np.vstack([box.faces, box.faces + 8]), process=False)
     doubled.export(tmp_path / "two.stl")   # two boxes sharing a face: 4 edges of 4 triangles
@@ -236,12 +236,15 @@ def test_warnings_print_as_one_line(tmp_path, capsys):
     box = trimesh.creation.box(extents=(0.2, 0.2, 0.2))
     trimesh.Trimesh(box.vertices, box.faces[:-2], process=False).export(tmp_path / "open.stl")
     p = _mesh_task(tmp_path, "open.stl")
+    text = f"{p}: sources[0].file: mesh open.stl is not a closed surface"
     with warnings.catch_warnings():
-        assert main(["validate", str(p)]) == 0
-        err = capsys.readouterr().err
-        assert err.startswith(f"kssf-qp: warning: {p}: sources[0].file: mesh open.stl is not "
-                              "a closed surface") and err.count("\n") == 1
+        assert main(["validate", str(p)]) == 0     # validate lists it among its warnings
+        cap = capsys.readouterr()
+        assert f"  warning: {text}" in cap.out and cap.err == ""
         # a comparison builds the task once per controller: the warning is printed once
         assert main(["compare", str(p), "--controllers", "none,pinv", "--duration",
                      "0.008"]) == 0
-        assert capsys.readouterr().err.count("kssf-qp: warning: ") == 1
+        err = capsys.readouterr().err
+        assert err.count("kssf-qp: warning: ") == 1
+        line = next(ln for ln in err.splitlines() if ln.startswith("kssf-qp: warning: "))
+        assert line.startswith(f"kssf-qp: warning: {text} (open: 4 of 16 edges")
