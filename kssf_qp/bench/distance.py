@@ -18,13 +18,11 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import numpy as np
 
 BENCH_NAME = "distance"
 BENCH_HELP = "per-tick cost of the distance constraint rows (capsules vs boxes, arm-arm)"
-REPO = Path(__file__).resolve().parents[2]
 
 
 def _scene(robot, rng, n_states: int):
@@ -101,7 +99,7 @@ def run(args: argparse.Namespace) -> dict:
     t0 = time.perf_counter()
     out: dict = {}
     for name in ("baxter", "panda"):
-        robot = RobotModel.from_yaml(REPO / "robots" / f"{name}.yaml", build_fields=False)
+        robot = RobotModel.from_name(name, build_fields=False)
         out[name] = row = bench_robot(robot, n, clock=clock)
         print(f"{name:7s} {row['capsules']} capsules, {row['arm_pairs']} arm pairs, "
               f"{row['boxes']} boxes, {row['rows_mean']:.1f} rows: distance "
