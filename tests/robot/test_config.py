@@ -182,13 +182,16 @@ def test_baxter_self_collision_cannot_act_on_its_own_arm(tmp_path):
 
 
 def test_unreadable_and_empty_files(tmp_path):
-    with pytest.raises(ConfigError, match="cannot read robot file"):
+    with pytest.raises(ConfigError, match=r"missing.yaml: robot file not found$"):
         load_robot_config(tmp_path / "missing.yaml")
+    (tmp_path / "folder.yaml").mkdir()
+    with pytest.raises(ConfigError, match=r"folder.yaml: robot file not found$"):
+        load_robot_config(tmp_path / "folder.yaml")
     (tmp_path / "empty.yaml").write_text("")
     with pytest.raises(ConfigError, match="empty robot file"):
         load_robot_config(tmp_path / "empty.yaml")
     (tmp_path / "broken.yaml").write_text("name: [unclosed\n")
-    with pytest.raises(ConfigError, match="not valid YAML"):
+    with pytest.raises(ConfigError, match=r"broken.yaml:2:1: not valid YAML: "):
         load_robot_config(tmp_path / "broken.yaml")
 
 

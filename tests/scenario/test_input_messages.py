@@ -125,7 +125,7 @@ def test_open_and_non_manifold_meshes_warn(tmp_path):
     trimesh.Trimesh(box.vertices, box.faces[:-2], process=False).export(tmp_path / "open.stl")
     p = _mesh_task(tmp_path, "open.stl")
     assert _kssf_warnings(p, ground_truth=False) == [
-        f"{p}: sources[0].file: mesh open.stl is not a closed surface (open: 4 of 16 edges "
+        f"{p}: sources[0].file: mesh open.stl is not a closed surface (open: 4 of 17 edges "
         "border one triangle only); its field sums the triangles it has, so it is weaker at "
         "holes and counts doubled faces twice"]
     doubled = trimesh.Trimesh(np.vstack([box.vertices, box.vertices + np.array([0.2, 0, 0])]),
@@ -247,4 +247,4 @@ def test_warnings_print_as_one_line(tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.count("kssf-qp: warning: ") == 1
         line = next(ln for ln in err.splitlines() if ln.startswith("kssf-qp: warning: "))
-        assert line.startswith(f"kssf-qp: warning: {text} (open: 4 of 16 edges")
+        assert line.startswith(f"kssf-qp: warning: {text} (open: 4 of 17 edges")
