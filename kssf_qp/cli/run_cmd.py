@@ -8,11 +8,13 @@ import json
 import signal
 import sys
 import time
+import warnings
 from pathlib import Path
 
+from kssf_qp.cli.out_paths import check_out_dir, check_out_file
 from kssf_qp.cli.progress import ProgressBar
 from kssf_qp.controllers.factory import CONTROLLER_TYPES
-from kssf_qp.errors import ConfigError
+from kssf_qp.errors import ConfigError, KssfWarning
 from kssf_qp.scenario.keypath import parse_assignment
 from kssf_qp.scenario.task import load_task
 from kssf_qp.sim.metrics import METRIC_NAMES
@@ -110,8 +112,15 @@ def cmd_validate(args) -> int:
     from kssf_qp.scenario.diagnose import diagnose
 
     spec = load_task(args.task)
-    sim = build_simulation(spec, spec.default_controller, duration_s=min(spec.duration_s, 0.1))
-    diag = diagnose(spec, sim)
+    with warnings.catch_warnings(record=True) as caught:   # listed below with the others
+        warnings.simplefilter("always", KssfWarning)
+        sim = build_simulation(spec, spec.default_controller,
+                               duration_s=min(spec.duration_s, 0.1))
+    for w in caught:
+        if not issubclass(w.category, KssfWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    diag = diagnose(spec, sim, [str(w.message) for w in caught
+                                if issubclass(w.category, KssfWarning)])
     print(f"{args.task}: ok")
     print(f"  robot       {sim.robot.name} ({sim.robot.n} joints, arms: "
           f"{', '.join(a.name for a in sim.robot.arms)})")
@@ -219,6 +228,9 @@ def cmd_run(args) -> int:
     if (args.hold or args.viz_host) and not args.viz:
         flag = "--hold" if args.hold else "--viz-host"
         raise ConfigError(flag, "needs --viz (it is about the live view)")
+    check_out_dir(args.out, "--out")
+    check_out_file(args.record, "--record")
+    check_out_file(args.json, "--json")
     spec = load_with_args(args.task, args)
     name = args.controller or spec.default_controller
     spec.controller_type(name, "--controller")
@@ -256,6 +268,7 @@ def _report_run(args, spec, name: str, sim, result) -> None:
         write_recording(args.record, sim, result)
         print(f"wrote {args.record}")
     if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"task": spec.name, "controllers": {
             name: result.metrics}, "provenance": result.meta.get("provenance")}, indent=2))
 
@@ -263,6 +276,9 @@ def _report_run(args, spec, name: str, sim, result) -> None:
 def cmd_compare(args) -> int:
     names = [n.strip() for n in args.controllers.split(",") if n.strip()]
     duration = _duration(args.duration)
+    check_out_dir(args.out, "--out")
+    check_out_file(args.json, "--json")
+    check_out_file(args.markdown, "--markdown")
     specs = [load_with_args(t, args) for t in args.task]  # validate every file before running
     for spec in specs:
         for n in names:

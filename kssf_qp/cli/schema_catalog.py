@@ -24,7 +24,7 @@ _INTRO = {
             "How to choose the main parameters: [GUIDE.md](GUIDE.md).",
     "robot": "The reference of the robot-file schema (`robots/*.yaml`): every key, its type, "
              "default, unit and allowed values. `kssf-qp schema robot` prints a JSON Schema "
-             "for editors.",
+             "for editors. How to add a robot: [ADDING_A_ROBOT.md](ADDING_A_ROBOT.md).",
 }
 _HEADING = {"task": "Task files", "robot": "Robot files"}
 

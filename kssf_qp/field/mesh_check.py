@@ -60,3 +60,4 @@ def check_mesh(vertices, faces) -> MeshArrays:
             f"indices are 0..{v.shape[0] - 1}"
         )
     return MeshArrays(np.ascontiguousarray(v), np.ascontiguousarray(f))
+

@@ -39,15 +39,12 @@ each statistic.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, replace
-from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
 from kssf_qp.errors import ConfigError
 from kssf_qp.field import SafetyField
-
-REPO_ROOT = Path(__file__).resolve().parents[2]
 
 #: The paper's Table 1 (line, triangle mesh): percentages and degrees.
 PAPER = {
@@ -83,7 +80,7 @@ def baxter_forearm(link: str = "right_upper_forearm") -> LinkMesh:
     segment from joint w0 to joint w1."""
     from kssf_qp.robot import RobotModel
 
-    robot = RobotModel.from_yaml(REPO_ROOT / "robots" / "baxter.yaml")
+    robot = RobotModel.from_name("baxter")
     src = next(s for s in robot.link_sources if s.name == link)
     cp = next(c for c in robot.control_points if c.frame_name == src.frame_name)
     return LinkMesh(link, np.asarray(src.field.vertices), np.asarray(src.field.faces),

@@ -72,7 +72,7 @@ SELF_COLLISION = Block("self-collision", "self collision", (
 
 ROBOT_EXAMPLE = """\
 name: panda
-urdf: panda_description/urdf/panda.urdf
+urdf: package://example-robot-data/robots/panda_description/urdf/panda.urdf
 controlled_joints: [panda_joint1, panda_joint2, panda_joint3, panda_joint4,
                     panda_joint5, panda_joint6, panda_joint7]
 locked_joints: {panda_finger_joint1: 0.02, panda_finger_joint2: 0.02}
@@ -88,8 +88,12 @@ link_sources:
 
 ROBOT = Block("robot", "robot file", (
     Key("name", "string", "the robot's name", REQUIRED, example="r"),
-    Key("urdf", "string", "the URDF file, relative to example-robot-data's robots folder",
-        REQUIRED, example="panda_description/urdf/panda.urdf"),
+    Key("urdf", "string", "the URDF file: package://PKG/PATH (looked up in the package "
+        "dirs) or a path relative to the robot file's folder", REQUIRED,
+        example="package://example-robot-data/robots/panda_description/urdf/panda.urdf"),
+    Key("package_dirs", "names", "folders holding ROS packages (PKG/...) for package:// "
+        "URIs, relative to the robot file; searched after the URDF's folder and before "
+        "example-robot-data's", [], default_doc="none"),
     Key("controlled_joints", "names", "the joints of q, in the URDF's order", REQUIRED,
         example=["j1"]),
     Key("locked_joints", "map", "joints held fixed at these values; every other joint that "

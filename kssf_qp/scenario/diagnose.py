@@ -8,11 +8,11 @@ lists what is legal but probably not meant (:attr:`Diagnosis.warnings`):
 
 * m < 1 at rest: the task is relaxed from the first tick (a ``delta`` below the scene's SF
   at rest divided by (1 - eps));
-* a source overlaps the robot at t = 0 (distance <= 0);
-* an arm has no redundancy for its task (no more joints than the task's 6 rows: the
-  evasion of eq. 13 acts in the task's null space, which is then empty);
-* a mesh source is open or non-manifold (:mod:`kssf_qp.field.mesh_topology`);
-* a controller stops the robot at t = 0 (a protective stop on the first tick).
+* a controller stops the robot at t = 0 (a protective stop on the first tick);
+* the :class:`~kssf_qp.errors.KssfWarning` s that building the simulation gave (``build``):
+  a source overlapping the robot at t = 0, an arm without redundancy for its pose target,
+  an open or non-manifold mesh source (:mod:`kssf_qp.scenario.build`,
+  :mod:`kssf_qp.world.mesh_source`). ``run`` and ``compare`` print those too.
 """
 
 from __future__ import annotations
@@ -22,9 +22,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kssf_qp.scenario.task import TaskSpec
-
-#: rows of an end-effector pose task (position and orientation)
-POSE_TASK_ROWS = 6
 
 
 @dataclass(frozen=True)
@@ -51,14 +48,15 @@ class Diagnosis:
     warnings: list[str] = field(default_factory=list)
 
 
-def diagnose(spec: TaskSpec, sim) -> Diagnosis:
-    """Diagnose ``spec`` whose simulation (default controller) is ``sim``; a controller block
+def diagnose(spec: TaskSpec, sim, build_warnings: list[str] = ()) -> Diagnosis:
+    """Diagnose ``spec`` whose simulation (default controller) is ``sim``; ``build_warnings``
+    are the texts of the KssfWarnings its build gave (listed first). A controller block
     that does not build raises its :class:`~kssf_qp.errors.ConfigError` (file and key)."""
     from kssf_qp.controllers.base import ControlInput
     from kssf_qp.errors import ConfigError
     from kssf_qp.scenario.build import _prefixed, make_controller
 
-    robot, q0, warnings = sim.robot, sim.q0, []
+    robot, q0, warnings = sim.robot, sim.q0, list(build_warnings)
     controllers = {}
     for name in spec.controller_names:
         try:
@@ -87,18 +85,7 @@ def diagnose(spec: TaskSpec, sim) -> Diagnosis:
                     f"controllers.{name}.relaxation: arm {arm} is relaxed at rest (m = {m:.2f}: "
                     f"SF {sf:.3g} > (1 - eps) delta = {(1 - relax.eps) * delta:.3g}), so its "
                     f"task is suspended from t = 0; use delta: auto, or delta > {need:.3g}")
-    distances = _distances(sim)
-    for src, d in distances.items():
-        if d <= 0.0:
-            warnings.append(f"source {src} overlaps the robot at t = 0 (distance {d:.3g} m)")
-    for arm in robot.arms:
-        if arm.name in sim.targets and len(arm.joint_idx) <= POSE_TASK_ROWS:
-            warnings.append(
-                f"arm {arm.name} has {len(arm.joint_idx)} joints for its {POSE_TASK_ROWS}-row "
-                "pose task: no redundancy, the evasion (in the task's null space) cannot act; "
-                "only the relaxation (m < 1) moves it away")
-    warnings += _mesh_warnings(sim.sources)
-    return Diagnosis(list(controllers), at_rest, distances, warnings)
+    return Diagnosis(list(controllers), at_rest, _distances(sim), warnings)
 
 
 def _distances(sim) -> dict[str, float]:
@@ -112,20 +99,3 @@ def _distances(sim) -> dict[str, float]:
     d = checker.external_distances(sim.q0, [true_pose(s, 0.0) for s in sim.sources])
     return {s.name: float(x) for s, x in zip(sim.sources, d, strict=True)}
 
-
-def _mesh_warnings(sources) -> list[str]:
-    from kssf_qp.field.mesh_topology import edge_topology
-
-    out = []
-    for s in sources:
-        g = s.geometry()
-        if g.kind != "mesh":
-            continue
-        t = edge_topology(g.vertices, g.faces)
-        if not t.closed:
-            out.append(f"source {s.name}: the mesh is open ({t.open_edges} of {t.edges} edges "
-                       "border one triangle only): no field where the surface is missing")
-        if not t.manifold:
-            out.append(f"source {s.name}: the mesh is non-manifold ({t.nonmanifold_edges} edges "
-                       "shared by 3 or more triangles): some surface counts twice in the field")
-    return out

@@ -5,7 +5,8 @@ error names its key path)::
 
     name: exp1_self_collision          # optional, defaults to the file name
     description: ...                   # free text
-    robot: baxter                      # robots/<name>.yaml, or a path to a robot YAML
+    robot: baxter                      # a shipped robot (kssf_qp/data/robots/<name>.yaml),
+                                       # or a robot file's path (relative: to this file)
     duration_s: 20.0                   # simulated time [s], > 0
     period_s: 0.004                    # control period [s], > 0 (250 Hz)
     tick_budget_s: 0.004               # compute time per tick before a protective stop [s]
@@ -44,12 +45,13 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-import yaml
 
 from kssf_qp import config_reader as cr
+from kssf_qp import data as shipped
 from kssf_qp.controllers.factory import CONTROLLER_TYPES
 from kssf_qp.errors import ConfigError
 from kssf_qp.scenario.keypath import apply_sets
+from kssf_qp.yaml_file import read_yaml_bytes as read_yaml
 
 TOP_KEYS = (
     "name", "description", "robot", "duration_s", "period_s", "tick_budget_s", "initial_q",
@@ -57,8 +59,6 @@ TOP_KEYS = (
     "self_collision", "controllers", "default_controller", "targets", "sources", "metrics",
 )
 _VARIANT_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
-REPO_ROOT = Path(__file__).resolve().parents[2]
-ROBOTS_DIR = REPO_ROOT / "robots"
 
 
 @dataclass(frozen=True)
@@ -116,13 +116,15 @@ class TaskSpec:
 
 
 def resolve_robot(value: str, path: str, base: Path) -> Path:
-    candidates = [ROBOTS_DIR / f"{value}.yaml", base / value, Path(value)]
+    """A shipped robot's file (``value`` a name), else the robot file at ``value``
+    relative to the task file's folder ``base``."""
+    candidates = [shipped.ROBOTS_DIR / f"{value}.yaml", base / value]
     for c in candidates:
-        if c.is_file():
+        if value and c.is_file():
             return c.resolve()
-    known = sorted(p.stem for p in ROBOTS_DIR.glob("*.yaml"))
-    raise ConfigError(path, f"unknown robot {value!r}; known: {', '.join(known)} "
-                            "(or a path to a robot YAML file)")
+    raise ConfigError(path, f"unknown robot {value!r}; shipped robots: "
+                            f"{', '.join(shipped.robot_names())} (or a robot file's path, "
+                            f"relative to the task file)")
 
 
 def load_task(path: str | Path, *, overrides: dict | None = None,
@@ -131,9 +133,12 @@ def load_task(path: str | Path, *, overrides: dict | None = None,
 
     ``overrides`` replaces top-level keys; ``sets`` are ``(key path, value)`` pairs
     (``--set sources[0].motion.v_max=1.5``) applied after them, in order; ``seed`` reseeds
-    the task's random parts (:func:`seed_sets`).
+    the task's random parts (:func:`seed_sets`). ``path`` may also name a shipped example
+    task (``panda_reach``).
     """
     path = Path(path)
+    if not path.is_file() and str(path) in shipped.task_names():
+        path = shipped.task_file(str(path))
     raw, data = read_yaml(path, "task file")
     if overrides:
         raw = {**raw, **overrides}
@@ -143,17 +148,6 @@ def load_task(path: str | Path, *, overrides: dict | None = None,
     spec = parse_task(raw, path, sets=sets, file_sha256=hashlib.sha256(data).hexdigest())
     spec.seed = seed
     return spec
-
-
-def read_yaml(path: Path, what: str) -> tuple[Any, bytes]:
-    """The parsed YAML of ``path`` and its bytes (for hashing); errors name the file."""
-    if not path.is_file():
-        raise ConfigError(str(path), f"{what} not found")
-    data = path.read_bytes()
-    try:
-        return yaml.safe_load(data), data
-    except yaml.YAMLError as exc:
-        raise ConfigError(str(path), f"not valid YAML: {exc}") from None
 
 
 def seed_sets(raw: Any, seed: int, where: str = "--seed") -> list[tuple[str, Any]]:

@@ -110,8 +110,8 @@ def task_schema() -> Block:
     return Block("task", "task file", (
         Key("name", "string", "the task's name", None, default_doc="the file name"),
         Key("description", "string", "free text", ""),
-        Key("robot", "string", "a robot name (robots/<name>.yaml) or the path of a robot "
-            "YAML file (relative to the task file)", REQUIRED, example="panda"),
+        Key("robot", "string", "a shipped robot's name (baxter, panda, xarm7) or the path "
+            "of a robot file (relative to the task file)", REQUIRED, example="panda"),
         Key("duration_s", "number", "simulated time", REQUIRED, unit="s", gt=0, example=1.0),
         Key("period_s", "number", "control period (<= duration_s)", 0.004, unit="s", gt=0,
             le=1),

@@ -26,3 +26,18 @@ def test_a_missing_face_opens_four_edges_and_a_shared_edge_is_nonmanifold():
     v2, f2 = _box((1.0, 1.0, 0.0))                   # touches the first box along one edge
     both = edge_topology(np.vstack([v, v2]), np.vstack([f, f2 + len(v)]))
     assert both.closed and not both.manifold and both.nonmanifold_edges >= 1
+
+
+def test_open_edges_match_trimesh_on_random_holes():
+    """Independent count: trimesh's edges used by exactly one face, on a sphere with random
+    triangles removed, given as an STL-style soup."""
+    rng = np.random.default_rng(0)
+    sphere = trimesh.creation.icosphere(2)
+    for _ in range(10):
+        m = trimesh.Trimesh(sphere.vertices, sphere.faces[rng.random(len(sphere.faces)) > 0.1],
+                            process=False)
+        expected = len(trimesh.grouping.group_rows(m.edges_sorted, require_count=1))
+        soup_v = m.vertices[m.faces].reshape(-1, 3)
+        t = edge_topology(soup_v, np.arange(len(soup_v)).reshape(-1, 3))
+        assert t.open_edges == expected > 0 and t.manifold
+        assert t.edges == len(m.edges_unique)

@@ -63,10 +63,12 @@ def test_the_scene_warnings(tmp_path, capsys):
     assert len(warnings) == 4, out
     assert any("controllers.hqp.relaxation: arm arm is relaxed at rest" in w for w in warnings)
     assert not any("controllers.pinv.relaxation" in w for w in warnings)  # pinv: delta auto
-    assert any("source plate overlaps the robot at t = 0" in w for w in warnings)
-    assert any("arm arm has 6 joints for its 6-row pose task: no redundancy" in w
+    assert any(f"{path}: sources[1]: source 'plate' overlaps the robot at t = 0" in w
                for w in warnings)
-    assert any("source plate: the mesh is open (4 of 17 edges" in w for w in warnings)
+    assert any(f"{path}: targets.arm: arm 'arm' of robot 'panda' has 6 joints for a 6-D pose "
+               "target, no redundancy" in w for w in warnings)
+    assert any(f"{path}: sources[1].file: mesh open.stl is not a closed surface (open: 4 of 17 "
+               "edges border one triangle only)" in w for w in warnings)
 
     spec = load_task(path)
     sim = build_simulation(spec, duration_s=0.004)
