@@ -6,6 +6,7 @@ Build one with :func:`~kssf_qp.controllers.factory.build_controller`.
 
 from kssf_qp.controllers.base import ControlInput, Controller, ControlOutput, EETarget
 from kssf_qp.controllers.factory import CONTROLLER_TYPES, build_controller
+from kssf_qp.controllers.stops import Stop, StopReason
 
 __all__ = [
     "CONTROLLER_TYPES",
@@ -13,5 +14,7 @@ __all__ = [
     "ControlOutput",
     "Controller",
     "EETarget",
+    "Stop",
+    "StopReason",
     "build_controller",
 ]

@@ -16,6 +16,8 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from kssf_qp.controllers.stops import StopReason
+
 
 def _zeros6() -> np.ndarray:
     return np.zeros(6)
@@ -68,12 +70,14 @@ class ControlOutput:
     relaxation). ``sf``: arm name -> ``SF = sum_S |dp0|`` [1/(field unit)].
     ``dp0`` (P, 3): evasive displacement per control point, world frame (eq. 11, summed
     over sources), or ``None`` when the controller computes none.
-    ``stopped``: True on a protective stop, with ``reason`` saying why.
+    ``stopped``: True on a protective stop, with ``reason`` saying why (the message of
+    its :class:`~kssf_qp.controllers.stops.Stop`).
 
     Extensions: ``protective_stops`` (running count since reset), ``ee_ref``: arm name ->
     the (4, 4) end-effector reference pose actually tracked this tick (the on-line
     trajectory generator output when recovery is on, else the target), ``solve_time_s``:
-    time spent inside the controller [s].
+    time spent inside the controller [s], ``stop_reason``: the kind of the stop
+    (:class:`~kssf_qp.controllers.stops.StopReason`) or None.
     """
 
     qdot: np.ndarray
@@ -85,6 +89,7 @@ class ControlOutput:
     protective_stops: int = 0
     ee_ref: dict[str, np.ndarray] = field(default_factory=dict)
     solve_time_s: float = 0.0
+    stop_reason: StopReason | None = None
 
 
 @runtime_checkable

@@ -1,22 +1,27 @@
 """Protective stops shared by every controller.
 
 A tick ends in a protective stop (``qdot = 0`` for that tick, counted and logged with
-its reason, the controller carries on with the next tick) when
+its :class:`~kssf_qp.controllers.stops.Stop`, the controller carries on with the next
+tick) when (kind, message)
 
 * a source is marked invalid (``SourceState.valid`` False: the tracker says its data is
-  stale or non-finite) -- reason ``"invalid source <name>"``;
+  stale or non-finite) -- ``INVALID_SOURCE``, ``"invalid source <name>"``;
 * a source marked valid carries non-finite numbers (``T_wl``, ``v_o``, ``omega``) and
   its last valid state is older than ``tracking_timeout_s`` (or there is none); until
-  then the last valid state is held -- reason ``"stale source <name>"``;
-* the kinematics hand non-finite numbers -- ``"non-finite kinematics"`` (q, or the
-  numbers pinv uses); a non-finite number in a task's rows of the compiled hqp cascade
-  (e.g. a NaN Jacobian) -- ``"non-finite task data on level <k>"``;
-* an end-effector target is non-finite -- ``"non-finite target <arm>"``;
-* the evasive displacements are non-finite -- ``"non-finite evasion"``;
-* a QP level does not solve -- ``"solver: <detail>"``;
-* the command is non-finite -- ``"non-finite qdot"``;
+  then the last valid state is held -- ``STALE_SOURCE``, ``"stale source <name>"``;
+* the kinematics hand non-finite numbers -- ``NONFINITE_KINEMATICS``, ``"non-finite
+  kinematics"`` (q, or the numbers pinv uses); a non-finite number in a task's rows of
+  the compiled hqp cascade (e.g. a NaN Jacobian) -- ``NONFINITE_TASK_DATA``,
+  ``"non-finite task data on level <k>"``;
+* an end-effector target is non-finite -- ``NONFINITE_TARGET``, ``"non-finite target
+  <arm>"``;
+* the evasive displacements are non-finite -- ``NONFINITE_EVASION``, ``"non-finite
+  evasion"``;
+* a QP level does not solve -- ``SOLVER``, ``"solver: <detail>"``;
+* the command is non-finite -- ``NONFINITE_QDOT``, ``"non-finite qdot"``;
 * the tick overran its budget (caller's ``tick_elapsed_s`` plus the controller's own
-  measured time > ``max_tick_s``, default the period) -- ``"tick overrun <us> us"``.
+  measured time > ``max_tick_s``, default the period) -- ``TICK_OVERRUN``, ``"tick
+  overrun <us> us > <budget> us"``.
   The first tick after ``reset`` is exempt: it builds the caches (pair layout, QP
   objects, lazy imports) and is not representative of the loop.
 """
@@ -33,17 +38,18 @@ import numpy as np
 from kssf_qp.controllers._finite import all_finite, all_finite3
 from kssf_qp.controllers.base import ControlOutput
 from kssf_qp.controllers.config import FailSafeConfig
+from kssf_qp.controllers.stops import Stop, StopReason
 
 #: at most this many (t, reason) entries are kept in :attr:`FailSafe.log`
 MAX_LOG = 1000
 
 
 class ScreenedSources(NamedTuple):
-    """Sources to use this tick (held states substituted), a stop reason or None, and the
+    """Sources to use this tick (held states substituted), a stop or None, and the
     stacked ``(T_wl (E,4,4), v_o (E,3), omega (E,3))`` of ``sources`` (None on a stop)."""
 
     sources: list[Any]
-    reason: str | None
+    reason: Stop | None
     stacked: tuple | None = None
 
 
@@ -75,7 +81,7 @@ class FailSafe:
 
     def reset(self) -> None:
         self.protective_stops = 0
-        self.reasons: Counter[str] = Counter()
+        self.reasons: Counter[StopReason] = Counter()
         self.log: list[tuple[float, str]] = []
         self._last_valid: dict[str, tuple[float, Any]] = {}
         self._warm = False
@@ -93,28 +99,29 @@ class FailSafe:
         out = []
         for s in sources:
             if not getattr(s, "valid", True):
-                return ScreenedSources(out, f"invalid source {s.name}")
+                return ScreenedSources(out, Stop(StopReason.INVALID_SOURCE, s.name))
             if _state_finite(s):
                 self._last_valid[s.name] = (t, s)
                 out.append(s)
                 continue
             held = self._last_valid.get(s.name)
             if held is None or t - held[0] > self.cfg.tracking_timeout_s:
-                return ScreenedSources(out, f"stale source {s.name}")
+                return ScreenedSources(out, Stop(StopReason.STALE_SOURCE, s.name))
             out.append(held[1])
         return ScreenedSources(out, None, _stack(out))
 
-    def check_command(self, qdot: np.ndarray) -> str | None:
+    def check_command(self, qdot: np.ndarray) -> Stop | None:
         if not all_finite(qdot):
-            return "non-finite qdot"
+            return Stop(StopReason.NONFINITE_QDOT)
         return None
 
-    def check_time(self, elapsed_s: float) -> str | None:
+    def check_time(self, elapsed_s: float) -> Stop | None:
         if not self._warm:
             self._warm = True
             return None
         if not math.isfinite(elapsed_s) or elapsed_s > self.max_tick_s:
-            return f"tick overrun {elapsed_s * 1e6:.0f} us > {self.max_tick_s * 1e6:.0f} us"
+            return Stop(StopReason.TICK_OVERRUN,
+                        f"{elapsed_s * 1e6:.0f} us > {self.max_tick_s * 1e6:.0f} us")
         return None
 
     def finish(self, t: float, qdot: np.ndarray, elapsed_before_s: float, t0: float,
@@ -134,25 +141,29 @@ class FailSafe:
             solve_time_s=time.perf_counter() - t0,
         )
 
-    def record_stop(self, t: float, reason: str) -> None:
+    def record_stop(self, t: float, reason: Stop | str) -> Stop:
+        """Count and log a protective stop at ``t`` [s]; a message string (the hqp
+        cascade reports its failures as text) is read with :meth:`Stop.parse`."""
+        stop = reason if isinstance(reason, Stop) else Stop.parse(reason)
         self.protective_stops += 1
-        self.reasons[reason.split(" ")[0]] += 1
+        self.reasons[stop.reason] += 1
         if len(self.log) < MAX_LOG:
-            self.log.append((float(t), reason))
+            self.log.append((float(t), stop.message))
+        return stop
 
-    def stop(self, t: float, reason: str, n: int, arms: list[str], t0: float,
+    def stop(self, t: float, reason: Stop | str, n: int, arms: list[str], t0: float,
              m: dict[str, float] | None = None, sf: dict[str, float] | None = None,
              dp0: np.ndarray | None = None) -> ControlOutput:
         """Record a protective stop and return its output (``qdot = 0``).
 
         ``t0``: ``time.perf_counter()`` at the start of the controller's step.
         """
-        self.record_stop(t, reason)
+        stop = self.record_stop(t, reason)
         return ControlOutput(
             qdot=np.zeros(n),
             m=m if m is not None else {a: 0.0 for a in arms},
             sf=sf if sf is not None else {a: 0.0 for a in arms},
-            dp0=dp0, stopped=True, reason=reason,
+            dp0=dp0, stopped=True, reason=stop.message,
             protective_stops=self.protective_stops,
-            solve_time_s=time.perf_counter() - t0,
+            solve_time_s=time.perf_counter() - t0, stop_reason=stop.reason,
         )

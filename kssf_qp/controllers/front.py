@@ -3,9 +3,9 @@
 In this order, each failure a protective stop (``failsafe.py``):
 
 1. the sources through the fail-safe's tracker rules (held / invalid / stale);
-2. the joint configuration must be finite (``"non-finite kinematics"``);
+2. the joint configuration must be finite (``NONFINITE_KINEMATICS``);
 3. the evasion (eq. 11 per pair, summed; ``SF`` per arm; ``qdot0``, ``evasion.py``) must
-   be finite (``"non-finite evasion"``);
+   be finite (``NONFINITE_EVASION``);
 4. the relaxation scalar ``m = m(SF)`` per arm (figs. 9-10, ``relaxation.py``);
 5. the end-effector references (targets, holds, ruckig recovery, ``references.py``).
 
@@ -20,18 +20,19 @@ import numpy as np
 
 from kssf_qp.controllers._finite import all_finite
 from kssf_qp.controllers.base import ControlInput, input_q
+from kssf_qp.controllers.stops import Stop, StopReason
 
 
 class Front(NamedTuple):
     """One tick's front end: ``q`` (n,), ``ev`` (``EvasionResult``), ``m`` arm -> m,
-    ``refs`` (``EERefs``); ``reason`` a stop reason or None. On a stop the fields computed
+    ``refs`` (``EERefs``); ``reason`` a :class:`Stop` or None. On a stop the fields computed
     so far are set and the rest are None."""
 
     q: np.ndarray | None
     ev: Any
     m: dict[str, float] | None
     refs: Any
-    reason: str | None
+    reason: Stop | None
 
 
 class SafetyFront:
@@ -51,10 +52,10 @@ class SafetyFront:
             return Front(None, None, None, None, screened.reason)
         q = input_q(inp)
         if not all_finite(q):  # (in hqp a NaN in q would drop a position bound in the box)
-            return Front(q, None, None, None, "non-finite kinematics")
+            return Front(q, None, None, None, Stop(StopReason.NONFINITE_KINEMATICS))
         ev = self.evasion.compute(inp.kin, screened.sources, screened.stacked)
         if not ev.finite:
-            return Front(q, ev, None, None, "non-finite evasion")
+            return Front(q, ev, None, None, Stop(StopReason.NONFINITE_EVASION))
         m = {a: self.relaxation(ev.sf[a]) for a in self.arms}
         refs = self.refs.compute(inp.kin, inp.targets, m, qdot_prev)
         return Front(q, ev, m, refs, refs.reason)

@@ -22,6 +22,7 @@ from kssf_qp.controllers.base import ControlInput, ControlOutput
 from kssf_qp.controllers.clik import ClikCommand
 from kssf_qp.controllers.config import NoneConfig
 from kssf_qp.controllers.failsafe import FailSafe
+from kssf_qp.controllers.stops import Stop, StopReason
 
 
 class NoneController:
@@ -45,13 +46,13 @@ class NoneController:
         self._hold = {}
         self.failsafe.reset()
 
-    def _stop(self, t: float, reason: str, t0: float) -> ControlOutput:
-        self.failsafe.record_stop(t, reason)
+    def _stop(self, t: float, stop: Stop, t0: float) -> ControlOutput:
+        self.failsafe.record_stop(t, stop)
         return ControlOutput(
             qdot=np.zeros(self.n), m={a: 1.0 for a in self.arms}, sf={a: 0.0 for a in self.arms},
-            dp0=None, stopped=True, reason=reason,
+            dp0=None, stopped=True, reason=stop.message,
             protective_stops=self.failsafe.protective_stops,
-            solve_time_s=time.perf_counter() - t0,
+            solve_time_s=time.perf_counter() - t0, stop_reason=stop.reason,
         )
 
     def step(self, inp: ControlInput) -> ControlOutput:
@@ -67,11 +68,11 @@ class NoneController:
             else:
                 T_d, twist = tgt.pose, tgt.twist
                 if not all_finite2(T_d, twist):
-                    return self._stop(inp.t, f"non-finite target {arm}", t0)
+                    return self._stop(inp.t, Stop(StopReason.NONFINITE_TARGET, arm), t0)
             refs[arm], twists[arm] = T_d, twist
         qdot = self.clik(kin, refs, twists)
         if qdot is None:
-            return self._stop(inp.t, "non-finite kinematics", t0)
+            return self._stop(inp.t, Stop(StopReason.NONFINITE_KINEMATICS), t0)
         return self.failsafe.finish(inp.t, qdot, inp.tick_elapsed_s, t0, self.arms,
                                     m={a: 1.0 for a in self.arms},
                                     sf={a: 0.0 for a in self.arms}, dp0=None, ee_ref=refs)

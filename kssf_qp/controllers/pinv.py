@@ -35,6 +35,7 @@ from kssf_qp.controllers.failsafe import FailSafe
 from kssf_qp.controllers.front import SafetyFront
 from kssf_qp.controllers.references import EEReferences
 from kssf_qp.controllers.relaxation import Relaxation
+from kssf_qp.controllers.stops import Stop, StopReason
 
 
 class PinvController:
@@ -65,7 +66,7 @@ class PinvController:
         self.refs.reset()
         self._qdot_prev = np.zeros(self.n)
 
-    def _stop(self, inp: ControlInput, reason: str, t0: float, **kw) -> ControlOutput:
+    def _stop(self, inp: ControlInput, reason: Stop, t0: float, **kw) -> ControlOutput:
         self._qdot_prev = np.zeros(self.n)
         return self.failsafe.stop(inp.t, reason, self.n, self.arms, t0, **kw)
 
@@ -78,7 +79,8 @@ class PinvController:
         ev, m, refs = f.ev, f.m, f.refs
         qdot = self.clik(kin, refs.pose, refs.twist, m, ev.qdot0)  # eq. 13 with M
         if qdot is None:
-            return self._stop(inp, "non-finite kinematics", t0, m=m, sf=ev.sf, dp0=ev.dp0)
+            return self._stop(inp, Stop(StopReason.NONFINITE_KINEMATICS), t0, m=m, sf=ev.sf,
+                              dp0=ev.dp0)
         out = self.failsafe.finish(inp.t, qdot, inp.tick_elapsed_s, t0, self.arms, m=m,
                                    sf=ev.sf, dp0=ev.dp0, ee_ref=refs.pose)
         self._qdot_prev = out.qdot

@@ -17,18 +17,19 @@ from kssf_qp.controllers._finite import all_finite2
 from kssf_qp.controllers.base import EETarget
 from kssf_qp.controllers.config import RecoveryConfig
 from kssf_qp.controllers.recovery import ArmRecovery
+from kssf_qp.controllers.stops import Stop, StopReason
 
 
 class EERefs(NamedTuple):
     """``pose``: arm -> (4, 4) reference; ``twist``: arm -> (6,) [m/s, rad/s];
     ``ok``: False if a trajectory generator failed (its reference was held);
-    ``reason``: ``"non-finite target <arm>"`` when a target has non-finite numbers (the
-    controller stops), else None."""
+    ``reason``: a ``NONFINITE_TARGET`` :class:`Stop` when the target of an arm has
+    non-finite numbers (the controller stops), else None."""
 
     pose: dict[str, np.ndarray]
     twist: dict[str, np.ndarray]
     ok: bool
-    reason: str | None = None
+    reason: Stop | None = None
 
 
 class EEReferences:
@@ -60,7 +61,8 @@ class EEReferences:
             else:
                 T_d, tw_d = tgt.pose, np.asarray(tgt.twist, dtype=float)
                 if not all_finite2(T_d, tw_d):
-                    return EERefs(poses, twists, False, f"non-finite target {arm}")
+                    stop = Stop(StopReason.NONFINITE_TARGET, arm)
+                    return EERefs(poses, twists, False, stop)
             if self.cfg.enabled:
                 relaxed = m.get(arm, 1.0) < 1.0
                 T_a = kin.ee_pose(arm)

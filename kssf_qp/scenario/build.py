@@ -15,17 +15,17 @@ import numpy as np
 import yaml
 
 from kssf_qp.errors import ConfigError, KssfError
-from kssf_qp.scenario.task import TaskSpec, build_trajectory, load_task
+from kssf_qp.scenario.task import TaskFile, build_trajectory, load_task
 
 
-def _prefixed(spec: TaskSpec, exc: ConfigError) -> ConfigError:
+def _prefixed(spec: TaskFile, exc: ConfigError) -> ConfigError:
     where = str(spec.path)
     if exc.path.startswith(where):
         return exc
     return ConfigError(f"{where}: {exc.path}" if exc.path else where, exc.message)
 
 
-def build_robot(spec: TaskSpec):
+def build_robot(spec: TaskFile):
     from kssf_qp.robot import RobotModel
 
     overrides = {"link_sources": {"gamma": spec.field.gamma,
@@ -37,7 +37,7 @@ def build_robot(spec: TaskSpec):
     return RobotModel.from_yaml(spec.robot_yaml, overrides)
 
 
-def initial_q(spec: TaskSpec, robot) -> np.ndarray:
+def initial_q(spec: TaskFile, robot) -> np.ndarray:
     q = np.array(robot.q_neutral, dtype=float)
     names = list(robot.joint_names)
     for name, value in spec.initial_q.items():
@@ -52,7 +52,7 @@ def initial_q(spec: TaskSpec, robot) -> np.ndarray:
     return q
 
 
-def make_controller(spec: TaskSpec, name: str, robot):
+def make_controller(spec: TaskFile, name: str, robot):
     from kssf_qp.controllers.config import HqpConfig, NoneConfig, PinvConfig
     from kssf_qp.controllers.hqp import HqpController
     from kssf_qp.controllers.none import NoneController
@@ -74,7 +74,7 @@ def make_controller(spec: TaskSpec, name: str, robot):
     return ctrl_cls(robot, replace(cfg, period_s=spec.period_s))
 
 
-def build_sources(spec: TaskSpec):
+def build_sources(spec: TaskFile):
     from kssf_qp.world import sources_from_config
 
     return sources_from_config(
@@ -85,7 +85,7 @@ def build_sources(spec: TaskSpec):
     )
 
 
-def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None, *,
+def build_simulation(spec: TaskFile | str | Path, controller: str | None = None, *,
                      duration_s: float | None = None, ground_truth: bool = True,
                      tick_budget_s: float | None = None):
     """The simulation of ``spec`` with ``controller`` (default: the task's default).
@@ -96,7 +96,7 @@ def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None,
     from kssf_qp.sim.ground_truth import GroundTruth
     from kssf_qp.sim.simulator import Simulation
 
-    if not isinstance(spec, TaskSpec):
+    if not isinstance(spec, TaskFile):
         spec = load_task(spec)
     if tick_budget_s is not None:
         if not tick_budget_s > 0:
@@ -129,7 +129,7 @@ def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None,
     return sim
 
 
-def make_live_viewer(spec: TaskSpec):
+def make_live_viewer(spec: TaskFile):
     """A meshcat live viewer for the task's robot and sources (``run --viz``)."""
     from kssf_qp.viz.live import LiveViewer
 

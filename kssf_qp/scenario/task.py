@@ -64,7 +64,7 @@ class FieldDefaults:
 
 
 @dataclass
-class TaskSpec:
+class TaskFile:
     """A validated task file. ``raw`` keeps the mapping for the sub-layers' parsers."""
 
     path: Path
@@ -96,7 +96,7 @@ def resolve_robot(value: str, path: str, base: Path) -> Path:
                             "(or a path to a robot YAML file)")
 
 
-def load_task(path: str | Path, *, overrides: dict | None = None) -> TaskSpec:
+def load_task(path: str | Path, *, overrides: dict | None = None) -> TaskFile:
     """Read and validate a task file (structure and values; sub-layers validate later)."""
     path = Path(path)
     where = str(path)
@@ -111,7 +111,7 @@ def load_task(path: str | Path, *, overrides: dict | None = None) -> TaskSpec:
     return parse_task(raw, path)
 
 
-def parse_task(raw: Any, path: Path) -> TaskSpec:
+def parse_task(raw: Any, path: Path) -> TaskFile:
     p = ""
     raw = cr.mapping(raw, str(path))
     try:
@@ -150,7 +150,7 @@ def parse_task(raw: Any, path: Path) -> TaskSpec:
             cr.mapping(s, f"sources[{i}]")
         mcfg = cr.mapping(raw.get("metrics", {}) or {}, "metrics")
         cr.check_keys(mcfg, "metrics", ("self_distance", "distance_every"))
-        return TaskSpec(
+        return TaskFile(
             path=path,
             name=cr.get_str(raw, "name", p, path.stem, empty=True),
             description=cr.get_str(raw, "description", p, "", empty=True),

@@ -17,6 +17,7 @@ from kssf_qp.controllers.config import (
 from kssf_qp.controllers.hqp import HqpController
 from kssf_qp.controllers.limits import Box
 from kssf_qp.controllers.pinv import PinvController
+from kssf_qp.controllers.stops import Stop, StopReason
 
 from .fakes import FakeBank, box_source, panda
 
@@ -37,6 +38,12 @@ def _human(t, valid=True, nan=False):
     if nan:
         T[0, 3] = np.nan
     return box_source("human_torso", T, kind="human", v_o=(0, 0.1 * np.cos(t), 0), valid=valid)
+
+
+#: the kind of stop each injected fault must give
+FAULT_STOP = {"invalid": StopReason.INVALID_SOURCE, "overrun": StopReason.TICK_OVERRUN,
+              "nan_target": StopReason.NONFINITE_TARGET, "bad_bounds": StopReason.SOLVER,
+              "nan_pose": StopReason.STALE_SOURCE}
 
 
 @pytest.mark.parametrize("name", ["pinv", "hqp"])
@@ -80,12 +87,19 @@ def test_stops_exactly_on_injected_faults(name):
         if out.stopped:
             stopped.append(k)
             assert np.all(out.qdot == 0) and out.reason
+            assert out.stop_reason is FAULT_STOP[kind], (k, out.reason)
+            assert Stop.parse(out.reason).reason is out.stop_reason, out.reason
+        else:
+            assert out.stop_reason is None and out.reason is None
         assert np.all(np.isfinite(out.qdot)), k
         q = q + DT * out.qdot
     assert set(stopped) == expected, (sorted(set(stopped) ^ expected))
     assert ctrl.failsafe.protective_stops == len(expected)
     reasons = {r.split(" ")[0] for _, r in ctrl.failsafe.log}
     assert {"invalid", "tick", "stale"} <= reasons, reasons
+    kinds = {FAULT_STOP[kind] for k, kind in faults.items() if k in expected}
+    assert set(ctrl.failsafe.reasons) == kinds, ctrl.failsafe.reasons
+    assert sum(ctrl.failsafe.reasons.values()) == len(expected)
     # the run went on: after the last fault the arm converges to the target
     err = np.linalg.norm(robot.kinematics(q).ee_pose("arm")[:3, 3] - target[:3, 3])
     assert err < 0.02, err
