@@ -21,8 +21,12 @@ ALLOWED = {
     "sim": {"field", "robot", "world", "controllers"},
     "viz": set(),
     "scenario": {"field", "robot", "world", "controllers", "sim", "viz"},
+    "sweep": {"field", "robot", "world", "controllers", "sim", "viz", "scenario"},
 }
 TOP = {"cli", "plots", "reproduce", "bench", "__main__", "__init__"}
+#: single modules of a utility package that belong to the top layer: the catalog of the
+#: user-facing schemas gathers the task's (scenario) and the robot's for ``kssf-qp schema``
+TOP_MODULES = {"schema/catalog.py"}
 
 _IMPORT = re.compile(r"^\s*(?:from|import)\s+kssf_qp\.(\w+)", re.M)
 
@@ -41,7 +45,7 @@ def test_layers_import_only_layers_below():
     bad = []
     for path in sorted(PKG.rglob("*.py")):
         layer = _layer(path)
-        if layer in TOP:
+        if layer in TOP or path.relative_to(PKG).as_posix() in TOP_MODULES:
             continue
         allowed = UTILITIES if layer in UTILITIES else UTILITIES | ALLOWED[layer]
         for target in set(_IMPORT.findall(path.read_text(encoding="utf-8"))):

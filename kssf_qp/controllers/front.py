@@ -33,6 +33,7 @@ class Front(NamedTuple):
     m: dict[str, float] | None
     refs: Any
     reason: Stop | None
+    sources: list | None = None  # the screened source states (held / valid)
 
 
 class SafetyFront:
@@ -56,9 +57,9 @@ class SafetyFront:
         ev = self.evasion.compute(inp.kin, screened.sources, screened.stacked)
         if not ev.finite:
             return Front(q, ev, None, None, Stop(StopReason.NONFINITE_EVASION))
-        m = {a: self.relaxation(ev.sf[a]) for a in self.arms}
+        m = {a: self.relaxation(ev.sf[a], a) for a in self.arms}
         refs = self.refs.compute(inp.kin, inp.targets, m, qdot_prev)
-        return Front(q, ev, m, refs, refs.reason)
+        return Front(q, ev, m, refs, refs.reason, screened.sources)
 
     @staticmethod
     def stop_fields(f: Front) -> dict:
