@@ -19,6 +19,8 @@ MESSAGES = [
     ("solver: level 1 MaxIterReached", StopReason.SOLVER, "level 1 MaxIterReached"),
     ("non-finite qdot", StopReason.NONFINITE_QDOT, ""),
     ("tick overrun 5210 us > 4000 us", StopReason.TICK_OVERRUN, "5210 us > 4000 us"),
+    ("Cartesian repulsion has 9 rows, the kinematics 2 control points", StopReason.OTHER,
+     "Cartesian repulsion has 9 rows, the kinematics 2 control points"),
 ]
 
 
@@ -33,8 +35,9 @@ def test_every_kind_has_a_message():
     assert {kind for _, kind, _ in MESSAGES} == set(StopReason)
 
 
-@pytest.mark.parametrize("message", ["", "solverx", "solver level 1", "non-finite",
+@pytest.mark.parametrize("message", ["solverx", "solver level 1", "non-finite",
                                      "stale sources x", "tick"])
-def test_other_text_is_no_stop(message):
-    with pytest.raises(ValueError, match="not a protective-stop message"):
-        Stop.parse(message)
+def test_text_of_no_kind_is_other(message):
+    """Near misses of a kind's words are not that kind."""
+    assert Stop.parse(message) == Stop(StopReason.OTHER, message)
+    assert Stop.parse(message).message == message
