@@ -5,26 +5,17 @@ box approaches the arm slowly enough for the arm to give way; the frozen robot i
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from kssf_qp.controllers.base import ControlInput, EETarget
 from kssf_qp.controllers.factory import build_controller
-from kssf_qp.robot import RobotModel
 from kssf_qp.robot.collision import CollisionChecker
 from kssf_qp.world import BoxSource
 from kssf_qp.world.motion import LinearTrapezoid
 
-REPO = Path(__file__).resolve().parents[2]
 DT = 0.004
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return RobotModel.from_yaml(REPO / "robots" / "panda.yaml")
 
 
 def _approach(robot, seed):

@@ -4,7 +4,6 @@ collision model), the source-velocity term, the numpy reference, filtering and e
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import coal
 import numpy as np
@@ -15,22 +14,10 @@ from kssf_qp.controllers.limits._distance_rows import damper_rows_np, witness_ro
 from kssf_qp.controllers.limits.constraint import ConstraintTick
 from kssf_qp.controllers.limits.distance import DistanceLimit, box_of_vertices
 from kssf_qp.errors import ConfigError
-from kssf_qp.robot import RobotModel
 from kssf_qp.robot import _distance_kernels as dk
 from kssf_qp.world import BoxSource, ConstantTwist
 
-REPO = Path(__file__).resolve().parents[2]
 D_S, D_I, XI = 0.05, 0.3, 0.5
-
-
-@pytest.fixture(scope="module")
-def baxter():
-    return RobotModel.from_yaml(REPO / "robots" / "baxter.yaml", build_fields=False)
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return RobotModel.from_yaml(REPO / "robots" / "panda.yaml", build_fields=False)
 
 
 def _coal_capsule(a0, a1, r):

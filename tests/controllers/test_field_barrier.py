@@ -4,24 +4,13 @@ source's own motion, the static barrier's sphere guarantee, and the row selectio
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pinocchio as pin
-import pytest
 
 from kssf_qp.controllers.limits import ConstraintTick
 from kssf_qp.controllers.limits.field_barrier import FieldBarrierLimit
 from kssf_qp.field import SafetyField
-from kssf_qp.robot import RobotModel
 from kssf_qp.world import SourceState
-
-REPO = Path(__file__).resolve().parents[2]
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return RobotModel.from_yaml(REPO / "robots" / "panda.yaml", build_fields=False)
 
 
 def _source(T, v_o, omega, kind="human", size=(0.08, 0.08, 0.3), gamma=2.75):

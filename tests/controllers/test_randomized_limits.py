@@ -8,8 +8,6 @@ Two runs of 20,000 ticks (80 s simulated) each: joint-space and Cartesian repuls
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -17,15 +15,7 @@ import pytest
 from kssf_qp.controllers.base import ControlInput, EETarget
 from kssf_qp.controllers.factory import build_controller
 
-REPO = Path(__file__).resolve().parents[2]
 DT = 0.004
-
-
-@pytest.fixture(scope="module")
-def baxter():
-    from kssf_qp.robot import RobotModel
-
-    return RobotModel.from_yaml(REPO / "robots" / "baxter.yaml")
 
 
 class OscillatingBox:

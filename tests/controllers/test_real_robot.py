@@ -1,7 +1,6 @@
 """The controllers on the real robot layer (robots/baxter.yaml) and the real FieldBank:
 hqp == eq. 13 with limits far away; SF and m consistent with the evasion result."""
 
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -11,15 +10,6 @@ from kssf_qp.controllers.base import ControlInput, EETarget
 from kssf_qp.controllers.factory import build_controller
 from kssf_qp.controllers.limits import Box
 from kssf_qp.controllers.pose_error import pose_error
-
-REPO = Path(__file__).resolve().parents[2]
-
-
-@pytest.fixture(scope="module")
-def baxter():
-    from kssf_qp.robot import RobotModel
-
-    return RobotModel.from_yaml(REPO / "robots" / "baxter.yaml")
 
 
 def _box(name, p, v, kind="human"):

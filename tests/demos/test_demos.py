@@ -112,9 +112,7 @@ def test_03_moving_source_frames():
     assert np.all(away > 0), away
 
 
-def test_04_panda_kinematics_and_evasion():
-    from kssf_qp.robot import RobotModel
-
+def test_04_panda_kinematics_and_evasion(panda):
     res = load_demo("04_panda_kinematics_and_evasion").main([])
     assert res.max_diff_dp0 < 1e-12 and res.max_diff_qdot0 < 1e-12
     assert len(res.cp_names) == 7 and np.all(np.isfinite(res.qdot0))
@@ -124,7 +122,7 @@ def test_04_panda_kinematics_and_evasion():
     assert res.field_rate > 0 and res.ee_speed > 1e-3
     assert res.ee_speed_null < 1e-9  # eq. 13's projection leaves the hand still
     # the printed rate of sum_S CSF along qdot0 vs a central difference in q
-    robot = RobotModel.from_yaml(DEMOS.parent / "robots" / "panda.yaml")
+    robot = panda
     box = SafetyField.box([0.2, 0.2, 0.2], 2.75)
     h = 1e-6
 

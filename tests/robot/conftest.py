@@ -1,4 +1,5 @@
-"""Shared robots for the robot-layer tests (loaded once per session; kinematics only)."""
+"""Helpers of the robot-layer tests; the robots are the session fixtures ``baxter`` and
+``panda`` of ``tests/conftest.py`` (``robot`` runs a test on each)."""
 
 from __future__ import annotations
 
@@ -13,25 +14,6 @@ from kssf_qp.robot import RobotModel
 REPO = Path(__file__).resolve().parents[2]
 BAXTER_YAML = REPO / "robots" / "baxter.yaml"
 PANDA_YAML = REPO / "robots" / "panda.yaml"
-
-
-@pytest.fixture(scope="session", autouse=True)
-def _private_cache(tmp_path_factory):
-    """Keep link-field libraries of the tests out of the user's cache."""
-    mp = pytest.MonkeyPatch()
-    mp.setenv("KSSF_QP_CACHE", str(tmp_path_factory.mktemp("kssf_cache")))
-    yield
-    mp.undo()
-
-
-@pytest.fixture(scope="session")
-def baxter() -> RobotModel:
-    return RobotModel.from_yaml(BAXTER_YAML, build_fields=False)
-
-
-@pytest.fixture(scope="session")
-def panda() -> RobotModel:
-    return RobotModel.from_yaml(PANDA_YAML, build_fields=False)
 
 
 @pytest.fixture(params=["baxter", "panda"])

@@ -9,20 +9,20 @@ from .run_fixture import load_robot, make_run
 
 
 @pytest.fixture(scope="session")
-def panda():
+def panda_urdf():
     return load_robot("panda")
 
 
 @pytest.fixture(scope="session")
-def baxter():
+def baxter_urdf():
     return load_robot("baxter")
 
 
 @pytest.fixture(scope="session")
-def panda_run(panda):
-    return make_run(panda, duration_s=2.0, seed=1)
+def panda_run(panda_urdf):
+    return make_run(panda_urdf, duration_s=2.0, seed=1)
 
 
 @pytest.fixture(scope="session")
-def baxter_run(baxter):
-    return make_run(baxter, duration_s=3.0, seed=2)
+def baxter_run(baxter_urdf):
+    return make_run(baxter_urdf, duration_s=3.0, seed=2)

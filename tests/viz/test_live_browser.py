@@ -44,13 +44,13 @@ def _wait_for(page, js: str, timeout_ms: int = 30_000):
     page.wait_for_function(js, timeout=timeout_ms)
 
 
-def test_live_view_follows_streamed_configuration(panda):
+def test_live_view_follows_streamed_configuration(panda_urdf):
     sync_playwright = require_playwright()
     from kssf_qp.viz.browser import launch_chromium
 
     rng = np.random.default_rng(5)
-    lo, hi = panda.model.lowerPositionLimit, panda.model.upperPositionLimit
-    viewer = LiveViewer(panda.model, panda.visual, SOURCES, CPS, ARMS, fps=50)
+    lo, hi = panda_urdf.model.lowerPositionLimit, panda_urdf.model.upperPositionLimit
+    viewer = LiveViewer(panda_urdf.model, panda_urdf.visual, SOURCES, CPS, ARMS, fps=50)
     try:
         assert viewer.wait_ready(60), viewer.error
         with sync_playwright() as p:
@@ -63,7 +63,7 @@ def test_live_view_follows_streamed_configuration(panda):
                 "'panda_link7_0','<object>']).object.isMesh",
             )
             for trial in range(3):
-                q = lo + (hi - lo) * rng.uniform(0.2, 0.8, panda.model.nq)
+                q = lo + (hi - lo) * rng.uniform(0.2, 0.8, panda_urdf.model.nq)
                 T_box = np.eye(4)
                 T_box[:3, 3] = rng.uniform(-0.5, 0.5, 3)
                 m = np.array([rng.uniform(0.0, 1.0)])
@@ -71,7 +71,7 @@ def test_live_view_follows_streamed_configuration(panda):
                     q, T_box[None], np.array([[0.3, 0.1, 0.5]]), np.array([[1.0, 0, 0]]), m
                 )
                 assert viewer.wait_shown(10), viewer.error
-                want = _oMg(panda, q, "panda_link7_0")
+                want = _oMg(panda_urdf, q, "panda_link7_0")
                 js = (
                     "(w) => { const n = viewer.scene_tree.find(['meshcat','kssf','robot',"
                     "'panda_link7_0']).object; const p = n.position;"
@@ -98,13 +98,13 @@ def test_live_view_follows_streamed_configuration(panda):
     assert not viewer.running
 
 
-def test_update_drops_stale_frames_and_shows_the_newest(panda):
-    viewer = LiveViewer(panda.model, panda.visual, fps=5)
+def test_update_drops_stale_frames_and_shows_the_newest(panda_urdf):
+    viewer = LiveViewer(panda_urdf.model, panda_urdf.visual, fps=5)
     try:
         assert viewer.wait_ready(60), viewer.error
         q_last = None
         for k in range(200):  # a burst far faster than 5 fps: stale frames are dropped
-            q_last = pin.neutral(panda.model) + 0.001 * k
+            q_last = pin.neutral(panda_urdf.model) + 0.001 * k
             viewer.update(q_last)
         assert viewer.wait_shown(10), viewer.error
         assert viewer.slot.get(SHOWN) == 200  # the newest frame is the one shown
@@ -113,7 +113,7 @@ def test_update_drops_stale_frames_and_shows_the_newest(panda):
         shown = viewer.slot.read()
         np.testing.assert_array_equal(shown.q, q_last)
         with pytest.raises(ConfigError, match="q"):
-            viewer.update(np.full(panda.model.nq, np.nan))
+            viewer.update(np.full(panda_urdf.model.nq, np.nan))
         with pytest.raises(ConfigError, match="q"):
             viewer.update(np.zeros(3))
         with pytest.raises(ConfigError, match="source_T"):
@@ -122,12 +122,12 @@ def test_update_drops_stale_frames_and_shows_the_newest(panda):
         viewer.close()
 
 
-def test_update_never_waits_on_a_dead_server(panda):
-    viewer = LiveViewer(panda.model, panda.visual, fps=100)
+def test_update_never_waits_on_a_dead_server(panda_urdf):
+    viewer = LiveViewer(panda_urdf.model, panda_urdf.visual, fps=100)
     try:
         assert viewer.wait_ready(60), viewer.error
         viewer.server.close()  # the server is gone: sends fail, the sender reports it
-        q = pin.neutral(panda.model)
+        q = pin.neutral(panda_urdf.model)
         for _ in range(2000):  # would hang here if update() waited for the viewer
             viewer.update(q)
         deadline = time.monotonic() + 20
@@ -139,8 +139,8 @@ def test_update_never_waits_on_a_dead_server(panda):
         viewer.close()
 
 
-def test_close_stops_the_server_process(panda):
-    viewer = LiveViewer(panda.model, panda.visual)
+def test_close_stops_the_server_process(panda_urdf):
+    viewer = LiveViewer(panda_urdf.model, panda_urdf.visual)
     pid, url, sender_pid = viewer.server.pid, viewer.web_url, viewer._proc.pid
     assert viewer.wait_ready(60), viewer.error
     assert viewer.server.running and viewer.running and _port_open(url)

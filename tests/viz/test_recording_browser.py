@@ -26,9 +26,9 @@ FPS = 25.0
 
 
 @pytest.fixture(scope="module")
-def baxter_recording(tmp_path_factory, baxter, baxter_run):
+def baxter_recording(tmp_path_factory, baxter_urdf, baxter_run):
     path = tmp_path_factory.mktemp("rec") / "baxter.html"
-    info = write_recording(path, baxter.model, baxter.visual, baxter_run, fps=FPS)
+    info = write_recording(path, baxter_urdf.model, baxter_urdf.visual, baxter_run, fps=FPS)
     return info
 
 
@@ -96,7 +96,8 @@ def test_every_robot_mesh_is_loaded(page_on_recording, baxter_recording):
 
 
 @pytest.mark.parametrize("t_seek", [2.0, 1.234, 0.0, 2.999])
-def test_link_pose_at_seek_time_matches_pinocchio(page_on_recording, baxter, baxter_run, t_seek):
+def test_link_pose_at_seek_time_matches_pinocchio(page_on_recording, baxter_urdf, baxter_run,
+                                                  t_seek):
     page, _, _ = page_on_recording
     run = baxter_run
     shown_t = page.evaluate("t => kssfPlayer.seek(t)", t_seek)
@@ -104,7 +105,7 @@ def test_link_pose_at_seek_time_matches_pinocchio(page_on_recording, baxter, bax
     i = int(np.argmin(np.abs(run.t - shown_t)))
     assert abs(run.t[i] - shown_t) < 1e-9
     for geom in ("right_lower_forearm_0", "left_wrist_0", "head_0"):
-        expected = _geometry_pose(baxter, run.q[i], geom)
+        expected = _geometry_pose(baxter_urdf, run.q[i], geom)
         got = node_matrix(page, f"meshcat/kssf/robot/{geom}")
         np.testing.assert_allclose(
             got, expected, atol=2e-5, err_msg=f"{geom} at t={shown_t} (seek {t_seek})"
@@ -119,7 +120,8 @@ def test_link_pose_at_seek_time_matches_pinocchio(page_on_recording, baxter, bax
     )
     np.testing.assert_allclose(rgb, m_to_rgb(run.m[i, 1]), atol=2e-3)
     # the right arm's links shift from their own colour toward red as m drops
-    go = baxter.visual.geometryObjects[baxter.visual.getGeometryId("right_lower_forearm_0")]
+    visual = baxter_urdf.visual
+    go = visual.geometryObjects[visual.getGeometryId("right_lower_forearm_0")]
     base = np.asarray(go.meshColor[:3])
     want = base + 0.7 * (1.0 - run.m[i, 1]) * (m_to_rgb(0.0) - base)
     rgb = page.evaluate(
@@ -137,9 +139,10 @@ def test_seek_lands_on_frames_of_the_run(baxter_recording, baxter_run):
     np.testing.assert_array_equal(frame_samples(np.array([0.0, 0.03, 0.06, 0.09]), 20.0), [0, 2])
 
 
-def test_ten_second_baxter_recording_is_under_50_mb(tmp_path, baxter):
-    run = make_run(baxter, duration_s=10.0, seed=3)
-    info = write_recording(tmp_path / "b10.html", baxter.model, baxter.visual, run, fps=FPS)
+def test_ten_second_baxter_recording_is_under_50_mb(tmp_path, baxter_urdf):
+    run = make_run(baxter_urdf, duration_s=10.0, seed=3)
+    info = write_recording(tmp_path / "b10.html", baxter_urdf.model, baxter_urdf.visual, run,
+                           fps=FPS)
     assert info.n_frames == 251
     assert info.size_bytes < 50e6, info.size_bytes
     text = info.path.read_text()
@@ -148,8 +151,9 @@ def test_ten_second_baxter_recording_is_under_50_mb(tmp_path, baxter):
     assert re.search(r"<(script|link|img)[^>]*(src|href)\s*=", text) is None
 
 
-def test_bad_inputs_are_rejected(tmp_path, baxter, panda, baxter_run):
+def test_bad_inputs_are_rejected(tmp_path, baxter_urdf, panda_urdf, baxter_run):
     with pytest.raises(ConfigError, match="fps"):
-        write_recording(tmp_path / "x.html", baxter.model, baxter.visual, baxter_run, fps=0)
+        write_recording(tmp_path / "x.html", baxter_urdf.model, baxter_urdf.visual, baxter_run,
+                        fps=0)
     with pytest.raises(ConfigError, match="nq"):
-        write_recording(tmp_path / "x.html", panda.model, panda.visual, baxter_run)
+        write_recording(tmp_path / "x.html", panda_urdf.model, panda_urdf.visual, baxter_run)
