@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from kssf_qp.controllers.config import EvasionConfig
-from kssf_qp.controllers.evasion import Evasion
+from kssf_qp.controllers.safety.evasion import Evasion
 from kssf_qp.field import to_local
 from kssf_qp.robot import RobotModel
 from kssf_qp.world import BoxSource, Static

@@ -96,11 +96,11 @@ def njit(fn=None, /, **options):
 KERNEL_MODULES = (
     "kssf_qp.controllers._cascade_kernels",
     "kssf_qp.controllers._clik_kernels",
-    "kssf_qp.controllers._evasion_kernels",
     "kssf_qp.controllers._finite",
     "kssf_qp.controllers._pose_kernels",
     "kssf_qp.controllers.limits._barrier_kernels",
     "kssf_qp.controllers.limits._distance_rows",
+    "kssf_qp.controllers.safety._evasion_kernels",
     "kssf_qp.field._numba_kernel",
     "kssf_qp.field._numba_moments",
     "kssf_qp.robot._distance_kernels",

@@ -85,9 +85,6 @@ from kssf_qp._jit import kernels
 from kssf_qp.controllers.backends import SolverSettings, make_level_solver
 from kssf_qp.controllers.base import ControlInput, ControlOutput
 from kssf_qp.controllers.config import HqpConfig, TaskSpec
-from kssf_qp.controllers.evasion import Evasion
-from kssf_qp.controllers.failsafe import FailSafe
-from kssf_qp.controllers.front import SafetyFront
 from kssf_qp.controllers.limits import (
     Box,
     Constraint,
@@ -98,8 +95,11 @@ from kssf_qp.controllers.limits import (
     stack,
 )
 from kssf_qp.controllers.limits.registry import build_constraints
-from kssf_qp.controllers.references import EEReferences
-from kssf_qp.controllers.relaxation import Relaxation
+from kssf_qp.controllers.safety.evasion import Evasion
+from kssf_qp.controllers.safety.failsafe import FailSafe
+from kssf_qp.controllers.safety.front import SafetyFront
+from kssf_qp.controllers.safety.references import EEReferences
+from kssf_qp.controllers.safety.relaxation import Relaxation
 from kssf_qp.controllers.tasks import (
     CODE_CART_REP,
     CartesianRepulsionTask,

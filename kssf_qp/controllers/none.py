@@ -21,7 +21,7 @@ from kssf_qp.controllers._finite import all_finite2
 from kssf_qp.controllers.base import ControlInput, ControlOutput
 from kssf_qp.controllers.clik import ClikCommand
 from kssf_qp.controllers.config import NoneConfig
-from kssf_qp.controllers.failsafe import FailSafe
+from kssf_qp.controllers.safety.failsafe import FailSafe
 from kssf_qp.controllers.stops import Stop, StopReason
 
 

@@ -30,11 +30,11 @@ import numpy as np
 from kssf_qp.controllers.base import ControlInput, ControlOutput
 from kssf_qp.controllers.clik import ClikCommand
 from kssf_qp.controllers.config import PinvConfig
-from kssf_qp.controllers.evasion import Evasion
-from kssf_qp.controllers.failsafe import FailSafe
-from kssf_qp.controllers.front import SafetyFront
-from kssf_qp.controllers.references import EEReferences
-from kssf_qp.controllers.relaxation import Relaxation
+from kssf_qp.controllers.safety.evasion import Evasion
+from kssf_qp.controllers.safety.failsafe import FailSafe
+from kssf_qp.controllers.safety.front import SafetyFront
+from kssf_qp.controllers.safety.references import EEReferences
+from kssf_qp.controllers.safety.relaxation import Relaxation
 from kssf_qp.controllers.stops import Stop, StopReason
 
 

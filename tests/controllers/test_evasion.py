@@ -6,7 +6,7 @@ import pinocchio as pin
 import pytest
 
 from kssf_qp.controllers.config import EvasionConfig
-from kssf_qp.controllers.evasion import Evasion, _kern
+from kssf_qp.controllers.safety.evasion import Evasion, _kern
 from kssf_qp.field import SafetyField
 
 from .fakes import FakeBank, PointField, SourceState, baxter, box_points, box_source

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from kssf_qp.controllers.config import EvasionConfig
-from kssf_qp.controllers.evasion import Evasion, _kern
+from kssf_qp.controllers.safety.evasion import Evasion, _kern
 from kssf_qp.field import SafetyField
 
 from .fakes import SourceState, baxter

@@ -11,7 +11,7 @@ from kssf_qp.controllers.config import (
     RelaxationConfig,
 )
 from kssf_qp.controllers.pinv import PinvController
-from kssf_qp.controllers.recovery import ArmRecovery
+from kssf_qp.controllers.safety.recovery import ArmRecovery
 
 from .fakes import FakeBank, panda
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from kssf_qp.controllers.relaxation import Relaxation
+from kssf_qp.controllers.safety.relaxation import Relaxation
 from kssf_qp.errors import ConfigError
 
 
@@ -36,7 +36,7 @@ def test_bad_parameters(delta, eps):
 
 
 def test_auto_delta_is_set_per_arm_by_its_first_sf_and_forgotten_on_reset():
-    from kssf_qp.controllers.relaxation import AUTO_FACTOR, AUTO_FLOOR
+    from kssf_qp.controllers.safety.relaxation import AUTO_FACTOR, AUTO_FLOOR
 
     m = Relaxation("auto", 0.2)
     assert m(8.4, "arm") == 1.0                       # at rest: the task is kept

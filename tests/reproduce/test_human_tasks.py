@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from kssf_qp.controllers.config import EvasionConfig, PinvConfig
-from kssf_qp.controllers.evasion import Evasion
+from kssf_qp.controllers.safety.evasion import Evasion
 from kssf_qp.scenario.build import build_robot, build_sources, initial_q
 from kssf_qp.scenario.task import load_task
 from kssf_qp.world.human.skeleton import KEYPOINT_INDEX

@@ -16,7 +16,7 @@ import numpy as np
 from kssf_qp.controllers._finite import all_finite2
 from kssf_qp.controllers.base import EETarget
 from kssf_qp.controllers.config import RecoveryConfig
-from kssf_qp.controllers.recovery import ArmRecovery
+from kssf_qp.controllers.safety.recovery import ArmRecovery
 from kssf_qp.controllers.stops import Stop, StopReason
 
 

@@ -70,7 +70,7 @@ from kssf_qp._jit import kernels
 from kssf_qp.controllers.config import EvasionConfig
 from kssf_qp.errors import KssfError
 
-_kern = kernels("kssf_qp.controllers._evasion_kernels")
+_kern = kernels("kssf_qp.controllers.safety._evasion_kernels")
 
 
 class EvasionResult(NamedTuple):
