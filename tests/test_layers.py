@@ -24,9 +24,6 @@ ALLOWED = {
     "sweep": {"field", "robot", "world", "controllers", "sim", "viz", "scenario"},
 }
 TOP = {"cli", "plots", "reproduce", "bench", "__main__", "__init__"}
-#: single modules of a utility package that belong to the top layer: the catalog of the
-#: user-facing schemas gathers the task's (scenario) and the robot's for ``kssf-qp schema``
-TOP_MODULES = {"schema/catalog.py"}
 
 _IMPORT = re.compile(r"^\s*(?:from|import)\s+kssf_qp\.(\w+)", re.M)
 
@@ -45,7 +42,7 @@ def test_layers_import_only_layers_below():
     bad = []
     for path in sorted(PKG.rglob("*.py")):
         layer = _layer(path)
-        if layer in TOP or path.relative_to(PKG).as_posix() in TOP_MODULES:
+        if layer in TOP:
             continue
         allowed = UTILITIES if layer in UTILITIES else UTILITIES | ALLOWED[layer]
         for target in set(_IMPORT.findall(path.read_text(encoding="utf-8"))):

@@ -13,11 +13,17 @@ import numpy as np
 
 
 class Distances(NamedTuple):
-    """Smallest distances at one instant [m]; NaN where there is nothing to measure."""
+    """Distances at one instant [m]; NaN where there is nothing to measure.
+
+    ``human``/``obstacle``: the smallest over the sources of that kind; ``self_``: the
+    smallest arm-arm distance; ``per_source (S,)``: each source's own distance, in the
+    order of the sources (NaN for a source of another kind, e.g. ``self``).
+    """
 
     human: float
     obstacle: float
     self_: float
+    per_source: np.ndarray
 
 
 def true_pose(source, t: float) -> np.ndarray:
@@ -40,13 +46,20 @@ class GroundTruth:
         self._human = [i for i, s in enumerate(self.sources) if s.kind == "human"]
         self._obstacle = [i for i, s in enumerate(self.sources) if s.kind == "obstacle"]
 
+    def _per_source(self, d: np.ndarray) -> np.ndarray:
+        """Each source's distance (NaN for sources of other kinds)."""
+        per_source = np.full(len(self.sources), np.nan)
+        measured = self._human + self._obstacle
+        per_source[measured] = d[measured]
+        return per_source
+
     def distances(self, q: np.ndarray, t: float) -> Distances:
         poses = [true_pose(s, t) for s in self.sources]
         d = self.checker.external_distances(q, poses) if self.sources else np.zeros(0)
         human = float(np.min(d[self._human])) if self._human else float("nan")
         obstacle = float(np.min(d[self._obstacle])) if self._obstacle else float("nan")
         self_ = float(self.checker.self_distance(q)) if self.self_distance else float("nan")
-        return Distances(human, obstacle, self_)
+        return Distances(human, obstacle, self_, self._per_source(d))
 
 
 class MinimumGroundTruth(GroundTruth):
@@ -81,4 +94,4 @@ class MinimumGroundTruth(GroundTruth):
         if self.self_distance:
             self_ = float(self.checker.self_distance(q, cutoff=self._self_min))
             self._self_min = min(self._self_min, self_)
-        return Distances(human, obstacle, self_)
+        return Distances(human, obstacle, self_, self._per_source(d))

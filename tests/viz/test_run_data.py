@@ -8,17 +8,17 @@ import numpy as np
 import pytest
 
 from kssf_qp.errors import ConfigError
-from kssf_qp.viz.run_data import RUN_ARRAYS, RunData, as_run, load_run
+from kssf_qp.sim.run_file import ARRAY_NAMES, RunData, as_run, load_run
 
 
 def _arrays(run: RunData) -> dict:
-    return {k: np.array(getattr(run, k)) for k in RUN_ARRAYS}
+    return {k: np.array(getattr(run, k)) for k in ARRAY_NAMES}
 
 
 def test_save_load_round_trip(tmp_path, panda_run):
     path = panda_run.save(tmp_path / "run.npz")
     back = load_run(path)
-    for k in RUN_ARRAYS:
+    for k in ARRAY_NAMES:
         np.testing.assert_array_equal(getattr(back, k), getattr(panda_run, k), err_msg=k)
     assert back.meta == panda_run.meta
     assert [s.name for s in back.sources] == ["box", "forearm"]
@@ -58,6 +58,9 @@ def test_simulator_meta_forms_are_understood(panda_run, baxter_run):
         (lambda a, m: a["source_T"].__setitem__((0, 0, 0, 0), np.inf), r"run\.source_T"),
         (lambda a, m: a.__setitem__("ee_pos", a["ee_pos"][:, :, :2]), r"run\.ee_pos"),
         (lambda a, m: a["dp0"].__setitem__((0, 0, 0), np.inf), r"run\.dp0"),
+        (lambda a, m: a.__setitem__("d_source", a["d_source"][:, :1]), r"run\.d_source.*S=2"),
+        (lambda a, m: a["d_source"].__setitem__((0, 0), np.inf), r"run\.d_source.*inf"),
+        (lambda a, m: a.pop("nonfinite"), "missing arrays.*nonfinite"),
         (lambda a, m: m.pop("sources"), "missing keys"),
         (lambda a, m: m["sources"].pop(), r"meta\.sources"),
         (lambda a, m: m["sources"][0].__setitem__("kind", "alien"), "obstacle|human|self"),
