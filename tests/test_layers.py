@@ -19,7 +19,7 @@ ALLOWED = {
     "world": {"field"},
     "controllers": {"field", "robot", "world"},
     "sim": {"field", "robot", "world", "controllers"},
-    "viz": set(),
+    "viz": {"sim"},  # the run-file record (sim.run_file, sim.run_meta)
     "scenario": {"field", "robot", "world", "controllers", "sim", "viz"},
     "sweep": {"field", "robot", "world", "controllers", "sim", "viz", "scenario"},
 }
