@@ -16,6 +16,8 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from kssf_qp.controllers.stops import StopReason
+
 
 def _zeros6() -> np.ndarray:
     return np.zeros(6)
@@ -68,7 +70,8 @@ class ControlOutput:
     relaxation). ``sf``: arm name -> ``SF = sum_S |dp0|`` [1/(field unit)].
     ``dp0`` (P, 3): evasive displacement per control point, world frame (eq. 11, summed
     over sources), or ``None`` when the controller computes none.
-    ``stopped``: True on a protective stop, with ``reason`` saying why.
+    ``stopped``: True on a protective stop, with ``reason`` saying why (the message of
+    its :class:`~kssf_qp.controllers.stops.Stop`).
 
     Extensions: ``protective_stops`` (running count since reset), ``ee_ref``: arm name ->
     the (4, 4) end-effector reference pose actually tracked this tick (the on-line
@@ -76,7 +79,8 @@ class ControlOutput:
     time spent inside the controller [s]; ``constraint_rows``: hard safety rows this tick
     (hqp), ``constraint_slack``: the largest slack the rows needed (0: all held),
     ``fallback``: the solve failed or ran out of its budget and the last command, scaled
-    into the box, was sent instead (counted, not a stop).
+    into the box, was sent instead (counted, not a stop); ``stop_reason``: the kind of the
+    stop (:class:`~kssf_qp.controllers.stops.StopReason`) or None.
     """
 
     qdot: np.ndarray
@@ -91,6 +95,7 @@ class ControlOutput:
     constraint_rows: int = 0
     constraint_slack: float = 0.0
     fallback: bool = False
+    stop_reason: StopReason | None = None
 
 
 @runtime_checkable

@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from kssf_qp.errors import ConfigError, KssfError, KssfWarning
-from kssf_qp.scenario.task import TaskSpec, build_trajectory, load_task
+from kssf_qp.scenario.task import TaskFile, build_trajectory, load_task
 from kssf_qp.sim.ground_truth import true_pose
 from kssf_qp.yaml_file import read_yaml
 
 
-def _prefixed(spec: TaskSpec, exc: ConfigError) -> ConfigError:
+def _prefixed(spec: TaskFile, exc: ConfigError) -> ConfigError:
     """``exc`` naming the task file, unless it already names it or the robot file."""
     where = str(spec.path)
     if exc.path.startswith((where, str(spec.robot_yaml))):
@@ -30,7 +30,7 @@ def _prefixed(spec: TaskSpec, exc: ConfigError) -> ConfigError:
 
 
 @contextmanager
-def _warnings_in_file(spec: TaskSpec):
+def _warnings_in_file(spec: TaskFile):
     """Re-issue the :class:`KssfWarning` s raised inside with the task file's name in front
     (as :func:`_prefixed` does for errors); other warnings pass unchanged."""
     where = str(spec.path)
@@ -60,7 +60,7 @@ def _warn_no_redundancy(robot, arm: str) -> None:
         f"target, {what}"), stacklevel=3)
 
 
-def _warn_overlaps(spec: TaskSpec, checker, sources, q0) -> None:
+def _warn_overlaps(spec: TaskFile, checker, sources, q0) -> None:
     """A warning for every source whose true geometry overlaps the robot at t = 0."""
     if not sources:
         return
@@ -76,7 +76,7 @@ def _warn_overlaps(spec: TaskSpec, checker, sources, q0) -> None:
             "the run starts in collision"), stacklevel=3)
 
 
-def build_robot(spec: TaskSpec):
+def build_robot(spec: TaskFile):
     from kssf_qp.robot import RobotModel
 
     overrides = {"link_sources": {"gamma": spec.field.gamma,
@@ -89,7 +89,7 @@ def build_robot(spec: TaskSpec):
     return RobotModel.from_yaml(spec.robot_yaml, overrides)
 
 
-def initial_q(spec: TaskSpec, robot) -> np.ndarray:
+def initial_q(spec: TaskFile, robot) -> np.ndarray:
     q = np.array(robot.q_neutral, dtype=float)
     names = list(robot.joint_names)
     for name, value in spec.initial_q.items():
@@ -104,7 +104,7 @@ def initial_q(spec: TaskSpec, robot) -> np.ndarray:
     return q
 
 
-def make_controller(spec: TaskSpec, name: str, robot):
+def make_controller(spec: TaskFile, name: str, robot):
     """Controller ``name`` of the task (a type or a named variant) through the one
     factory, :func:`~kssf_qp.controllers.factory.build_controller`, with the task's period
     and (unless the block sets ``failsafe.max_tick_s``) its tick budget."""
@@ -122,7 +122,7 @@ def make_controller(spec: TaskSpec, name: str, robot):
     return build_controller(typ, robot, params, where)
 
 
-def build_sources(spec: TaskSpec):
+def build_sources(spec: TaskFile):
     from kssf_qp.world import sources_from_config
 
     return sources_from_config(
@@ -133,7 +133,7 @@ def build_sources(spec: TaskSpec):
     )
 
 
-def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None, *,
+def build_simulation(spec: TaskFile | str | Path, controller: str | None = None, *,
                      duration_s: float | None = None, ground_truth: bool | str = True,
                      tick_budget_s: float | None = None, robot=None,
                      convex_meshes: bool = False):
@@ -149,14 +149,14 @@ def build_simulation(spec: TaskSpec | str | Path, controller: str | None = None,
     truth measures convex robot meshes as their hulls (see
     :class:`~kssf_qp.robot.collision.CollisionChecker`).
     """
-    if not isinstance(spec, TaskSpec):
+    if not isinstance(spec, TaskFile):
         spec = load_task(spec)
     with _warnings_in_file(spec):
         return _build_simulation(spec, controller, duration_s, ground_truth, tick_budget_s,
                                  robot, convex_meshes)
 
 
-def _build_simulation(spec: TaskSpec, controller, duration_s, ground_truth, tick_budget_s,
+def _build_simulation(spec: TaskFile, controller, duration_s, ground_truth, tick_budget_s,
                       robot, convex_meshes):
     from kssf_qp.robot.collision import CollisionChecker
     from kssf_qp.sim.ground_truth import GroundTruth, MinimumGroundTruth
@@ -199,7 +199,7 @@ def _build_simulation(spec: TaskSpec, controller, duration_s, ground_truth, tick
     return sim
 
 
-def provenance(spec: TaskSpec) -> dict:
+def provenance(spec: TaskFile) -> dict:
     """What a result was made from: the task file and its hash, the overrides (``--set``
     and ``--seed``'s, by key path), the seed (None: the file's own) and the package
     version."""
@@ -210,7 +210,7 @@ def provenance(spec: TaskSpec) -> dict:
             "kssf_qp_version": kssf_qp.__version__}
 
 
-def make_live_viewer(spec: TaskSpec, host: str | None = None):
+def make_live_viewer(spec: TaskFile, host: str | None = None):
     """A meshcat live viewer for the task's robot and sources (``run --viz``), its camera
     framing the robot at q0 and the sources at t = 0; the server binds ``host``
     (default 127.0.0.1)."""

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from kssf_qp.scenario.task import TaskSpec
+from kssf_qp.scenario.task import TaskFile
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,7 @@ class Diagnosis:
     warnings: list[str] = field(default_factory=list)
 
 
-def diagnose(spec: TaskSpec, sim, build_warnings: list[str] = ()) -> Diagnosis:
+def diagnose(spec: TaskFile, sim, build_warnings: list[str] = ()) -> Diagnosis:
     """Diagnose ``spec`` whose simulation (default controller) is ``sim``; ``build_warnings``
     are the texts of the KssfWarnings its build gave (listed first). A controller block
     that does not build raises its :class:`~kssf_qp.errors.ConfigError` (file and key)."""

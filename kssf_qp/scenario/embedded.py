@@ -130,8 +130,9 @@ class TaskController:
 
     @property
     def stop_reasons(self) -> Counter:
-        """Protective stops since :meth:`reset` by kind (``tick``, ``invalid``, ``stale``,
-        ``solver:``, ``non-finite`` ...)."""
+        """Protective stops since :meth:`reset` by kind
+        (:class:`~kssf_qp.controllers.stops.StopReason`: ``TICK_OVERRUN``,
+        ``INVALID_SOURCE``, ``STALE_SOURCE``, ``SOLVER`` ...)."""
         return Counter(self.controller.failsafe.reasons)
 
     def _q(self, q: Any, name: str = "q") -> np.ndarray:

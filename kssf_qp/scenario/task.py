@@ -69,7 +69,7 @@ class FieldDefaults:
 
 
 @dataclass
-class TaskSpec:
+class TaskFile:
     """A validated task file. ``raw`` keeps the mapping for the sub-layers' parsers.
 
     ``controllers`` maps every controller block's name to its parameters (without
@@ -128,7 +128,7 @@ def resolve_robot(value: str, path: str, base: Path) -> Path:
 
 
 def load_task(path: str | Path, *, overrides: dict | None = None,
-              sets: list[tuple[str, Any]] | None = None, seed: int | None = None) -> TaskSpec:
+              sets: list[tuple[str, Any]] | None = None, seed: int | None = None) -> TaskFile:
     """Read and validate a task file (structure and values; sub-layers validate later).
 
     ``overrides`` replaces top-level keys; ``sets`` are ``(key path, value)`` pairs
@@ -171,7 +171,7 @@ def seed_sets(raw: Any, seed: int, where: str = "--seed") -> list[tuple[str, Any
 
 
 def parse_task(raw: Any, path: Path, *, sets: list[tuple[str, Any]] | None = None,
-               file_sha256: str | None = None) -> TaskSpec:
+               file_sha256: str | None = None) -> TaskFile:
     """Validate a parsed task mapping read from (or standing for) ``path``."""
     p = ""
     raw = cr.mapping(raw, str(path))
@@ -212,7 +212,7 @@ def parse_task(raw: Any, path: Path, *, sets: list[tuple[str, Any]] | None = Non
             cr.mapping(s, f"sources[{i}]")
         mcfg = cr.mapping(raw.get("metrics", {}) or {}, "metrics")
         cr.check_keys(mcfg, "metrics", ("self_distance", "distance_every"))
-        return TaskSpec(
+        return TaskFile(
             path=path,
             name=cr.get_str(raw, "name", p, path.stem, empty=True),
             description=cr.get_str(raw, "description", p, "", empty=True),

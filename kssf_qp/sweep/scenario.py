@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from kssf_qp.scenario.keypath import set_path
-from kssf_qp.scenario.task import TaskSpec, parse_task
+from kssf_qp.scenario.task import TaskFile, parse_task
 
 
 @dataclass
@@ -34,7 +34,7 @@ class Scenario:
     params: dict[str, Any]
 
 
-def make_scenario(spec, index: int, frozen_for: Callable[[TaskSpec], Any]) -> Scenario:
+def make_scenario(spec, index: int, frozen_for: Callable[[TaskFile], Any]) -> Scenario:
     """Scenario ``index`` of sweep ``spec``; ``frozen_for(task)`` gives the
     :class:`~kssf_qp.sweep.frozen.FrozenRobot` of a task (the worker caches it)."""
     cell, rep = divmod(int(index), spec.n)
@@ -64,7 +64,7 @@ def make_scenario(spec, index: int, frozen_for: Callable[[TaskSpec], Any]) -> Sc
     return Scenario(int(index), cell, rep, raw, params)
 
 
-def scenario_task(spec, scenario: Scenario) -> TaskSpec:
+def scenario_task(spec, scenario: Scenario) -> TaskFile:
     """The validated task of a scenario (the sweep's ``--set`` values applied)."""
     return parse_task(scenario.raw, spec.base_path, sets=list(spec.sets))
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import kssf_qp
+from kssf_qp.controllers.stops import StopReason
 from kssf_qp.errors import ConfigError
 from kssf_qp.scenario import build_simulation, load_task
 
@@ -65,7 +66,7 @@ def test_protective_stops_are_counted_and_logged_once_per_episode(ctrl, caplog):
             state = replace(state, valid=False)
         qdot = ctrl.step(q, t, sources=[state])
         assert (not np.any(qdot)) == (3 <= k < 8)
-    assert ctrl.protective_stops == 5 and ctrl.stop_reasons == {"invalid": 5}
+    assert ctrl.protective_stops == 5 and ctrl.stop_reasons == {StopReason.INVALID_SOURCE: 5}
     assert ctrl.last.stopped is False
     records = [(r.levelname, r.getMessage()) for r in caplog.records
                if r.name == "kssf_qp.failsafe"]
@@ -82,7 +83,8 @@ def test_a_tick_budget_too_small_for_the_machine_stops_and_says_why(caplog):
     caplog.set_level(logging.WARNING, logger="kssf_qp.failsafe")
     for k in range(5):
         c.step(c.q0, k * c.period_s)
-    assert c.protective_stops == 4 and c.stop_reasons == {"tick": 4}  # the first is exempt
+    # the first tick is exempt
+    assert c.protective_stops == 4 and c.stop_reasons == {StopReason.TICK_OVERRUN: 4}
     warnings = [r.getMessage() for r in caplog.records if r.name == "kssf_qp.failsafe"]
     assert len(warnings) == 1 and warnings[0].startswith("protective stop at t = 0.004 s: "
                                                          "tick overrun")
