@@ -32,9 +32,10 @@ def test_a_bad_block_of_a_controller_that_is_not_the_default_fails_validate(tmp_
 def test_a_clean_scene_has_no_warnings(capsys):
     assert main(["validate", str(ROOT / "tasks" / "panda_moving_obstacle.yaml")]) == 0
     out = capsys.readouterr().out
-    assert "every controller block: none, pinv, hqp" in out
+    assert "every controller block: none, pinv, hqp, hqp_field_only" in out
     assert "distance to box: 0.42" in out and "no warnings" in out
-    assert out.count("SF     5.06") == 2  # pinv and hqp see the same SF at rest
+    # pinv, hqp and hqp_field_only see the same SF at rest
+    assert out.count("SF     5.06") == 3
 
 
 def test_the_scene_warnings(tmp_path, capsys):
