@@ -359,17 +359,30 @@ class Cascade:
 
         ``arrays``: the tick's data already stacked (:class:`TickArrays`) for the compiled
         path; then ``ctx`` is only read by tasks without a kernel code (may be None if
-        there are none). With rows, the top level first finds the least violation
-        (:meth:`slack_stage`); :attr:`last_slack` reports it."""
+        there are none). With rows that ``qdot = 0`` violates, the levels are tried on the
+        rows as they are; if level 1 finds no command, the top level finds the least
+        violation (:meth:`slack_stage`, reported in :attr:`last_slack`) and the levels run
+        on the softened rows."""
         self.last_slack = 0.0
         self.last_rows = 0
-        G = h = None
-        if constraint is not None and constraint.m:
+        self._slack_x = None
+        if constraint is None or not constraint.m:
+            return self._levels(ctx, lb, ub, arrays, None, None)
+        G = np.ascontiguousarray(constraint.G, dtype=float)
+        h = np.asarray(constraint.h, dtype=float)
+        self.last_rows = constraint.m
+        if np.any((constraint.slack_weight > 0.0) & (h < 0.0)):
+            # rows that qdot = 0 violates: try them as they are first (a command in the box
+            # usually meets them); only if level 1 finds none, the slack level is needed
+            res = self._levels(ctx, lb, ub, arrays, G, h)
+            if res.qdot is not None:
+                return res
             h = self.slack_stage(constraint, lb, ub)
             if h is None:
                 return CascadeResult(None, [], "solver: slack level failed")
-            G = np.ascontiguousarray(constraint.G, dtype=float)
-            self.last_rows = constraint.m
+        return self._levels(ctx, lb, ub, arrays, G, h)
+
+    def _levels(self, ctx, lb, ub, arrays, G, h) -> CascadeResult:
         if self.use_numba:
             return self._solve_numba(ctx, lb, ub, arrays, G, h)
         return self._solve_numpy(ctx, lb, ub, G, h)
