@@ -36,6 +36,13 @@ controllers:
   pinv:
     evasion: {k_v: 2.0}
     relaxation: {delta: 30.0, eps: 0.25}
-  hqp:
+  hqp:                   # the shipped hqp block (see panda_moving_obstacle.yaml)
+    evasion: {k_v: 2.0, gradient_guard: true, self_range_m: 0.4}
+    relaxation: {delta: 30.0, eps: 0.25}
+    constraints:
+      distance: {d_s: 0.05, d_i: 0.4, xi: 1.0, lookahead_s: 0.1}
+  hqp_field_only:        # hqp as the field objective only (no hard constraints)
+    type: hqp
     evasion: {k_v: 2.0}
     relaxation: {delta: 30.0, eps: 0.25}
+    constraints: {distance: {enabled: false}}
