@@ -23,3 +23,18 @@ def test_tick_bench_rows_and_pink_comparison(tmp_path):
     assert res["pink"] is not None and res["pink"]["controller"] == "pink"
     hqp = next(r for r in res["cases"] if r["controller"] == "hqp" and r["shortcut"])
     assert abs(res["pink_over_hqp"] - res["pink"]["median_us"] / hqp["median_us"]) < 0.01
+
+
+def test_baxter_full_is_a_scene_with_active_constraint_rows():
+    """The hard Baxter case: hqp builds distance rows on every tick (both arms near the
+    human's boxes, arm-arm pairs), with DAQP and with ProxQP as the row solver; the row
+    counts are reported; hqp-nocons builds none."""
+    res = run_tick_bench(None, n_ticks=20, warmup=3, cases=("baxter_full",),
+                         backends=("proxsuite",), verbose=False, loop=False)
+    hqp = [r for r in res["cases"] if r["controller"] == "hqp"]
+    assert {r["row_solver"] for r in hqp} == {"daqp", "proxsuite"}
+    for r in hqp:
+        assert r["ticks_with_rows"] == r["n_ticks"] and r["constraint_rows_median"] > 5, r
+        assert r["protective_stops"] == 0, r
+    nocons = next(r for r in res["cases"] if r["controller"] == "hqp-nocons")
+    assert nocons["constraint_rows_max"] == 0
