@@ -5,6 +5,9 @@ description: Panda end effector visits three poses (no danger source).
 robot: panda
 duration_s: 6.0
 period_s: 0.004          # 250 Hz, as the paper's FRIDA controller
+# the fail-safe's compute-time limit per tick is lifted to 1 s: a simulated result must not
+# depend on the host's load (the default, the period, stops the robot on an overrun)
+tick_budget_s: 1.0
 field:
   gamma: 2.75            # sec. 4.1, eq. 2: 1 m x (0.25 + 2.5) m/s
 targets:
