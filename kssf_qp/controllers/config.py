@@ -259,6 +259,18 @@ class PinvConfig:
 SOURCE_KINDS = ("obstacle", "human", "self")
 
 
+def _backend(d: Mapping[str, Any], key: str, path: str, default: str) -> str:
+    """A QP backend name of ``backends.registry.available_backends()``."""
+    from kssf_qp.controllers.backends.registry import available_backends
+
+    name = d.get(key, default)
+    names = available_backends()
+    if name not in names:
+        raise ConfigError(cr.join(path, key), f"unknown or unavailable backend {name!r}; "
+                                              f"available: {', '.join(names)}")
+    return name
+
+
 def _kinds(d: Mapping[str, Any], key: str, path: str, default: tuple[str, ...],
            allowed: tuple[str, ...] = SOURCE_KINDS) -> tuple[str, ...]:
     """A list of source kinds (a subset of ``allowed``, no repeats)."""
@@ -385,15 +397,8 @@ class ConstraintsConfig:
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "constraints") -> ConstraintsConfig:
-        from kssf_qp.controllers.backends.registry import available_backends
-
         d = _mapping(d, path, (*CONSTRAINT_CONFIGS, "solver"))
-        solver = d.get("solver", "daqp")
-        names = available_backends()
-        if solver not in names:
-            raise ConfigError(cr.join(path, "solver"),
-                              f"unknown or unavailable backend {solver!r}; available: "
-                              f"{', '.join(names)}")
+        solver = _backend(d, "solver", path, "daqp")
         recs = {k: rec.from_config(d.get(k), cr.join(path, k))
                 for k, rec in CONSTRAINT_CONFIGS.items()}
         return cls(solver=solver, **recs)
@@ -532,18 +537,12 @@ class HqpConfig:
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "controller") -> HqpConfig:
-        from kssf_qp.controllers.backends.registry import available_backends
 
         d = _mapping(d, path, ("type", "period_s", "ee_gain", "levels", "backend",
                                "position_margin", "position_gain", "velocity_scale",
                                "regularization", "eps_abs", "max_iter", "shortcut",
                                "constraints", *_NESTED))
-        backend = d.get("backend", "proxsuite")
-        names = available_backends()
-        if backend not in names:
-            raise ConfigError(cr.join(path, "backend"),
-                              f"unknown or unavailable backend {backend!r}; available: "
-                              f"{', '.join(names)}")
+        backend = _backend(d, "backend", path, "proxsuite")
         position_gain = _R.get_float(d, "position_gain", path, 1.0, gt=0.0, le=1.0)
         velocity_scale = _R.get_float(d, "velocity_scale", path, 1.0, gt=0.0, le=1.0)
         max_iter = _R.get_int(d, "max_iter", path, 200, ge=1)
