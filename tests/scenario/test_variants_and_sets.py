@@ -56,7 +56,7 @@ def test_variant_runs_and_compare_names_it(tmp_path, capsys):
     task.write_text(yaml.safe_dump(raw))
     spec = load_task(task)
     assert spec.controller_type("hqp_slow") == "hqp" and spec.default_controller == "hqp_slow"
-    assert spec.controller_names == ("none", "pinv", "hqp", "hqp_slow")
+    assert spec.controller_names == ("none", "pinv", "hqp", "hqp_field_only", "hqp_slow")
     out = tmp_path / "c.json"
     assert main(["compare", str(task), "--controllers", "pinv,hqp_slow", "--duration", "0.1",
                  "--json", str(out), "--set", "sources[0].size=[0.25, 0.2, 0.2]"]) == 0

@@ -31,6 +31,25 @@ def write_sweep(tmp_path: Path, **changes) -> Path:
     return p
 
 
+def assert_same_rows(got: list[dict], want: list[dict]) -> None:
+    """The same (index, controller) rows with the same values, timing columns aside; floats
+    to 1e-4 relative (the QP solvers' tolerances: a worker process's single-threaded BLAS
+    sums in another order, and DAQP's 1e-6 primal tolerance lets slack values move by
+    that much)."""
+    a, b = comparable(got), comparable(want)
+    assert a.keys() == b.keys()
+    for key in a:
+        ra, rb = a[key], b[key]
+        assert ra.keys() == rb.keys(), key
+        for k in ra:
+            x, y = ra[k], rb[k]
+            if isinstance(x, float) and isinstance(y, float):
+                assert math.isclose(x, y, rel_tol=1e-4, abs_tol=1e-6) or (
+                    math.isnan(x) and math.isnan(y)), (key, k, x, y)
+            else:
+                assert x == y, (key, k, x, y)
+
+
 def comparable(rows: list[dict]) -> dict:
     """Rows keyed by (index, controller) without the timing columns."""
     return {(r["index"], r["controller"]): {k: v for k, v in r.items() if k not in TIMING}

@@ -13,7 +13,7 @@ from kssf_qp.errors import KssfError
 from kssf_qp.sweep import results
 from kssf_qp.sweep.runner import run_sweep
 from kssf_qp.sweep.spec import load_sweep
-from tests.sweep.conftest import ROOT, comparable, write_sweep
+from tests.sweep.conftest import ROOT, assert_same_rows, write_sweep
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +40,7 @@ def test_local_cluster_equals_serial(serial, tmp_path):
     t = run_sweep(spec, tmp_path / "out", workers=2)
     assert t["workers"] == 2 and t["scenarios"] == 3
     got = results.read_table(tmp_path / "out")
-    assert comparable(got) == comparable(rows)
+    assert_same_rows(got, rows)
     assert len({r["worker_pid"] for r in got}) >= 1
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert set(summary["controllers"]) == {"none", "hqp"}
@@ -81,7 +81,7 @@ def test_real_scheduler_and_worker_equal_serial(serial, tmp_path):
             c.wait_for_workers(1, timeout=180)
         t = run_sweep(spec, tmp_path / "out", scheduler=address)
         assert t["workers"] == 1 and t["scheduler"] == address
-        assert comparable(results.read_table(tmp_path / "out")) == comparable(rows)
+        assert_same_rows(results.read_table(tmp_path / "out"), rows)
     finally:
         for p in (work, sched):
             if p is not None:
@@ -102,7 +102,7 @@ def test_resume_after_interruption(serial, tmp_path):
         f.write('{"index": 2, "contr')
     second = run_sweep(spec, out, workers=0)
     assert second["skipped_as_done"] == 1 and second["scenarios"] == 2
-    assert comparable(results.read_table(out)) == comparable(rows)
+    assert_same_rows(results.read_table(out), rows)
     third = run_sweep(spec, out, workers=0)                    # nothing left to do
     assert third["scenarios"] == 0 and third["skipped_as_done"] == 3
 

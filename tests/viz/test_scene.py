@@ -14,21 +14,22 @@ from kssf_qp.viz.robot_meshes import decimate, visual_meshes
 from kssf_qp.viz.scene import SceneLayout
 
 
-def test_robot_node_transforms_match_pinocchio(panda, panda_run):
+def test_robot_node_transforms_match_pinocchio(panda_urdf, panda_run):
     lay = SceneLayout(
-        panda.model, panda.visual, panda_run.sources, panda_run.control_points, panda_run.arms
+        panda_urdf.model, panda_urdf.visual, panda_run.sources, panda_run.control_points,
+        panda_run.arms,
     )
     rng = np.random.default_rng(11)
-    data = panda.model.createData()
-    lo, hi = panda.model.lowerPositionLimit, panda.model.upperPositionLimit
+    data = panda_urdf.model.createData()
+    lo, hi = panda_urdf.model.lowerPositionLimit, panda_urdf.model.upperPositionLimit
     for trial in range(5):
-        q = lo + (hi - lo) * rng.uniform(size=panda.model.nq)
+        q = lo + (hi - lo) * rng.uniform(size=panda_urdf.model.nq)
         i = int(rng.integers(panda_run.n_samples))
         T = lay.transforms(q, panda_run.source_T[i], panda_run.cp_pos[i], panda_run.dp0[i])
         assert T.shape == (len(lay.node_paths), 4, 4)
-        pin.framesForwardKinematics(panda.model, data, q)
-        gdata = pin.GeometryData(panda.visual)  # Pinocchio's own geometry placements
-        pin.updateGeometryPlacements(panda.model, data, panda.visual, gdata)
+        pin.framesForwardKinematics(panda_urdf.model, data, q)
+        gdata = pin.GeometryData(panda_urdf.visual)  # Pinocchio's own geometry placements
+        pin.updateGeometryPlacements(panda_urdf.model, data, panda_urdf.visual, gdata)
         for k, mesh in enumerate(lay.meshes):
             want = gdata.oMg[mesh.geometry_id].homogeneous
             np.testing.assert_allclose(T[k], want, atol=1e-12, err_msg=f"trial {trial} q={q}")
@@ -38,19 +39,19 @@ def test_robot_node_transforms_match_pinocchio(panda, panda_run):
         np.testing.assert_allclose(cps[:, :3, 3], panda_run.cp_pos[i])
         ee = T[-1]
         np.testing.assert_allclose(
-            ee[:3, 3], data.oMf[panda.model.getFrameId("panda_hand")].translation
+            ee[:3, 3], data.oMf[panda_urdf.model.getFrameId("panda_hand")].translation
         )
 
 
-def test_robot_meshes_cover_every_geometry(baxter):
-    meshes = visual_meshes(baxter.visual)
-    assert len(meshes) == len(baxter.visual.geometryObjects)
+def test_robot_meshes_cover_every_geometry(baxter_urdf):
+    meshes = visual_meshes(baxter_urdf.visual)
+    assert len(meshes) == len(baxter_urdf.visual.geometryObjects)
     assert sum(m.n_triangles for m in meshes) > 300_000  # the DAE meshes, not boxes
     for m in meshes:
         assert m.faces.max() < len(m.vertices) and m.vertices.dtype == np.float32
     # primitives (Baxter has boxes, cylinders, spheres) are tessellated to their size
     box = next(m for m in meshes if m.name == "display_0")
-    go = baxter.visual.geometryObjects[box.geometry_id]
+    go = baxter_urdf.visual.geometryObjects[box.geometry_id]
     np.testing.assert_allclose(np.ptp(box.vertices, axis=0), 2 * go.geometry.halfSide, rtol=1e-6)
 
 
@@ -112,18 +113,19 @@ def test_m_colours_go_red_to_green():
     assert rgb_to_hex((0.0, 1.0, 0.5)) == 0x00FF80
 
 
-def test_bad_scene_inputs(panda, panda_run):
+def test_bad_scene_inputs(panda_urdf, panda_run):
     with pytest.raises(ConfigError, match="arrow_max_len_m"):
-        SceneLayout(panda.model, panda.visual, arrow_max_len_m=0.0)
+        SceneLayout(panda_urdf.model, panda_urdf.visual, arrow_max_len_m=0.0)
     lay = SceneLayout(
-        panda.model, panda.visual, panda_run.sources, panda_run.control_points, panda_run.arms
+        panda_urdf.model, panda_urdf.visual, panda_run.sources, panda_run.control_points,
+        panda_run.arms,
     )
     with pytest.raises(ConfigError, match="q"):
         lay.transforms(np.zeros(3))
     with pytest.raises(ConfigError, match="source_T"):
-        lay.transforms(pin.neutral(panda.model), np.eye(4)[None])
+        lay.transforms(pin.neutral(panda_urdf.model), np.eye(4)[None])
     with pytest.raises(ConfigError, match="cp_pos"):
-        lay.transforms(pin.neutral(panda.model), panda_run.source_T[0], np.zeros((2, 3)))
+        lay.transforms(pin.neutral(panda_urdf.model), panda_run.source_T[0], np.zeros((2, 3)))
 
 
 def test_frame_slot_round_trip_and_torn_reads():

@@ -112,7 +112,7 @@ def _open(browser, url: str):
 def test_recording_frames_robot_and_sources_at_every_time(
     request, tmp_path, browser, robot_name
 ):
-    robot = request.getfixturevalue(robot_name)
+    robot = request.getfixturevalue(f"{robot_name}_urdf")
     run = request.getfixturevalue(f"{robot_name}_run")
     html = tmp_path / f"{robot_name}.html"
     write_recording(html, robot.model, robot.visual, run, fps=4)
@@ -130,9 +130,9 @@ def test_recording_frames_robot_and_sources_at_every_time(
         page.close()
 
 
-def test_recording_opens_at_the_time_in_its_address(tmp_path, browser, panda, panda_run):
+def test_recording_opens_at_the_time_in_its_address(tmp_path, browser, panda_urdf, panda_run):
     html = tmp_path / "panda.html"
-    info = write_recording(html, panda.model, panda.visual, panda_run, fps=10)
+    info = write_recording(html, panda_urdf.model, panda_urdf.visual, panda_run, fps=10)
     times = panda_run.t[info.sample_idx]
     page = _open(browser, html.resolve().as_uri() + "#t=1.23")
     try:
@@ -141,9 +141,9 @@ def test_recording_opens_at_the_time_in_its_address(tmp_path, browser, panda, pa
         assert page.evaluate("() => kssfPlayer.startTime") == pytest.approx(1.23)
         # the scene is the run's state at that sample, not at t = 0
         q = panda_run.q[info.sample_idx[k]]
-        data = panda.model.createData()
-        go = panda.visual.geometryObjects[panda.visual.getGeometryId("panda_link7_0")]
-        pin.framesForwardKinematics(panda.model, data, q)
+        data = panda_urdf.model.createData()
+        go = panda_urdf.visual.geometryObjects[panda_urdf.visual.getGeometryId("panda_link7_0")]
+        pin.framesForwardKinematics(panda_urdf.model, data, q)
         want = (data.oMi[go.parentJoint] * go.placement).homogeneous
         got = node_matrix(page, "meshcat/kssf/robot/panda_link7_0")
         np.testing.assert_allclose(got, want, atol=1e-5)
@@ -176,12 +176,12 @@ def _listening(port: int) -> list[str]:
     return out
 
 
-def test_live_view_binds_loopback_and_frames_the_robot(browser, panda):
+def test_live_view_binds_loopback_and_frames_the_robot(browser, panda_urdf):
     T_box = np.eye(4)
     T_box[:3, 3] = (0.9, -0.6, 0.2)  # a source off to the side must be in view too
     sources = [{"name": "box", "kind": "obstacle",
                 "geometry": {"type": "box", "size": [0.2, 0.2, 0.4]}}]
-    viewer = LiveViewer(panda.model, panda.visual, sources, source_T0=T_box[None])
+    viewer = LiveViewer(panda_urdf.model, panda_urdf.visual, sources, source_T0=T_box[None])
     try:
         assert viewer.wait_ready(60), viewer.error
         url = urlparse(viewer.web_url)
@@ -195,7 +195,7 @@ def test_live_view_binds_loopback_and_frames_the_robot(browser, panda):
             page.wait_for_function(
                 "() => window.viewer && viewer.scene_tree.find(['meshcat','kssf','floor',"
                 "'<object>']).object.type === 'LineSegments'", timeout=60_000)
-            viewer.update(pin.neutral(panda.model), T_box[None])
+            viewer.update(pin.neutral(panda_urdf.model), T_box[None])
             assert viewer.wait_shown(10), viewer.error
             page.wait_for_timeout(500)
             view = page.evaluate(VIEW_JS)
