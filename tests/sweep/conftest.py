@@ -1,5 +1,6 @@
 """Small sweep files for the sweep tests."""
 
+import math
 from pathlib import Path
 
 import pytest
