@@ -12,7 +12,8 @@ from kssf_qp.sweep import worker
 from kssf_qp.sweep.families import family_from_config
 from kssf_qp.sweep.families.box_path import check_box_path
 from kssf_qp.world import sources_from_config
-from tests.sweep.conftest import ROOT
+
+from .helpers import ROOT
 
 TASKS = {"panda": ROOT / "tasks" / "panda_moving_obstacle.yaml",
          "baxter": ROOT / "tasks" / "exp4_task_relaxation.yaml"}

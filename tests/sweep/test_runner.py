@@ -13,7 +13,8 @@ from kssf_qp.errors import KssfError
 from kssf_qp.sweep import results
 from kssf_qp.sweep.runner import run_sweep
 from kssf_qp.sweep.spec import load_sweep
-from tests.sweep.conftest import ROOT, assert_same_rows, write_sweep
+
+from .helpers import ROOT, assert_same_rows, write_sweep
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,8 @@ import yaml
 
 from kssf_qp.errors import ConfigError
 from kssf_qp.sweep.spec import load_sweep
-from tests.sweep.conftest import ROOT, write_sweep
+
+from .helpers import ROOT, write_sweep
 
 CASES = [
     # (description, changes, expected key path, expected message fragment)
