@@ -28,7 +28,11 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from kssf_qp._jit import kernels
 from kssf_qp.errors import KssfError, MeshError, StateError
+from kssf_qp.robot.se3_block import se3_block
+
+_sk = kernels("kssf_qp.robot._sphere_kernels")
 
 
 class ExcludedPair(NamedTuple):
@@ -136,12 +140,17 @@ class CollisionChecker:
         gm: pin.GeometryModel = robot.collision_model
         self.geometry_model = gm
         self.geometry_data = pin.GeometryData(gm)
+        # live references into geometry_data.oMg (updated in place by each placement)
+        self._oMg_items = self.geometry_data.oMg.tolist()
         joint_arm: dict[int, str] = {}
         for a in robot.arms:
             for qi in a.joint_idx:
                 joint_arm[self._joint_of_q(int(qi))] = a.name
         ids = [i for i, go in enumerate(gm.geometryObjects) if include_base or go.parentJoint != 0]
         self._ids = ids
+        self._ids_arr = np.array(ids, dtype=np.int64)
+        self._M = [self._oMg_items[i] for i in ids]
+        self._oMg = self._bulk_view(gm)
         self.robot_geometry = [gm.geometryObjects[i].name for i in ids]
         self._geoms = [gm.geometryObjects[i].geometry for i in ids]
         self.convex_meshes_used: list[str] = []
@@ -153,6 +162,7 @@ class CollisionChecker:
                     self.convex_meshes_used.append(self.robot_geometry[k])
         spheres = [_bounding_sphere(g) for g in self._geoms]
         self._c_local = np.array([s[0] for s in spheres]).reshape(-1, 3)
+        self._c_buf = np.zeros_like(self._c_local)  # world centres, rewritten per placement
         self._r = np.array([s[1] for s in spheres])
         self._link = [self.model.frames[gm.geometryObjects[i].parentFrame].name for i in ids]
         self._arm = [joint_arm.get(gm.geometryObjects[i].parentJoint) for i in ids]
@@ -212,6 +222,18 @@ class CollisionChecker:
     def has_self_pairs(self) -> bool:
         return bool(self.self_pairs)
 
+    def _bulk_view(self, gm) -> np.ndarray | None:
+        """The (G, 12) view of all placements, checked once against element reads at a
+        random posture (None: read element by element)."""
+        view = se3_block(self.geometry_data.oMg, len(gm.geometryObjects))
+        if view is None or not self._ids:
+            return None
+        q = pin.randomConfiguration(self.model)
+        pin.updateGeometryPlacements(self.model, self.data, gm, self.geometry_data, q)
+        ref = np.array([np.concatenate((M.rotation.T.reshape(9), M.translation))
+                        for M in self._oMg_items])
+        return view if np.array_equal(view, ref) else None  # pragma: no branch
+
     def _place(self, q) -> None:
         q = np.asarray(q, dtype=float)
         if q.shape != (self.robot.n,) or not np.all(np.isfinite(q)):
@@ -219,14 +241,20 @@ class CollisionChecker:
         pin.updateGeometryPlacements(
             self.model, self.data, self.geometry_model, self.geometry_data, q
         )
-        oMg = self.geometry_data.oMg
-        self._M = [oMg[i] for i in self._ids]
-        if self._ids:
+        if not self._ids:
+            self._c_world = np.zeros((0, 3))
+            return
+        if self._oMg is not None and _sk is not None:
+            _sk.place_centres(self._oMg, self._ids_arr, self._c_local, self._c_buf)
+            self._c_world = self._c_buf
+        elif self._oMg is not None:
+            raw = self._oMg[self._ids_arr]  # (G, 12) rows [R column-major, t]
+            cols = raw[:, :9].reshape(-1, 3, 3)  # cols[g, k] = column k of R_g
+            self._c_world = np.einsum("gkj,gk->gj", cols, self._c_local) + raw[:, 9:]
+        else:  # pragma: no cover - storage layout differs: read element by element
             R = np.array([M.rotation for M in self._M])
             t = np.array([M.translation for M in self._M])
             self._c_world = (R @ self._c_local[:, :, None])[:, :, 0] + t
-        else:
-            self._c_world = np.zeros((0, 3))
 
     def _pair_distance(self, a: int, b: int) -> float:
         self._res.clear()
@@ -246,27 +274,51 @@ class CollisionChecker:
         (the bounding spheres, or ``cutoff[s]`` itself), which skips the exact pairs. A
         running minimum passed as the cutoff keeps the minimum over many calls exact.
         """
-        if len(poses) != len(self.external):
-            raise KssfError(f"got {len(poses)} poses for {len(self.external)} external geometries")
+        S = len(self.external)
+        if len(poses) != S:
+            raise KssfError(f"got {len(poses)} poses for {S} external geometries")
         self._place(q)
-        out = np.full(len(self.external), np.inf)
+        out = np.full(S, np.inf)
+        if S == 0 or not self._ids:
+            return out
+        T = np.asarray(poses, dtype=float)
+        if T.shape != (S, 4, 4):
+            raise StateError(f"object poses must be (4,4) transforms, got shape {T.shape}")
+        lb = self._sphere_bounds(T)  # (S, G) bounding-sphere lower bounds
+        lb_min = lb.min(axis=1)
+        best_all = np.full(S, np.inf) if cutoff is None else np.asarray(cutoff, dtype=float)
         req, res = self._req, self._res
-        for s, (geom, T) in enumerate(zip(self.external, poses, strict=True)):
-            M = _pose(T)
-            c = M.rotation @ self._ext_c[s] + M.translation
-            lb = np.linalg.norm(self._c_world - c, axis=1) - self._r - self._ext_r[s]
-            best = np.inf if cutoff is None else float(cutoff[s])
-            if lb.size and lb.min() >= best:
-                out[s] = float(lb.min())
-                continue
-            for g in np.argsort(lb):
-                if lb[g] >= best:
+        for s in np.flatnonzero(lb_min < best_all):
+            best = float(best_all[s])
+            M = _pose(T[s])
+            geom, lbs = self.external[s], lb[s]
+            for g in np.argsort(lbs):
+                if lbs[g] >= best:
                     break
                 res.clear()
                 d = coal.distance(self._geoms[g], self._M[g], geom, M, req, res)
                 best = min(best, float(d))
             out[s] = best
+        skipped = lb_min >= best_all
+        out[skipped] = lb_min[skipped]
         return out
+
+    def _sphere_bounds(self, T: np.ndarray) -> np.ndarray:
+        """(S, G) lower bounds ``|c_g - c_s| - r_g - r_s`` of every (object, geometry)
+        pair at the placed posture; object poses ``T`` (S, 4, 4) must be finite."""
+        lb = np.empty((len(T), len(self._ids)))
+        if _sk is not None:
+            ok = _sk.sphere_bounds(np.ascontiguousarray(T), self._c_world, self._r,
+                                   self._ext_c, self._ext_r, lb)
+        else:
+            ok = bool(np.all(np.isfinite(T)))
+            c = np.einsum("sij,sj->si", T[:, :3, :3], self._ext_c) + T[:, :3, 3]  # (S, 3)
+            diff = self._c_world[None, :, :] - c[:, None, :]
+            lb[:] = (np.sqrt(np.einsum("sgi,sgi->sg", diff, diff)) - self._r[None, :]
+                     - self._ext_r[:, None])
+        if not ok:
+            raise StateError("object poses must be finite (4,4) transforms")
+        return lb
 
     def self_distance(self, q, cutoff: float = np.inf) -> float:
         """Minimum arm-arm distance [m] over the measured pairs at ``q``; NaN if none.

@@ -45,6 +45,7 @@ import pinocchio as pin
 
 from kssf_qp._jit import enabled, njit
 from kssf_qp.errors import KssfError, StateError
+from kssf_qp.robot.se3_block import se3_block
 
 _EPS = np.zeros((3, 3, 3))
 _EPS[0, 1, 2] = _EPS[1, 2, 0] = _EPS[2, 0, 1] = 1.0
@@ -254,30 +255,6 @@ else:  # pragma: no cover - numba is a dependency
     _derive_kernel = None
 
 
-def _se3_block(vec, count: int) -> np.ndarray | None:
-    """A read-only (count, 12) view ``[R column-major, t]`` over the storage of the
-    pinocchio SE3 vector ``vec`` (e.g. ``data.oMi``), or None when its layout is not the
-    contiguous one this relies on (the caller then reads element by element)."""
-    items = vec.tolist()
-    if count < 1 or len(items) != count:
-        return None
-
-    def addr(a: np.ndarray) -> int:
-        return int(a.__array_interface__["data"][0])
-
-    R0 = items[0].rotation
-    if R0.dtype != np.float64 or R0.strides != (8, 24):
-        return None
-    base = addr(R0)
-    for i, it in enumerate(items):
-        R, t = it.rotation, it.translation
-        if addr(R) != base + 96 * i or addr(t) != base + 96 * i + 72 or R.strides != (8, 24):
-            return None
-    view = np.lib.stride_tricks.as_strided(R0, shape=(count, 12), strides=(96, 8))
-    view.setflags(write=False)
-    return view
-
-
 class KinematicsPlan:
     """Index tables of one robot, built once; :meth:`compute` evaluates a state.
 
@@ -340,7 +317,7 @@ class KinematicsPlan:
 
         # bulk views of Pinocchio's outputs (the buffers live as long as self.data)
         self._oMi_items = self.data.oMi.tolist()  # live references into data.oMi
-        self._oMi = _se3_block(self.data.oMi, model.njoints) if bulk_read else None
+        self._oMi = se3_block(self.data.oMi, model.njoints) if bulk_read else None
         if self._oMi is not None:  # check the view against the per-joint reads once
             pin.forwardKinematics(model, self.data, pin.randomConfiguration(model))
             ref = np.array([self._oMi_items[j].homogeneous for j in uniq])

@@ -1,0 +1,77 @@
+"""The ground truth's broad phase: the placement view and the compiled sphere bounds
+against element-by-element reads and the numpy reference, and the bounds as lower bounds
+of coal's distances."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from kssf_qp.errors import StateError
+from kssf_qp.robot import collision
+from kssf_qp.robot.collision import CollisionChecker
+
+
+def _random_pose(rng) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = pin.exp3(rng.normal(size=3))
+    T[:3, 3] = rng.uniform(-0.8, 0.8, size=3) + np.array([0.3, 0.0, 0.5])
+    return T
+
+
+@pytest.fixture(scope="module")
+def checker(panda):
+    return CollisionChecker(panda, [("box", [0.08, 0.08, 0.25]), ("box", [0.3, 0.1, 0.1])],
+                            convex_meshes=True)
+
+
+def test_placement_view_equals_element_reads(checker, panda):
+    assert checker._oMg is not None  # the bulk view is in use on this Pinocchio
+    for _ in range(20):
+        q = pin.randomConfiguration(panda.pin_model)
+        checker._place(q)
+        want = np.array([M.rotation @ c + M.translation
+                         for M, c in zip(checker._M, checker._c_local, strict=True)])
+        np.testing.assert_allclose(checker._c_world, want, rtol=0, atol=1e-14)
+
+
+def test_compiled_bounds_equal_numpy_and_bound_coal(checker, panda, monkeypatch):
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        q = pin.randomConfiguration(panda.pin_model)
+        T = np.array([_random_pose(rng) for _ in checker.external])
+        checker._place(q)
+        compiled = checker._sphere_bounds(T)
+        monkeypatch.setattr(collision, "_sk", None)
+        checker._place(q)
+        reference = checker._sphere_bounds(T)
+        monkeypatch.undo()
+        np.testing.assert_allclose(compiled, reference, rtol=0, atol=1e-12)
+        exact = checker.external_distances(q, list(T))
+        assert np.all(compiled.min(axis=1) <= exact + 1e-12)
+
+
+def test_cutoff_keeps_exact_values_below_it(checker, panda):
+    rng = np.random.default_rng(2)
+    for _ in range(30):
+        q = pin.randomConfiguration(panda.pin_model)
+        poses = [_random_pose(rng) for _ in checker.external]
+        exact = checker.external_distances(q, poses)
+        cut = exact + rng.choice([-0.05, 0.05], size=len(exact))
+        got = checker.external_distances(q, poses, cutoff=cut)
+        below = exact < cut
+        np.testing.assert_array_equal(got[below], exact[below])
+        assert np.all(got[~below] >= cut[~below] - 1e-12)
+        assert np.all(got <= exact + 1e-12)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_non_finite_pose_is_a_state_error(checker, panda, monkeypatch, compiled):
+    if not compiled:
+        monkeypatch.setattr(collision, "_sk", None)
+    T = [np.eye(4), np.eye(4)]
+    T[1] = T[1].copy()
+    T[1][0, 3] = np.nan
+    with pytest.raises(StateError, match="finite"):
+        checker.external_distances(panda.q_neutral, T)
