@@ -32,7 +32,7 @@ from kssf_qp._jit import kernels
 from kssf_qp.errors import KssfError, MeshError, StateError
 from kssf_qp.robot.se3_block import se3_block
 
-_sk = kernels("kssf_qp.robot._sphere_kernels")
+_sk = kernels("kssf_qp.robot._broad_phase_kernels")
 
 
 class ExcludedPair(NamedTuple):
@@ -168,6 +168,7 @@ class CollisionChecker:
         self._arm = [joint_arm.get(gm.geometryObjects[i].parentJoint) for i in ids]
 
         self.external = [make_geometry(g) for g in geometries]
+        self._setup_capsules()
         ext_spheres = [_bounding_sphere(g) for g in self.external]
         self._ext_c = np.array([s[0] for s in ext_spheres]).reshape(-1, 3)
         self._ext_r = np.array([s[1] for s in ext_spheres])
@@ -175,6 +176,28 @@ class CollisionChecker:
         self._res = coal.DistanceResult()
 
         self._build_self_pairs()
+
+    def _setup_capsules(self) -> None:
+        """The capsule bound of box objects (:meth:`capsule_bounds`): on when numba is on,
+        some objects are boxes, the robot's capsules cover every measured geometry's joint
+        and ``data.oMi`` has the bulk layout."""
+        self._boxes = np.array([s for s, g in enumerate(self.external)
+                                if isinstance(g, coal.Box)], dtype=np.int64)
+        self._H = np.zeros((len(self.external), 3))
+        for s in self._boxes:
+            self._H[s] = np.asarray(self.external[s].halfSide, dtype=float)
+        self._caps = None
+        if _sk is None or not len(self._boxes) or not self._ids:
+            return
+        caps = self.robot.capsules
+        joints = {self.geometry_model.geometryObjects[i].parentJoint for i in self._ids}
+        oMi = se3_block(self.data.oMi, self.model.njoints)
+        if oMi is None or not joints <= {int(j) for j in caps.joint_id}:
+            return  # pragma: no cover - another layout, or geometry the capsules miss
+        self._oMi = oMi
+        self._caps = (np.ascontiguousarray(caps.joint_id, dtype=np.int64),
+                      np.ascontiguousarray(caps.p0_l), np.ascontiguousarray(caps.p1_l),
+                      np.ascontiguousarray(caps.radius))
 
     # ------------------------------------------------------------------------------------
     def _joint_of_q(self, qi: int) -> int:
@@ -329,11 +352,50 @@ class CollisionChecker:
         self._place(q)
         return self._self_min(cutoff)[0]
 
+    def lower_bounds(self, q, poses, *, self_pairs: bool = True) -> tuple[np.ndarray, float]:
+        """Bounding-sphere lower bounds at ``q``: (S,) per external object (poses as for
+        :meth:`external_distances`; +inf without robot geometry) and of the arm-arm
+        distance (NaN without self pairs or with ``self_pairs`` False). No pair is measured:
+        this is the broad phase alone, for callers that measure later
+        (:class:`~kssf_qp.sim.ground_truth.MinimumGroundTruth`)."""
+        S = len(self.external)
+        if len(poses) != S:
+            raise KssfError(f"got {len(poses)} poses for {S} external geometries")
+        self._place(q)
+        ext = np.full(S, np.inf)
+        if S and self._ids:
+            T = np.asarray(poses, dtype=float)
+            if T.shape != (S, 4, 4):
+                raise StateError(f"object poses must be (4,4) transforms, got shape {T.shape}")
+            ext = self._sphere_bounds(T).min(axis=1)
+        own = float(self._self_bounds().min()) if self_pairs and self.self_pairs else np.nan
+        return ext, own
+
+    def capsule_bounds(self, q, poses) -> np.ndarray:
+        """(S,) lower bounds [m] of each box object's signed distance at ``q`` from the
+        robot's capsules (tighter than the spheres; penetrating or not, see
+        :mod:`kssf_qp.robot._broad_phase_kernels`); ``-inf`` for other objects or when the
+        bound is off."""
+        out = np.full(len(self.external), -np.inf)
+        if self._caps is None:
+            return out
+        T = np.ascontiguousarray(poses, dtype=float).reshape(-1, 4, 4)
+        if T.shape[0] != len(self.external) or not np.all(np.isfinite(T)):
+            raise StateError(f"object poses must be finite (4,4) transforms, got shape "
+                             f"{T.shape}")
+        self._place(q)  # also places data.oMi
+        _sk.capsule_box_min(self._oMi, *self._caps, T, self._H, self._boxes, out)
+        return out
+
+    def _self_bounds(self) -> np.ndarray:
+        """(pairs,) bounding-sphere lower bounds of the measured arm-arm pairs."""
+        cw, r = self._c_world, self._r
+        return np.linalg.norm(cw[self._pa] - cw[self._pb], axis=1) - r[self._pa] - r[self._pb]
+
     def _self_min(self, cutoff: float = np.inf) -> tuple[float, tuple[str, str] | None]:
         if not self.self_pairs:
             return float("nan"), None
-        cw, r = self._c_world, self._r
-        lb = np.linalg.norm(cw[self._pa] - cw[self._pb], axis=1) - r[self._pa] - r[self._pb]
+        lb = self._self_bounds()
         best, pair = float(cutoff), None
         if lb.min() >= best:
             return float(lb.min()), None

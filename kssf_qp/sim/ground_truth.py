@@ -53,24 +53,41 @@ class GroundTruth:
         per_source[measured] = d[measured]
         return per_source
 
-    def distances(self, q: np.ndarray, t: float) -> Distances:
-        poses = [true_pose(s, t) for s in self.sources]
+    def reset(self) -> None:
+        """Forget earlier calls (this measure keeps none)."""
+
+    def distances(self, q: np.ndarray, t: float, poses: np.ndarray | None = None) -> Distances:
+        """Distances at ``q``, time ``t`` (``poses`` (S,4,4): the sources' true poses at
+        ``t`` if the caller has them already)."""
+        if poses is None:
+            poses = [true_pose(s, t) for s in self.sources]
         d = self.checker.external_distances(q, poses) if self.sources else np.zeros(0)
         human = float(np.min(d[self._human])) if self._human else float("nan")
         obstacle = float(np.min(d[self._obstacle])) if self._obstacle else float("nan")
         self_ = float(self.checker.self_distance(q)) if self.self_distance else float("nan")
         return Distances(human, obstacle, self_, self._per_source(d))
 
+    def refine(self) -> dict[int, Distances]:
+        """Corrections after the run, by call index: none (every call was exact)."""
+        return {}
+
 
 class MinimumGroundTruth(GroundTruth):
     """Ground truth that keeps only the run's minima exact (what a sweep's rows need).
 
-    Each call passes the running minimum per object (and of the arm-arm distance) to the
-    checker as its cutoff: an object whose bounding spheres already say it cannot come
-    closer than it has been is not measured pair by pair, and the value recorded for it
-    is a lower bound at least that running minimum. The minimum of every recorded series
-    is therefore the exact minimum over the ticks measured; the series between the minima
-    are not distances (do not plot them). Call :meth:`reset` before reusing it for a run.
+    During the run each call measures nothing pair by pair: it places the robot, records
+    the bounding-sphere lower bounds of every object's distance and of the arm-arm
+    distance (:meth:`CollisionChecker.lower_bounds`, a few microseconds) and keeps the
+    call's ``q`` and object poses. After the run, :meth:`refine` makes the minima exact:
+    per object, the calls in increasing order of their lower bound are measured with coal
+    (:meth:`CollisionChecker.external_distances`, the current best as the cutoff) until the
+    next lower bound is at least the best distance found; no call left unmeasured can be
+    closer. A call whose capsule bound (:meth:`CollisionChecker.capsule_bounds`) already
+    says so is not measured. Every value of a refined series is then either exact or a
+    lower bound at least the series' exact minimum, so the minimum of each series is
+    exactly the minimum over the calls, as if every call had been measured; the series
+    between the minima are not distances (do not plot them). Call :meth:`reset` before
+    reusing it for a run.
     """
 
     def __init__(self, checker, sources: Sequence, *, self_distance: bool = True):
@@ -78,20 +95,68 @@ class MinimumGroundTruth(GroundTruth):
         self.reset()
 
     def reset(self) -> None:
-        self._ext_min = np.full(len(self.sources), np.inf)
-        self._self_min = np.inf
+        self._q: list[np.ndarray] = []
+        self._T: list[np.ndarray] = []
+        self._lb: list[np.ndarray] = []
+        self._lb_self: list[float] = []
 
-    def distances(self, q: np.ndarray, t: float) -> Distances:
-        if self.sources:
-            poses = [true_pose(s, t) for s in self.sources]
-            d = self.checker.external_distances(q, poses, cutoff=self._ext_min)
-            np.minimum(self._ext_min, d, out=self._ext_min)
-        else:
-            d = np.zeros(0)
+    def distances(self, q: np.ndarray, t: float, poses: np.ndarray | None = None) -> Distances:
+        """Lower bounds at ``q``, time ``t`` (``poses`` (S,4,4): the sources' true poses at
+        ``t`` if the caller has them already)."""
+        if poses is None:
+            poses = np.array([true_pose(s, t) for s in self.sources]).reshape(-1, 4, 4)
+        lb, lb_self = self.checker.lower_bounds(q, poses, self_pairs=self.self_distance)
+        self._q.append(np.array(q, dtype=float))
+        self._T.append(np.array(poses, dtype=float))
+        self._lb.append(lb)
+        self._lb_self.append(lb_self)
+        return self._record(lb, lb_self)
+
+    def _record(self, d: np.ndarray, d_self: float) -> Distances:
         human = float(np.min(d[self._human])) if self._human else float("nan")
         obstacle = float(np.min(d[self._obstacle])) if self._obstacle else float("nan")
-        self_ = float("nan")
-        if self.self_distance:
-            self_ = float(self.checker.self_distance(q, cutoff=self._self_min))
-            self._self_min = min(self._self_min, self_)
+        self_ = float(d_self) if self.self_distance else float("nan")
         return Distances(human, obstacle, self_, self._per_source(d))
+
+    def refine(self) -> dict[int, Distances]:
+        """The calls whose values changed, by call index (0 = the first call since
+        :meth:`reset`), each with its new record (exact where measured)."""
+        n, S = len(self._q), len(self.sources)
+        if n == 0:
+            return {}
+        value = np.array(self._lb).reshape(n, S)
+        exact = np.zeros((n, S), dtype=bool)
+        value_self = np.array(self._lb_self, dtype=float)
+        changed: set[int] = set()
+        best = np.full(S, np.inf)
+        tight = np.zeros(n, dtype=bool)
+        for s in self._human + self._obstacle:
+            v0 = value[:, s].copy()  # the order, and the stop, by the values at this point
+            for i in np.argsort(v0, kind="stable"):
+                if v0[i] >= best[s]:
+                    break
+                if not tight[i]:  # the capsule bound first: most calls end here
+                    tight[i] = True
+                    value[i] = np.maximum(value[i], self.checker.capsule_bounds(
+                        self._q[i], self._T[i]))
+                    changed.add(int(i))
+                if exact[i, s] or value[i, s] >= best[s]:
+                    continue
+                cut = np.where(value[i] < best, best, -np.inf)  # measure where it may help
+                d = self.checker.external_distances(self._q[i], self._T[i], cutoff=cut)
+                hit = d < cut  # exact below the cutoff, else a lower bound >= it
+                exact[i] |= hit
+                best = np.where(hit, d, best)
+                value[i] = np.maximum(value[i], d)
+                value[i, hit] = d[hit]
+                changed.add(int(i))
+        if self.self_distance:
+            best_self = np.inf
+            for i in np.argsort(value_self, kind="stable"):
+                if value_self[i] >= best_self:
+                    break
+                d = float(self.checker.self_distance(self._q[i], cutoff=best_self))
+                value_self[i] = max(value_self[i], d) if d >= best_self else d
+                best_self = min(best_self, d)
+                changed.add(int(i))
+        return {i: self._record(value[i], value_self[i]) for i in sorted(changed)}

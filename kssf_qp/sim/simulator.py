@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
 from kssf_qp.controllers.base import ControlInput, Controller
 from kssf_qp.sim.ground_truth import GroundTruth, true_pose
@@ -61,6 +60,31 @@ class RunResult:
     def save(self, path) -> Path:
         """Write the run as ``run.npz`` (:mod:`kssf_qp.sim.run_file`); returns the path."""
         return save_run(path, self.arrays, self.meta)
+
+
+def _record_distances(rec: dict, k: int, d) -> None:
+    rec["d_human"][k] = d.human
+    rec["d_obstacle"][k] = d.obstacle
+    rec["d_self"][k] = d.self_
+    rec["d_source"][k] = d.per_source
+
+
+def _record_ee_errors(rec: dict, ee_T: np.ndarray, des_T: np.ndarray, has_target) -> None:
+    """EE positions and errors of the whole run from the actual and desired poses (T,A,4,4):
+    position error ``|p_d - p|`` [m], orientation error the angle of ``R^T R_d`` [rad]
+    (``|log3|``, from ``atan2(|axis sin|, cos)``, accurate at small and large angles)."""
+    rec["ee_pos"][:] = ee_T[:, :, :3, 3]
+    for i, on in enumerate(has_target):
+        if not on:
+            continue
+        p, p_d = ee_T[:, i, :3, 3], des_T[:, i, :3, 3]
+        rec["ee_pos_des"][:, i] = p_d
+        rec["ee_pos_err"][:, i] = np.linalg.norm(p_d - p, axis=1)
+        R_err = np.einsum("tji,tjk->tik", ee_T[:, i, :3, :3], des_T[:, i, :3, :3])
+        w = np.stack([R_err[:, 2, 1] - R_err[:, 1, 2], R_err[:, 0, 2] - R_err[:, 2, 0],
+                      R_err[:, 1, 0] - R_err[:, 0, 1]], axis=1)
+        cos = 0.5 * (np.trace(R_err, axis1=1, axis2=2) - 1.0)
+        rec["ee_rot_err"][:, i] = np.arctan2(0.5 * np.linalg.norm(w, axis=1), cos)
 
 
 class Simulation:
@@ -143,8 +167,13 @@ class Simulation:
         }
         rec = {k: rec[k] for k in ARRAY_NAMES}  # the run file's order (and no other key)
         stop_log: list[tuple[float, str]] = []
+        ee_T = np.zeros((T, A, 4, 4))  # actual and desired EE poses, errors after the loop
+        des_T = np.zeros((T, A, 4, 4))
         self._warm_up()
         self.controller.reset(self.q0.copy())
+        gt = self.ground_truth
+        if gt is not None:
+            gt.reset()
         q = self.q0.copy()
         qdot = np.zeros(n)
         clock = time.perf_counter
@@ -174,28 +203,19 @@ class Simulation:
             rec["slack"][k] = out.constraint_slack
             rec["fallback"][k] = out.fallback
             rec["constraint_rows"][k] = out.constraint_rows
+            ee_T[k] = kin.ee_poses
             for i, arm in enumerate(arms):
                 rec["m"][k, i] = out.m.get(arm, 1.0)
                 rec["sf"][k, i] = out.sf.get(arm, 0.0)
-                T_we = kin.ee_pose(arm)
-                rec["ee_pos"][k, i] = T_we[:3, 3]
-                if arm in self.targets:
-                    T_d = desired[arm].pose
-                    rec["ee_pos_des"][k, i] = T_d[:3, 3]
-                    rec["ee_pos_err"][k, i] = np.linalg.norm(T_d[:3, 3] - T_we[:3, 3])
-                    rec["ee_rot_err"][k, i] = np.linalg.norm(
-                        pin.log3(T_we[:3, :3].T @ T_d[:3, :3]))
+                if arm in desired:
+                    des_T[k, i] = desired[arm].pose
             if out.dp0 is not None and P:
                 rec["dp0"][k] = out.dp0
             rec["cp_pos"][k] = kin.cp_positions
             for j, src in enumerate(self.sources):
                 rec["source_T"][k, j] = true_pose(src, t)
-            if self.ground_truth is not None and k % self.distance_every == 0:
-                d = self.ground_truth.distances(q, t)
-                rec["d_human"][k] = d.human
-                rec["d_obstacle"][k] = d.obstacle
-                rec["d_self"][k] = d.self_
-                rec["d_source"][k] = d.per_source
+            if gt is not None and k % self.distance_every == 0:
+                _record_distances(rec, k, gt.distances(q, t, rec["source_T"][k]))
             if self.on_tick is not None:
                 self.on_tick(TickFrame(t, q.copy(), rec["source_T"][k], rec["cp_pos"][k],
                                        rec["dp0"][k], rec["m"][k]))
@@ -203,6 +223,10 @@ class Simulation:
             qdot = cmd
             if progress is not None:
                 progress(k + 1, T)
+        _record_ee_errors(rec, ee_T, des_T, [arm in self.targets for arm in arms])
+        if gt is not None:  # exact minima of a ground truth that measures after the run
+            for i, d in gt.refine().items():
+                _record_distances(rec, i * self.distance_every, d)
         metrics = compute_metrics(
             rec, q_min=robot.q_min, q_max=robot.q_max, qdot_max=robot.qdot_max,
             period_s=dt, has_relaxation=getattr(self.controller, "has_relaxation", False),

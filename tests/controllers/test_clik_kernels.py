@@ -178,7 +178,7 @@ def _loop(ctrl, robot, targets, sources, ticks):
 @needs_numba
 @pytest.mark.parametrize("damping", [0.0, 0.02])
 def test_controllers_closed_loop_numba_equals_numpy(damping):
-    fs = FailSafeConfig(max_tick_s=10.0)
+    fs = FailSafeConfig(max_tick_s=1e6)
     rng = np.random.default_rng(5)
     robot = baxter(_link_field)
     kin = robot.kinematics(robot.q_neutral)

@@ -42,7 +42,8 @@ def test_rows_hold_and_clearance_is_kept(panda, seed):
     checker = CollisionChecker(panda, [box.geometry()])
     ctrl = build_controller("hqp", panda, {
         "constraints": {"distance": {"d_s": 0.04, "d_i": 0.3, "xi": 0.5}},
-        "failsafe": {"max_tick_s": 10.0}, "relaxation": {"delta": "auto"}}, "hqp")
+        # no overrun stop: on a fresh machine a kernel may compile inside a tick
+        "failsafe": {"max_tick_s": 1e6}, "relaxation": {"delta": "auto"}}, "hqp")
     kin = panda.kinematics(q, np.zeros(panda.n))
     targets = {a.name: EETarget(np.array(kin.ee_pose(a.name))) for a in panda.arms}
     ctrl.reset(q.copy())

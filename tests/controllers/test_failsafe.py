@@ -168,7 +168,7 @@ def test_nonfinite_q_is_stopped_even_if_no_task_reads_q():
     robot = panda()
     levels = [[{"type": "ee_pose"}], [{"type": "repulsion_joint"},
                                       {"type": "damping", "weight": 0.01}]]
-    ctrl = build_controller("hqp", robot, {"levels": levels, "failsafe": {"max_tick_s": 10.0},
+    ctrl = build_controller("hqp", robot, {"levels": levels, "failsafe": {"max_tick_s": 1e6},
                                              "constraints": {"distance": {"enabled": False}}},
                             "test")
     q = robot.q_neutral.copy()

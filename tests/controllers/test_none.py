@@ -16,7 +16,7 @@ def test_none_converges_to_reachable_pose():
     rng = np.random.default_rng(1)
     q_goal = robot.q_neutral + rng.uniform(-0.3, 0.3, 7)
     T_goal = robot.kinematics(q_goal).ee_pose("arm").copy()
-    cfg = NoneConfig(period_s=0.004, failsafe=FailSafeConfig(max_tick_s=1.0))
+    cfg = NoneConfig(period_s=0.004, failsafe=FailSafeConfig(max_tick_s=1e6))
     ctrl = NoneController(robot, cfg)
     q = robot.q_neutral.copy()
     ctrl.reset(q)

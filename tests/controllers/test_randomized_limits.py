@@ -58,7 +58,7 @@ def test_hqp_never_exceeds_limits(baxter, repulsion):
         "evasion": {"k_v": 2.0},  # strong: the sources push the arms into their limits
         "relaxation": {"enabled": True, "delta": 20.0, "eps": 0.5},
         "position_margin": 0.0,
-        "failsafe": {"max_tick_s": 10.0},  # a loaded CI machine must not turn into stops
+        "failsafe": {"max_tick_s": 1e6},  # a loaded CI machine must not turn into stops
     }
     ctrl = build_controller("hqp", robot, params, "test")
     sources = [

@@ -35,7 +35,7 @@ def test_hqp_equals_eq13_on_real_baxter(baxter, delta):
                                                     rng.normal(size=3) * 0.02).homogeneous)
                for a in ("left", "right")}
     common = {"evasion": {"k_v": 0.05}, "recovery": {"enabled": False},
-              "failsafe": {"max_tick_s": 10.0}}
+              "failsafe": {"max_tick_s": 1e6}}
     probe = build_controller("pinv", robot, {**common, "relaxation": {"enabled": False}})
     sf = probe.step(ControlInput(0.0, kin, targets, sources)).sf
     assert min(sf.values()) > 0

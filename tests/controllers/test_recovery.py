@@ -94,7 +94,7 @@ def test_pinv_with_recovery_keeps_ee_speed_bounded():
     speeds = {}
     for on in (True, False):
         cfg = PinvConfig(recovery=RecoveryConfig(enabled=on), relaxation=RelaxationConfig(False),
-                         failsafe=FailSafeConfig(max_tick_s=1.0))
+                         failsafe=FailSafeConfig(max_tick_s=1e6))
         c = PinvController(robot, cfg, bank_factory=FakeBank)
         qq = q.copy()
         vmax = 0.0

@@ -75,3 +75,28 @@ def test_non_finite_pose_is_a_state_error(checker, panda, monkeypatch, compiled)
     T[1][0, 3] = np.nan
     with pytest.raises(StateError, match="finite"):
         checker.external_distances(panda.q_neutral, T)
+
+
+def test_capsule_bounds_are_lower_bounds_of_coal_also_when_penetrating(checker, panda):
+    """Boxes placed at random points of the arm (many overlap it): the capsule bound never
+    exceeds coal's signed distance (its -depth when overlapping), and it is tighter than
+    the spheres on most draws."""
+    assert checker._caps is not None
+    rng = np.random.default_rng(3)
+    tighter = overlapping = 0
+    for _ in range(300):
+        q = pin.randomConfiguration(panda.pin_model)
+        kin = panda.kinematics(q)
+        T = []
+        for _box in checker.external:
+            c = kin.capsule_endpoints[rng.integers(panda.capsules.C)]
+            T_s = _random_pose(rng)
+            T_s[:3, 3] = c[0] + rng.uniform() * (c[1] - c[0]) + rng.normal(scale=0.08, size=3)
+            T.append(T_s)
+        exact = checker.external_distances(q, T)
+        caps = checker.capsule_bounds(q, T)
+        assert np.all(caps <= exact + 1e-9), (caps, exact)
+        spheres, _ = checker.lower_bounds(q, T, self_pairs=False)
+        tighter += int(np.sum(caps > spheres))
+        overlapping += int(np.sum(exact < 0))
+    assert overlapping > 50 and tighter > 300
