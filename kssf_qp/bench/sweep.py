@@ -15,15 +15,19 @@ import json
 import tempfile
 from pathlib import Path
 
+from kssf_qp.data import SWEEPS_DIR
+
 BENCH_NAME = "sweep"
 BENCH_HELP = "sweep throughput (scenarios/s) on 1 and 2 local dask workers"
 
-REPO = Path(__file__).resolve().parents[2]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--spec", type=Path, default=REPO / "sweeps" / "panda_approach.yaml",
-                        help="sweep file (default: sweeps/panda_approach.yaml)")
+    parser.add_argument("--spec", type=Path, default=SWEEPS_DIR / "panda_approach.yaml",
+                        help="sweep file (default: the shipped sweeps/panda_approach.yaml)")
+    parser.add_argument("--controllers", default=None,
+                        help="comma-separated controllers of the sweep to run (default: all "
+                             "of the sweep file's)")
     parser.add_argument("--n", type=int, default=40, help="scenarios per measurement")
     parser.add_argument("--workers", default="1,2",
                         help="comma-separated worker counts (default: 1,2)")
@@ -33,7 +37,9 @@ def run(args: argparse.Namespace) -> dict:
     from kssf_qp.sweep.runner import run_sweep
     from kssf_qp.sweep.spec import load_sweep
 
-    spec = load_sweep(args.spec, n=args.n)
+    names = [c.strip() for c in args.controllers.split(",") if c.strip()] \
+        if args.controllers else None
+    spec = load_sweep(args.spec, n=args.n, controllers=names)
     counts = [int(w) for w in str(args.workers).split(",") if w.strip()]
     result = {"sweep": spec.name, "scenarios": spec.total,
               "controllers": list(spec.controllers), "runs": {}}

@@ -22,6 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("spec", type=Path, help="sweep YAML file")
     p.add_argument("--n", type=int, default=None, metavar="N",
                    help="number of scenarios (per grid cell; default: the file's n)")
+    p.add_argument("--controllers", default=None, metavar="A,B,...",
+                   help="comma-separated controllers to run instead of the file's")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=None, metavar="N",
                        help="local worker processes (default: one per core; 0: run serially "
@@ -45,7 +47,10 @@ def cmd_sweep(args) -> int:
     from kssf_qp.scenario.keypath import parse_assignment
     from kssf_qp.sweep.spec import load_sweep
 
-    spec = load_sweep(args.spec, n=args.n, sets=[parse_assignment(s) for s in args.sets])
+    names = ([c.strip() for c in args.controllers.split(",") if c.strip()]
+             if args.controllers else None)
+    spec = load_sweep(args.spec, n=args.n, sets=[parse_assignment(s) for s in args.sets],
+                      controllers=names)
     if args.only is not None:
         return _only(spec, args)
     if args.record or args.task_out:

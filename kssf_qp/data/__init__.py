@@ -1,8 +1,9 @@
-"""The robot files and example task files shipped inside the package.
+"""The robot files, example task files and example sweep files shipped inside the package.
 
 ``kssf_qp/data/robots/<name>.yaml`` are the robot files that a task's ``robot: <name>``
 and :meth:`kssf_qp.robot.RobotModel.from_name` find; ``kssf_qp/data/tasks/<name>.yaml``
-are the example tasks (a checkout links them as ``tasks/`` and ``robots/`` at its root).
+are the example tasks and ``kssf_qp/data/sweeps/<name>.yaml`` the example sweeps (a
+checkout links them as ``tasks/``, ``robots/`` and ``sweeps/`` at its root).
 Both are package data, so they are found the same way from a wheel, an editable install
 or a checkout, whatever the working directory.
 """
@@ -16,6 +17,7 @@ from kssf_qp.errors import ConfigError
 DATA_DIR = Path(__file__).resolve().parent
 ROBOTS_DIR = DATA_DIR / "robots"
 TASKS_DIR = DATA_DIR / "tasks"
+SWEEPS_DIR = DATA_DIR / "sweeps"
 
 
 def robot_names() -> list[str]:

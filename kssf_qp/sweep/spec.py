@@ -92,15 +92,19 @@ class SweepSpec:
 
 
 def load_sweep(path: str | Path, *, n: int | None = None,
-               sets: list[tuple[str, Any]] | None = None) -> SweepSpec:
-    """Read and validate a sweep file; ``n`` overrides its ``n``, ``sets`` (``--set``) are
-    applied to every scenario's task. Errors name the file and the key path."""
+               sets: list[tuple[str, Any]] | None = None,
+               controllers: list[str] | None = None) -> SweepSpec:
+    """Read and validate a sweep file; ``n`` overrides its ``n``, ``controllers`` its
+    ``controllers`` (``--controllers``), ``sets`` (``--set``) are applied to every
+    scenario's task. Errors name the file and the key path."""
     path = Path(path)
     where = str(path)
     if n is not None:
         cr.integer(n, "--n", ge=1)
     raw, data = read_yaml(path, "sweep file")
     raw = cr.mapping(raw, where)
+    if controllers is not None:
+        raw = {**raw, "controllers": list(controllers)}
     try:
         spec = _parse(raw, path, n, list(sets or []))
     except ConfigError as exc:

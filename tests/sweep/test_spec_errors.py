@@ -92,3 +92,12 @@ def test_n_override_and_grid_cells(tmp_path):
     assert spec.identity == load_sweep(path, n=3).identity     # n is not part of it
     with pytest.raises(ConfigError, match=r"^--n: must be >= 1, got 0"):
         load_sweep(path, n=0)
+
+
+def test_controllers_override_replaces_the_files_and_is_validated(tmp_path):
+    path = write_sweep(tmp_path)
+    spec = load_sweep(path, controllers=["none"])
+    assert spec.controllers == ("none",)
+    assert spec.identity != load_sweep(path).identity  # another output directory's rows
+    with pytest.raises(ConfigError, match=r"controllers\[0\]"):
+        load_sweep(path, controllers=["nope"])
