@@ -155,8 +155,9 @@ class CollisionChecker:
         self._geoms = [gm.geometryObjects[i].geometry for i in ids]
         self.convex_meshes_used: list[str] = []
         if convex_meshes:
-            for k, g in enumerate(self._geoms):
-                hull = convex_hull_if_convex(g)
+            hulls = robot.collision_hulls
+            for k, i in enumerate(ids):
+                hull = hulls[i]
                 if hull is not None:
                     self._geoms[k] = hull
                     self.convex_meshes_used.append(self.robot_geometry[k])

@@ -240,6 +240,7 @@ class RobotModel:
         self.self_collision: dict[str, list[int]] = self._build_self_collision(cfg)
         self._kin_plan = None  # built lazily by kinematics()
         self._capsules = None  # fitted lazily by the capsules property
+        self._hulls: list | None = None  # built lazily by collision_hulls
 
     # ------------------------------------------------------------------------------------
     @classmethod
@@ -485,6 +486,18 @@ class RobotModel:
 
             self._capsules = fit_capsules(self)
         return self._capsules
+
+    @property
+    def collision_hulls(self) -> list:
+        """Per geometry object of ``collision_model``: its convex hull (``coal.Convex``) if
+        its mesh is convex, else None (:func:`kssf_qp.robot.collision.convex_hull_if_convex`;
+        built on first use, then shared by every checker of this robot)."""
+        if self._hulls is None:
+            from kssf_qp.robot.collision import convex_hull_if_convex
+
+            self._hulls = [convex_hull_if_convex(go.geometry)
+                           for go in self.collision_model.geometryObjects]
+        return self._hulls
 
     def kinematics(self, q, qdot=None):
         """Run Pinocchio once for ``(q, qdot)`` and return a :class:`Kinematics`."""

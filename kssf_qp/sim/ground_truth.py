@@ -75,19 +75,19 @@ class GroundTruth:
 class MinimumGroundTruth(GroundTruth):
     """Ground truth that keeps only the run's minima exact (what a sweep's rows need).
 
-    During the run each call measures nothing pair by pair: it places the robot, records
-    the bounding-sphere lower bounds of every object's distance and of the arm-arm
-    distance (:meth:`CollisionChecker.lower_bounds`, a few microseconds) and keeps the
-    call's ``q`` and object poses. After the run, :meth:`refine` makes the minima exact:
-    per object, the calls in increasing order of their lower bound are measured with coal
-    (:meth:`CollisionChecker.external_distances`, the current best as the cutoff) until the
-    next lower bound is at least the best distance found; no call left unmeasured can be
-    closer. A call whose capsule bound (:meth:`CollisionChecker.capsule_bounds`) already
-    says so is not measured. Every value of a refined series is then either exact or a
-    lower bound at least the series' exact minimum, so the minimum of each series is
-    exactly the minimum over the calls, as if every call had been measured; the series
-    between the minima are not distances (do not plot them). Call :meth:`reset` before
-    reusing it for a run.
+    During the run a call measures nothing: it keeps the call's ``q`` and object poses and
+    records NaN. After the run, :meth:`refine` finds the minima: it places the robot at
+    every kept ``q`` for the bounding-sphere lower bounds of every object's distance and of
+    the arm-arm distance (:meth:`CollisionChecker.lower_bounds`), then, per object, measures
+    the calls in increasing order of their lower bound with coal
+    (:meth:`CollisionChecker.external_distances`, the best distance found so far as the
+    cutoff) until the next lower bound is at least the best distance found: no call left
+    unmeasured can be closer. A call whose capsule bound
+    (:meth:`CollisionChecker.capsule_bounds`) already says so is not measured either. The
+    refined series hold the measured calls (exact below the best, else a lower bound at
+    least the series' minimum) and NaN elsewhere, so the minimum of each series is exactly
+    the minimum over the calls, as if every call had been measured; the series are not
+    distance curves (do not plot them). Call :meth:`reset` before reusing it for a run.
     """
 
     def __init__(self, checker, sources: Sequence, *, self_distance: bool = True):
@@ -97,20 +97,18 @@ class MinimumGroundTruth(GroundTruth):
     def reset(self) -> None:
         self._q: list[np.ndarray] = []
         self._T: list[np.ndarray] = []
-        self._lb: list[np.ndarray] = []
-        self._lb_self: list[float] = []
+        nan = float("nan")
+        self._nan = Distances(nan, nan, nan, np.full(len(self.sources), nan))
 
     def distances(self, q: np.ndarray, t: float, poses: np.ndarray | None = None) -> Distances:
-        """Lower bounds at ``q``, time ``t`` (``poses`` (S,4,4): the sources' true poses at
-        ``t`` if the caller has them already)."""
+        """Keep ``q`` and the objects' poses at time ``t`` for :meth:`refine` (``poses``
+        (S,4,4): the sources' true poses at ``t`` if the caller has them already); the
+        record is NaN."""
         if poses is None:
             poses = np.array([true_pose(s, t) for s in self.sources]).reshape(-1, 4, 4)
-        lb, lb_self = self.checker.lower_bounds(q, poses, self_pairs=self.self_distance)
         self._q.append(np.array(q, dtype=float))
         self._T.append(np.array(poses, dtype=float))
-        self._lb.append(lb)
-        self._lb_self.append(lb_self)
-        return self._record(lb, lb_self)
+        return self._nan
 
     def _record(self, d: np.ndarray, d_self: float) -> Distances:
         human = float(np.min(d[self._human])) if self._human else float("nan")
@@ -119,15 +117,19 @@ class MinimumGroundTruth(GroundTruth):
         return Distances(human, obstacle, self_, self._per_source(d))
 
     def refine(self) -> dict[int, Distances]:
-        """The calls whose values changed, by call index (0 = the first call since
-        :meth:`reset`), each with its new record (exact where measured)."""
+        """The measured calls, by call index (0 = the first call since :meth:`reset`), each
+        with its record (NaN for what was not measured at that call)."""
         n, S = len(self._q), len(self.sources)
         if n == 0:
             return {}
-        value = np.array(self._lb).reshape(n, S)
+        value = np.empty((n, S))
+        value_self = np.empty(n)
+        for i in range(n):
+            value[i], value_self[i] = self.checker.lower_bounds(
+                self._q[i], self._T[i], self_pairs=self.self_distance)
+        ext = np.zeros(n, dtype=bool)  # calls measured with coal, objects / arm-arm
+        own = np.zeros(n, dtype=bool)
         exact = np.zeros((n, S), dtype=bool)
-        value_self = np.array(self._lb_self, dtype=float)
-        changed: set[int] = set()
         best = np.full(S, np.inf)
         tight = np.zeros(n, dtype=bool)
         for s in self._human + self._obstacle:
@@ -139,7 +141,6 @@ class MinimumGroundTruth(GroundTruth):
                     tight[i] = True
                     value[i] = np.maximum(value[i], self.checker.capsule_bounds(
                         self._q[i], self._T[i]))
-                    changed.add(int(i))
                 if exact[i, s] or value[i, s] >= best[s]:
                     continue
                 cut = np.where(value[i] < best, best, -np.inf)  # measure where it may help
@@ -149,7 +150,7 @@ class MinimumGroundTruth(GroundTruth):
                 best = np.where(hit, d, best)
                 value[i] = np.maximum(value[i], d)
                 value[i, hit] = d[hit]
-                changed.add(int(i))
+                ext[i] = True
         if self.self_distance:
             best_self = np.inf
             for i in np.argsort(value_self, kind="stable"):
@@ -158,5 +159,8 @@ class MinimumGroundTruth(GroundTruth):
                 d = float(self.checker.self_distance(self._q[i], cutoff=best_self))
                 value_self[i] = max(value_self[i], d) if d >= best_self else d
                 best_self = min(best_self, d)
-                changed.add(int(i))
-        return {i: self._record(value[i], value_self[i]) for i in sorted(changed)}
+                own[i] = True
+        none = np.full(S, np.nan)
+        return {int(i): self._record(value[i] if ext[i] else none,
+                                     value_self[i] if own[i] else np.nan)
+                for i in np.flatnonzero(ext | own)}

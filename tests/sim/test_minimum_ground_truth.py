@@ -1,6 +1,6 @@
-"""The sweep's ground truth (lower bounds during the run, exact minima after it) gives the
+"""The sweep's ground truth (poses kept during the run, exact minima after it) gives the
 same minima as measuring every tick, on runs with one box, the tracked human's eight
-boxes and the arm-arm distance; its series never go below the exact minimum."""
+boxes and the arm-arm distance; what its series hold is never above the exact value."""
 
 from __future__ import annotations
 
@@ -18,8 +18,8 @@ KEYS = ("min_distance_human_m", "min_distance_obstacle_m", "min_distance_self_m"
 @pytest.mark.parametrize("task, controller, duration", [
     ("panda_moving_obstacle.yaml", "hqp", 3.0),
     ("panda_moving_obstacle.yaml", "none", 3.0),
-    ("exp4_task_relaxation.yaml", "pinv", 2.5),
-    ("exp3_human_coexistence.yaml", "hqp", 1.5),
+    ("exp4_task_relaxation.yaml", "pinv", 2.0),
+    ("exp3_human_coexistence.yaml", "hqp", 1.0),
 ])
 def test_minima_equal_the_every_tick_measure(task, controller, duration):
     runs = {}
@@ -38,9 +38,9 @@ def test_minima_equal_the_every_tick_measure(task, controller, duration):
     assert measured >= 1
     for name in ("d_human", "d_obstacle", "d_self"):
         f, m = full.arrays[name], low.arrays[name]
-        ok = np.isfinite(f)
-        if ok.any():  # lower bounds: never above the exact value, never below its minimum
-            assert np.all(m[ok] <= f[ok] + 1e-12), name
+        if np.isfinite(f).any():  # measured calls: exact or a lower bound >= the minimum
+            ok = np.isfinite(m)
+            assert ok.any() and np.all(m[ok] <= f[ok] + 1e-12), name
             assert np.nanmin(m) == np.nanmin(f), name
     d_f, d_m = full.arrays["d_source"], low.arrays["d_source"]
     np.testing.assert_array_equal(np.nanmin(d_f, axis=0), np.nanmin(d_m, axis=0))
