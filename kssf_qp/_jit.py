@@ -103,6 +103,7 @@ KERNEL_MODULES = (
     "kssf_qp.controllers.safety._evasion_kernels",
     "kssf_qp.field._numba_kernel",
     "kssf_qp.field._numba_moments",
+    "kssf_qp.robot._broad_phase_kernels",
     "kssf_qp.robot._distance_kernels",
     "kssf_qp.robot.kinematics",
     "kssf_qp.world._pose_rows",
