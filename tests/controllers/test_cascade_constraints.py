@@ -133,7 +133,8 @@ def test_no_rows_is_the_plain_cascade():
     a = Cascade(levels, n, "proxsuite", SolverSettings(), 1e-9).solve(None, lb, ub)
     b = Cascade(levels, n, "proxsuite", SolverSettings(), 1e-9).solve(
         None, lb, ub, None, Constraint.empty(n))
-    assert np.array_equal(np.asarray(a.qdot), np.asarray(b.qdot))
+    # the same algorithm; to round-off (BLAS may sum in another order across runs)
+    np.testing.assert_allclose(np.asarray(a.qdot), np.asarray(b.qdot), rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("use_numba", [True, False])

@@ -39,7 +39,9 @@ def _approach(robot, seed):
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_rows_hold_and_clearance_is_kept(panda, seed):
     q, box = _approach(panda, seed)
-    checker = CollisionChecker(panda, [box.geometry()])
+    # every Panda link mesh is convex: measured as its hull (GJK), the same distance
+    checker = CollisionChecker(panda, [box.geometry()], convex_meshes=True)
+    assert {f"panda_link{i}_0" for i in range(1, 8)} <= set(checker.convex_meshes_used)
     ctrl = build_controller("hqp", panda, {
         "constraints": {"distance": {"d_s": 0.04, "d_i": 0.3, "xi": 0.5}},
         # no overrun stop: on a fresh machine a kernel may compile inside a tick
