@@ -108,3 +108,35 @@ def test_pinv_with_recovery_keeps_ee_speed_bounded():
         speeds[on] = vmax
     assert speeds[True] <= np.sqrt(3) * 0.25 * 1.05, speeds
     assert speeds[False] > 2.0, speeds  # without recovery: K_e |e| = 10 x 0.27 m/s
+
+
+def test_a_failed_generator_holds_the_actual_pose_and_is_counted_and_logged(caplog):
+    """ruckig raising on a tick: the reference is the actual pose with zero twist, the
+    failure is counted and logged, and the next tick plans again."""
+    from types import SimpleNamespace
+
+    from ruckig import RuckigError
+
+    from kssf_qp.controllers.safety.references import EEReferences
+
+    refs = EEReferences(["arm"], CFG, DT)
+    T_a = _pose(np.eye(3), [0.4, 0.1, 0.5])
+    kin = SimpleNamespace(ee_pose=lambda arm: T_a, ee_jacobian=lambda arm: np.zeros((6, 7)))
+    target = {"arm": EETarget(_pose(np.eye(3), [0.45, 0.12, 0.55]))}
+    otg = refs._otg["arm"]
+    real = otg._otg
+
+    class Failing:
+        def update(self, inp, out):
+            raise RuckigError("injected")
+
+    otg._otg = Failing()
+    with caplog.at_level("WARNING", logger="kssf_qp.recovery"):
+        r = refs.compute(kin, target, {"arm": 0.5}, np.zeros(7))
+    assert not r.ok and refs.generator_failures == 1
+    np.testing.assert_array_equal(r.pose["arm"], T_a)
+    np.testing.assert_array_equal(r.twist["arm"], np.zeros(6))
+    assert "trajectory generator failed for arm arm" in caplog.text
+    otg._otg = real
+    r = refs.compute(kin, target, {"arm": 0.5}, np.zeros(7))
+    assert r.ok and refs.generator_failures == 1

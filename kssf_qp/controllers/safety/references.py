@@ -5,10 +5,17 @@ target -- the pose it had at the first tick after ``reset`` (hold). With recover
 (``RecoveryConfig.enabled``) the target goes through the arm's on-line trajectory
 generator (``recovery.py``, fig. 12) with ``relaxed = m < 1``; otherwise the reference
 is the target itself.
+
+A generator that fails on a tick (ruckig reports an error for some inputs: e.g. 0.19.4 on a
+plain rest-to-rest 0.5 -> 0.52 m with the default limits, about once in 25,000 ticks of
+the randomized Panda approaches) holds that arm's reference at the actual pose with zero
+twist for the tick, the safe choice; each failure is counted in
+:attr:`EEReferences.generator_failures` and logged (``kssf_qp.recovery``), never silent.
 """
 
 from __future__ import annotations
 
+import logging
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -18,6 +25,8 @@ from kssf_qp.controllers.base import EETarget
 from kssf_qp.controllers.config import RecoveryConfig
 from kssf_qp.controllers.safety.recovery import ArmRecovery
 from kssf_qp.controllers.stops import Stop, StopReason
+
+_log = logging.getLogger("kssf_qp.recovery")
 
 
 class EERefs(NamedTuple):
@@ -41,6 +50,8 @@ class EEReferences:
         self._otg = {a: ArmRecovery(cfg, period_s) for a in arms} if cfg.enabled else {}
         self._hold: dict[str, np.ndarray] = {}
         self._zero = np.zeros(6)
+        #: ticks x arms on which a trajectory generator failed since construction
+        self.generator_failures = 0
 
     def reset(self) -> None:
         self._hold = {}
@@ -69,7 +80,12 @@ class EEReferences:
                 tw_a = kin.ee_jacobian(arm) @ qdot_prev if relaxed else self._zero
                 ref = self._otg[arm].step(T_a, tw_a, T_d, tw_d, relaxed)
                 poses[arm], twists[arm] = ref.pose, ref.twist
-                ok = ok and ref.ok
+                if not ref.ok:
+                    ok = False
+                    self.generator_failures += 1
+                    _log.warning("trajectory generator failed for arm %s: reference held at "
+                                 "the actual pose for this tick (%d failures so far)", arm,
+                                 self.generator_failures)
             else:
                 poses[arm], twists[arm] = T_d, tw_d
         return EERefs(poses, twists, ok)
