@@ -27,6 +27,7 @@ Schema (``?`` = optional, defaults in brackets)::
       com?: link | joint             # [link] default points: COM of the link's own URDF
                                      # inertial, or of everything rigid with the joint
       points?: null | [ {name?: str, link: str} | {name: str, frame: str, offset: [x,y,z]} ]
+      extra?: null | [ ...as points... ]   # added to the defaults (or to points)
     link_sources?:
       geometry?: visual | collision  # [visual] which URDF geometry becomes the field mesh
       gamma?: float > 0              # [2.75] eq. 2 / sec. 4.1
@@ -93,6 +94,7 @@ class RobotConfig:
     arms: tuple[ArmConfig, ...]
     com: str = "link"
     control_points: tuple[ControlPointConfig, ...] | None = None
+    extra_points: tuple[ControlPointConfig, ...] = ()
     geometry: str = "visual"
     gamma: float = DEFAULT_GAMMA
     weighting: str = "triangle"
@@ -179,6 +181,38 @@ def parse_robot_config(
         raise config_error(source, exc.path, exc.message) from None
 
 
+
+def _points(cp_doc: dict, which: str) -> tuple[ControlPointConfig, ...]:
+    """The list ``control_points.<which>`` (``points`` or ``extra``) as point configs."""
+    if not isinstance(cp_doc[which], list):
+        raise ConfigError(f"control_points.{which}", "must be a list or null")
+    pts = []
+    for i, p in enumerate(cp_doc[which]):
+        key = f"control_points.{which}[{i}]"
+        d = _R.check_keys(p, key, ("name", "link", "frame", "offset"))
+        nm = _R.string(d["name"], f"{key}.name") if "name" in d else None
+        if "link" in d:
+            if "frame" in d or "offset" in d:
+                raise ConfigError(
+                    key, "give either 'link' (its COM) or 'frame' + 'offset', not both"
+                )
+            link = _R.string(d["link"], f"{key}.link")
+            pts.append(ControlPointConfig(nm, link=link, key=key))
+        elif "frame" in d:
+            off = d.get("offset", [0.0, 0.0, 0.0])
+            offset = tuple(_R.vector(off, f"{key}.offset", 3, unit="m").tolist())
+            if nm is None:
+                raise ConfigError(f"{key}.name", "required for a frame + offset point")
+            pts.append(
+                ControlPointConfig(
+                    nm, frame=_R.string(d["frame"], f"{key}.frame"), offset=offset, key=key
+                )
+            )
+        else:
+            raise ConfigError(key, "needs 'link' (its COM) or 'frame' (+ 'offset')")
+    return tuple(pts)
+
+
 def _parse(doc: Any, source: str, base_dir: Path | None) -> RobotConfig:
     top = _R.check_keys(doc, "", _TOP_KEYS, required=("name", "urdf", "controlled_joints", "arms"))
     name = _R.string(top["name"], "name")
@@ -222,40 +256,14 @@ def _parse(doc: Any, source: str, base_dir: Path | None) -> RobotConfig:
             seen_joints[j] = arm_name
         arms.append(ArmConfig(arm_name, joints, _R.string(a["ee_frame"], f"{key}.ee_frame")))
 
-    cp_doc = _R.check_keys(top.get("control_points") or {}, "control_points", ("com", "points"))
+    cp_doc = _R.check_keys(top.get("control_points") or {}, "control_points",
+                           ("com", "points", "extra"))
     com = _R.choice(cp_doc.get("com", "link"), "control_points.com", COM_KINDS)
-    points = None
-    if cp_doc.get("points") is not None:
-        if not isinstance(cp_doc["points"], list):
-            raise ConfigError("control_points.points", "must be a list or null")
-        pts = []
-        for i, p in enumerate(cp_doc["points"]):
-            key = f"control_points.points[{i}]"
-            d = _R.check_keys(p, key, ("name", "link", "frame", "offset"))
-            nm = _R.string(d["name"], f"{key}.name") if "name" in d else None
-            if "link" in d:
-                if "frame" in d or "offset" in d:
-                    raise ConfigError(
-                        key, "give either 'link' (its COM) or 'frame' + 'offset', not both"
-                    )
-                link = _R.string(d["link"], f"{key}.link")
-                pts.append(ControlPointConfig(nm, link=link, key=key))
-            elif "frame" in d:
-                off = d.get("offset", [0.0, 0.0, 0.0])
-                offset = tuple(_R.vector(off, f"{key}.offset", 3, unit="m").tolist())
-                if nm is None:
-                    raise ConfigError(f"{key}.name", "required for a frame + offset point")
-                pts.append(
-                    ControlPointConfig(
-                        nm, frame=_R.string(d["frame"], f"{key}.frame"), offset=offset, key=key
-                    )
-                )
-            else:
-                raise ConfigError(key, "needs 'link' (its COM) or 'frame' (+ 'offset')")
-        names = [p.name for p in pts if p.name]
-        if len(set(names)) != len(names):
-            raise ConfigError("control_points.points", "duplicate control point names")
-        points = tuple(pts)
+    points = _points(cp_doc, "points") if cp_doc.get("points") is not None else None
+    extra = _points(cp_doc, "extra") if cp_doc.get("extra") is not None else ()
+    names = [p.name for p in (*(points or ()), *extra) if p.name]
+    if len(set(names)) != len(names):
+        raise ConfigError("control_points", "duplicate control point names")
 
     ls_doc = _R.check_keys(
         top.get("link_sources") or {},
@@ -316,6 +324,7 @@ def _parse(doc: Any, source: str, base_dir: Path | None) -> RobotConfig:
         arms=tuple(arms),
         com=com,
         control_points=points,
+        extra_points=extra,
         geometry=geometry,
         gamma=gamma,
         weighting=weighting,

@@ -326,28 +326,27 @@ class RobotModel:
                     if fid is not None:
                         ln = model.frames[fid].name
                         specs.append((f"{ln}_com", ln, ln, None, f"arms.{a.name}.joints"))
-        else:
-            for p in cfg.control_points:
-                if p.link is not None:
-                    if p.link not in body_names:
-                        raise config_error(
-                            src,
-                            f"{p.key}.link",
-                            f"unknown link {p.link!r}; known: {_known(body_names)}",
-                        )
-                    specs.append((p.name or f"{p.link}_com", p.link, p.link, None, p.key))
-                else:
-                    if p.frame not in frame_names:
-                        raise config_error(
-                            src,
-                            f"{p.key}.frame",
-                            f"unknown frame {p.frame!r}; known: {_known(frame_names)}",
-                        )
-                    specs.append((p.name, None, p.frame, np.array(p.offset, dtype=float), p.key))
+        for p in (*(cfg.control_points or ()), *cfg.extra_points):
+            if p.link is not None:
+                if p.link not in body_names:
+                    raise config_error(
+                        src,
+                        f"{p.key}.link",
+                        f"unknown link {p.link!r}; known: {_known(body_names)}",
+                    )
+                specs.append((p.name or f"{p.link}_com", p.link, p.link, None, p.key))
+            else:
+                if p.frame not in frame_names:
+                    raise config_error(
+                        src,
+                        f"{p.key}.frame",
+                        f"unknown frame {p.frame!r}; known: {_known(frame_names)}",
+                    )
+                specs.append((p.name, None, p.frame, np.array(p.offset, dtype=float), p.key))
         names = [s[0] for s in specs]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
-            raise config_error(src, "control_points.points", f"duplicate names: {', '.join(dup)}")
+            raise config_error(src, "control_points", f"duplicate names: {', '.join(dup)}")
         cps = []
         for name, link, frame, offset, key in specs:
             fid = model.getFrameId(frame)

@@ -46,7 +46,13 @@ CONTROL_POINTS = Block("control-points", "control points", (
         allowed=("link", "joint")),
     Key("points", "list|null", "explicit control points instead of the defaults", None,
         block=POINT, default_doc="one per moving arm link"),
-), doc="The points of the arm that evade (where the field acts, eqs. 11-12).")
+    Key("extra", "list|null", "control points added to the defaults (or to points), e.g. "
+        "at the hand or the far end of a long link, where contact happens", None,
+        block=POINT, default_doc="none"),
+), doc="The points of the arm that evade (where the field acts, eqs. 11-12). The defaults "
+       "(one per link, at its centre of mass) are the paper's; a hand or the end of a long "
+       "link is where a box often meets the arm first, and `extra` puts points there "
+       "without listing the defaults.")
 
 LINK_SOURCES = Block("link-sources", "link sources", (
     Key("geometry", "string", "which URDF geometry becomes a link's field mesh", "visual",

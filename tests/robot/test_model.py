@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from kssf_qp.errors import ConfigError
 from kssf_qp.robot import RobotModel
 
 from .conftest import BAXTER_YAML, PANDA_YAML, urdf_inertials, urdf_joint_limits
@@ -120,6 +121,30 @@ def test_custom_control_points():
     T = kin.ee_pose("arm")
     np.testing.assert_allclose(kin.cp_positions[1], T[:3, :3] @ [0, 0, 0.01] + T[:3, 3], atol=1e-12)
     np.testing.assert_array_equal(r.arms[0].control_point_idx, [0, 1])
+
+
+def test_extra_control_points_add_to_the_defaults(panda):
+    """``extra`` keeps the default COM points and adds the listed ones (the hand here); the
+    evasion then sees them like any other point."""
+    r = RobotModel.from_yaml(
+        PANDA_YAML,
+        {"control_points": {"extra": [
+            {"name": "hand", "frame": "panda_hand_tcp", "offset": [0.0, 0.0, -0.05]},
+            {"link": "panda_link5", "name": "link5_again"}]}},
+        build_fields=False,
+    )
+    names = [c.name for c in r.control_points]
+    assert names == [c.name for c in panda.control_points] + ["hand", "link5_again"]
+    kin = r.kinematics(r.q_neutral)
+    T = kin.ee_pose("arm")
+    np.testing.assert_allclose(kin.cp_positions[-2], T[:3, :3] @ [0, 0, -0.05] + T[:3, 3],
+                               atol=1e-12)
+    i5 = names.index("panda_link5_com")
+    np.testing.assert_allclose(kin.cp_positions[-1], kin.cp_positions[i5], atol=1e-12)
+    np.testing.assert_array_equal(r.arms[0].control_point_idx, np.arange(len(names)))
+    with pytest.raises(ConfigError, match="duplicate"):
+        RobotModel.from_yaml(PANDA_YAML, {"control_points": {"extra": [
+            {"link": "panda_link5"}]}}, build_fields=False)
 
 
 def test_self_collision_sets(baxter, panda):
