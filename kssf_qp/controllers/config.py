@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from kssf_qp import config_reader as cr
+from kssf_qp.controllers.tasks import TASK_TYPES, Task
 from kssf_qp.errors import ConfigError
 from kssf_qp.schema.keys import key
 
@@ -408,8 +409,25 @@ class ConstraintsConfig:
         return [(k, getattr(self, k)) for k in CONSTRAINT_CONFIGS if getattr(self, k).enabled]
 
 
-TASK_TYPES = ("ee_pose", "repulsion_cartesian", "repulsion_joint", "posture", "damping")
-REPULSION_TYPES = ("repulsion_cartesian", "repulsion_joint")
+def _type_doc() -> str:
+    return "; ".join(f"{name}: {cls.summary}" for name, cls in TASK_TYPES.items())
+
+
+def _gain_default_doc() -> str:
+    other = [f"{name}: {cls.defaults['gain']:g}" for name, cls in TASK_TYPES.items()
+             if "gain" in cls.defaults]
+    return "1" + (f" ({', '.join(other)})" if other else "")
+
+
+#: the keys of a level entry (``TaskSpec``'s fields, in order); a task type reads its own
+#: ``config_keys`` of them
+TASK_KEYS = ("type", "weight", "gain", "arms", "target")
+
+
+def task_class(name: Any, path: str) -> type[Task]:
+    """The registered task class of type ``name`` (``tasks.TASK_TYPES``); ``path``: the
+    key path of the entry's ``type``, named by the ConfigError of an unknown type."""
+    return TASK_TYPES[_R.choice(name, path, tuple(TASK_TYPES))]
 
 
 @dataclass(frozen=True)
@@ -417,16 +435,14 @@ class TaskSpec:
     """One task of an hqp priority level (a level may also be written as one task, and a
     task as its type alone: ``levels: [ee_pose, [repulsion_joint, posture]]``)."""
 
-    type: str = key(
-        doc="ee_pose: every arm's end effector tracks its target (6 rows per arm); "
-        "repulsion_cartesian: each control point's velocity follows gain * dp0; "
-        "repulsion_joint: qdot follows the evasive qdot0 of eq. 12; posture: qdot = "
-        "gain (target - q); damping: qdot = 0", allowed=TASK_TYPES, example="posture")
+    # the types, and which of these keys each reads, are those of ``tasks.TASK_TYPES``
+
+    type: str = key(doc=_type_doc(), allowed=tuple(TASK_TYPES), example="posture")
     weight: float = key(1.0, "weight of this task among the tasks of its level", gt=0)
     gain: float = key(
         1.0, "posture: the gain [1/s]; repulsion_cartesian: k of the target velocity k dp0 "
         "[m^2/s per 1/CSF unit]; unused by the other types", gt=0,
-        default_doc="1 (repulsion_cartesian: 0.05)")
+        default_doc=_gain_default_doc())
     arms: tuple[str, ...] | None = key(
         None, "the arms of an ee_pose task (one name or a list)", type="string|names|null",
         default_doc="every arm")
@@ -438,10 +454,11 @@ class TaskSpec:
     def from_config(cls, d: Any, path: str) -> TaskSpec:
         if isinstance(d, str):
             d = {"type": d}
-        d = _mapping(d, path, ("type", "weight", "gain", "arms", "target"))
+        d = _mapping(d, path, TASK_KEYS)
         if "type" not in d:
             raise ConfigError(cr.join(path, "type"), f"missing; one of {', '.join(TASK_TYPES)}")
-        typ = _R.choice(d["type"], cr.join(path, "type"), TASK_TYPES)
+        typ = d["type"]
+        defaults = task_class(typ, cr.join(path, "type")).defaults
         arms = None
         if d.get("arms") is not None:
             a = d["arms"]
@@ -459,9 +476,15 @@ class TaskSpec:
             elif t != "neutral":
                 raise ConfigError(cr.join(path, "target"),
                                   f"must be 'neutral' or a list of joint values, got {t!r}")
-        default_gain = 1.0 if typ != "repulsion_cartesian" else 0.05
+        default_gain = float(defaults.get("gain", 1.0))
         weight = _R.get_float(d, "weight", path, 1.0, gt=0.0)
         return cls(typ, weight, _R.get_float(d, "gain", path, default_gain, gt=0.0), arms, target)
+
+    @property
+    def role(self) -> str:
+        """The type's role in the level rules (``Task.role``: ``"ee"``, ``"repulsion"``, "")."""
+        cls = TASK_TYPES.get(self.type)
+        return "" if cls is None else cls.role
 
 
 DEFAULT_LEVELS: tuple[tuple[TaskSpec, ...], ...] = (
@@ -482,15 +505,15 @@ def _levels(v: Any, path: str) -> tuple[tuple[TaskSpec, ...], ...]:
             raise ConfigError(p, f"a level must be a non-empty list of tasks, got {lv!r}")
         levels.append(tuple(TaskSpec.from_config(t, cr.join(p, j)) for j, t in enumerate(lv)))
     # strict dominance of EE tasks over repulsion: every ee_pose above every repulsion
-    ee_levels = [i for i, lv in enumerate(levels) for t in lv if t.type == "ee_pose"]
-    rep_levels = [i for i, lv in enumerate(levels) for t in lv if t.type in REPULSION_TYPES]
+    ee_levels = [i for i, lv in enumerate(levels) for t in lv if t.role == "ee"]
+    rep_levels = [i for i, lv in enumerate(levels) for t in lv if t.role == "repulsion"]
     if ee_levels and rep_levels and max(ee_levels) >= min(rep_levels):
         raise ConfigError(path, f"every ee_pose task must be on a level above every repulsion "
                           f"task (ee_pose on levels {ee_levels}, repulsion on {rep_levels})")
     seen: set[str] = set()
     for i, lv in enumerate(levels):
         for j, t in enumerate(lv):
-            if t.type == "ee_pose":
+            if t.role == "ee":
                 key = ",".join(t.arms) if t.arms else "*"
                 if key in seen or (seen and (key == "*" or "*" in seen)):
                     raise ConfigError(cr.join(cr.join(path, i), j),

@@ -84,7 +84,7 @@ import numpy as np
 from kssf_qp._jit import kernels
 from kssf_qp.controllers.backends import SolverSettings, make_level_solver
 from kssf_qp.controllers.base import ControlInput, ControlOutput
-from kssf_qp.controllers.config import HqpConfig, TaskSpec
+from kssf_qp.controllers.config import HqpConfig, TaskSpec, task_class
 from kssf_qp.controllers.limits import (
     Box,
     Constraint,
@@ -102,15 +102,11 @@ from kssf_qp.controllers.safety.references import EEReferences
 from kssf_qp.controllers.safety.relaxation import Relaxation
 from kssf_qp.controllers.tasks import (
     CODE_CART_REP,
-    CartesianRepulsionTask,
-    DampingTask,
     EEPoseTask,
-    JointRepulsionTask,
-    PostureTask,
     Task,
+    TaskBuild,
     TickContext,
 )
-from kssf_qp.errors import ConfigError
 
 _ck = kernels("kssf_qp.controllers._cascade_kernels")
 
@@ -634,6 +630,7 @@ class HqpController:
         self.pos_limit = PositionLimit(robot.q_min, robot.q_max, cfg.position_margin,
                                        cfg.position_gain, cfg.period_s)
         settings = SolverSettings(eps_abs=cfg.eps_abs, max_iter=cfg.max_iter)
+        self._task_build = TaskBuild(robot, n, tuple(self.arms), np.asarray(cfg.ee_gain))
         levels = [[t for j, spec in enumerate(lv) for t in self._build_tasks(spec, i, j)]
                   for i, lv in enumerate(cfg.levels)]
         self.ee_tasks = [t for lv in levels for t in lv if isinstance(t, EEPoseTask)]
@@ -656,30 +653,10 @@ class HqpController:
         self.degraded_levels = 0  # lower-level solves that fell back to z = 0 since reset
 
     def _build_tasks(self, spec: TaskSpec, i: int, j: int) -> list[Task]:
+        """The tasks of level entry ``levels[i][j]`` (its type's class in ``TASK_TYPES``)."""
         path = f"levels[{i}][{j}]"
-        n = self.n
-        if spec.type == "ee_pose":
-            arms = spec.arms or tuple(self.arms)
-            for a in arms:
-                if a not in self.arms:
-                    raise ConfigError(f"{path}.arms", f"unknown arm {a!r}; arms: "
-                                      f"{', '.join(self.arms)}")
-            return [EEPoseTask(a, np.asarray(self.cfg.ee_gain), spec.weight) for a in arms]
-        if spec.type == "posture":
-            if spec.target == "neutral":
-                target = np.asarray(self.robot.q_neutral, dtype=float)
-            else:
-                target = np.asarray(spec.target, dtype=float)
-                if target.shape != (n,):
-                    raise ConfigError(f"{path}.target",
-                                      f"must have {n} joint values, got {target.shape[0]}")
-            return [PostureTask(target, spec.gain, spec.weight)]
-        if spec.type == "damping":
-            return [DampingTask(n, spec.weight)]
-        if spec.type == "repulsion_joint":
-            return [JointRepulsionTask(n, spec.weight)]
-        return [CartesianRepulsionTask(len(self.robot.control_points), n, spec.gain,
-                                       spec.weight)]
+        cls = task_class(spec.type, f"{path}.type")
+        return cls.from_spec(spec, self._task_build, path)
 
     def reset(self, q0: np.ndarray) -> None:
         self.failsafe.reset()

@@ -8,12 +8,19 @@ mink style: ``compute_error`` is the task error ``e(q)`` and ``compute_jacobian`
 Jacobian with ``de/dt = -A qdot`` for the pose task (error = desired - actual) and
 ``A`` the map from ``qdot`` to the task velocity for the velocity-level tasks; the
 target ``b`` combines a feed-forward velocity and ``gain * error``.
+
+A task type is one class: besides its rows it declares how a task file names and
+configures it (:attr:`Task.summary`, :attr:`Task.config_keys`,
+:attr:`Task.defaults`, :attr:`Task.role`) and builds its instances from a level entry
+(:meth:`Task.from_spec`); the registry ``tasks.TASK_TYPES`` maps type names to classes
+(the name is the key there) and is what the config schema and the hqp builder read.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
@@ -50,8 +57,30 @@ class TickContext:
     qdot0: np.ndarray | None = None
 
 
+class TaskBuild(NamedTuple):
+    """What :meth:`Task.from_spec` builds tasks for: ``robot`` (its ``n``, ``arms``,
+    ``q_neutral``, ``control_points``), ``n`` joints, ``arms`` (names, in the robot's
+    order), ``ee_gain`` (6,) the controller's end-effector gain K_e [1/s]."""
+
+    robot: Any
+    n: int
+    arms: tuple[str, ...]
+    ee_gain: np.ndarray
+
+
 class Task:
     """A least-squares task with a fixed number of rows ``n_rows`` and a ``weight`` > 0."""
+
+    #: one line for the task-file reference (``docs/TASKS.md``)
+    summary: ClassVar[str] = ""
+    #: the level-entry keys the type reads besides ``type`` and ``weight`` (a level entry
+    #: is a ``controllers.config.TaskSpec``; keys the type does not read are ignored)
+    config_keys: ClassVar[tuple[str, ...]] = ()
+    #: defaults of those keys where they differ from ``TaskSpec``'s
+    defaults: ClassVar[Mapping[str, Any]] = {}
+    #: the type's place in the level rules of hqp's config: ``"ee"`` tasks sit on a level
+    #: above every ``"repulsion"`` task and there is one ``"ee"`` task per arm; ``""``: free
+    role: ClassVar[str] = ""
 
     name: str = "task"
     n_rows: int = 0
@@ -67,6 +96,12 @@ class Task:
     def kernel_params(self, arms: list[str], n: int) -> tuple[int, float, np.ndarray]:
         """``(arm index, gain, vector (n,))`` for the compiled rows (unused entries 0)."""
         return 0, 0.0, np.zeros(n)
+
+    @classmethod
+    def from_spec(cls, spec: Any, build: TaskBuild, path: str) -> list[Task]:
+        """The tasks of one level entry ``spec`` (a ``TaskSpec`` of this type) for
+        ``build``; ``path`` is the entry's key path (``levels[i][j]``) for ConfigErrors."""
+        raise NotImplementedError(f"{cls.__name__}.from_spec")  # pragma: no cover
 
     def rows(self, ctx: TickContext) -> TaskRows:  # pragma: no cover - interface
         raise NotImplementedError

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from kssf_qp.controllers.tasks.base import CODE_DAMPING, Task, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_DAMPING, Task, TaskBuild, TaskRows, TickContext
 
 
 class DampingTask(Task):
     """Minimum joint velocity, ``w |qdot|^2``."""
 
+    summary = "qdot = 0"
     identity_jacobian = True
     kernel_code = CODE_DAMPING
 
@@ -20,6 +21,10 @@ class DampingTask(Task):
         self._A = np.eye(self.n_rows)
         self._b = np.zeros(self.n_rows)
         self._w = np.full(self.n_rows, self.weight)
+
+    @classmethod
+    def from_spec(cls, spec, build: TaskBuild, path: str) -> list[Task]:
+        return [cls(build.n, spec.weight)]
 
     def compute_error(self, ctx: TickContext) -> np.ndarray:
         return self._b

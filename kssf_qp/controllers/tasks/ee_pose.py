@@ -16,12 +16,16 @@ from __future__ import annotations
 import numpy as np
 
 from kssf_qp.controllers.pose_error import pose_error
-from kssf_qp.controllers.tasks.base import CODE_EE_POSE, Task, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_EE_POSE, Task, TaskBuild, TaskRows, TickContext
+from kssf_qp.errors import ConfigError
 
 
 class EEPoseTask(Task):
     """``J qdot -> m (xdot_ref + K_e e) + (1 - m) J qdot0`` for arm ``arm``."""
 
+    summary = "every arm's end effector tracks its target (6 rows per arm)"
+    config_keys = ("arms",)
+    role = "ee"
     n_rows = 6
     kernel_code = CODE_EE_POSE
 
@@ -31,6 +35,16 @@ class EEPoseTask(Task):
         self.gain = np.asarray(gain, dtype=float).reshape(6)
         self.weight = float(weight)
         self._w = np.full(6, self.weight)
+
+    @classmethod
+    def from_spec(cls, spec, build: TaskBuild, path: str) -> list[Task]:
+        """One task per arm of ``spec.arms`` (None: every arm), gain ``build.ee_gain``."""
+        arms = spec.arms or tuple(build.arms)
+        for a in arms:
+            if a not in build.arms:
+                raise ConfigError(f"{path}.arms", f"unknown arm {a!r}; arms: "
+                                  f"{', '.join(build.arms)}")
+        return [cls(a, np.asarray(build.ee_gain), spec.weight) for a in arms]
 
     def kernel_params(self, arms: list[str], n: int) -> tuple[int, float, np.ndarray]:
         """The arm's index in ``arms`` and the gains ``K_e`` in the vector's first 6 entries."""

@@ -7,12 +7,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from kssf_qp.controllers.tasks.base import CODE_POSTURE, Task, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_POSTURE, Task, TaskBuild, TaskRows, TickContext
+from kssf_qp.errors import ConfigError
 
 
 class PostureTask(Task):
     """Pull every joint toward ``q_target`` (n,) with gain ``gain`` [1/s]."""
 
+    summary = "qdot = gain (target - q)"
+    config_keys = ("gain", "target")
     identity_jacobian = True
     kernel_code = CODE_POSTURE
 
@@ -24,6 +27,18 @@ class PostureTask(Task):
         self.name = "posture"
         self._A = np.eye(self.n_rows)
         self._w = np.full(self.n_rows, self.weight)
+
+    @classmethod
+    def from_spec(cls, spec, build: TaskBuild, path: str) -> list[Task]:
+        """``spec.target``: ``"neutral"`` (the robot's ``q_neutral``) or n joint values."""
+        if spec.target == "neutral":
+            target = np.asarray(build.robot.q_neutral, dtype=float)
+        else:
+            target = np.asarray(spec.target, dtype=float)
+            if target.shape != (build.n,):
+                raise ConfigError(f"{path}.target",
+                                  f"must have {build.n} joint values, got {target.shape[0]}")
+        return [cls(target, spec.gain, spec.weight)]
 
     def compute_error(self, ctx: TickContext) -> np.ndarray:
         return self.q_target - ctx.q

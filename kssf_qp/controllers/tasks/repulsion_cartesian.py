@@ -8,14 +8,21 @@ Control points with ``dp0 = 0`` ask to stay still; the task weight keeps that so
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
 import numpy as np
 
-from kssf_qp.controllers.tasks.base import CODE_CART_REP, Task, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_CART_REP, Task, TaskBuild, TaskRows, TickContext
 
 
 class CartesianRepulsionTask(Task):
     """``w sum_S |J_{S,v} qdot - k dp0_S|^2`` over the P control points."""
 
+    summary = "each control point's velocity follows gain * dp0"
+    config_keys = ("gain",)
+    defaults: ClassVar[Mapping[str, Any]] = {"gain": 0.05}
+    role = "repulsion"
     kernel_code = CODE_CART_REP
 
     def __init__(self, n_points: int, n: int, gain: float, weight: float = 1.0):
@@ -26,6 +33,11 @@ class CartesianRepulsionTask(Task):
         self.weight = float(weight)
         self.name = "repulsion_cartesian"
         self._w = np.full(self.n_rows, self.weight)
+
+    @classmethod
+    def from_spec(cls, spec, build: TaskBuild, path: str) -> list[Task]:
+        """One task over all of the robot's control points."""
+        return [cls(len(build.robot.control_points), build.n, spec.gain, spec.weight)]
 
     def compute_error(self, ctx: TickContext) -> np.ndarray:
         return self.gain * ctx.dp0.reshape(-1)

@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from kssf_qp.controllers.tasks.base import CODE_JOINT_REP, Task, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_JOINT_REP, Task, TaskBuild, TaskRows, TickContext
 
 
 class JointRepulsionTask(Task):
     """``w |qdot - qdot0|^2``."""
 
+    summary = "qdot follows the evasive qdot0 of eq. 12"
+    role = "repulsion"
     identity_jacobian = True
     kernel_code = CODE_JOINT_REP
 
@@ -25,6 +27,10 @@ class JointRepulsionTask(Task):
         self.name = "repulsion_joint"
         self._A = np.eye(self.n_rows)
         self._w = np.full(self.n_rows, self.weight)
+
+    @classmethod
+    def from_spec(cls, spec, build: TaskBuild, path: str) -> list[Task]:
+        return [cls(build.n, spec.weight)]
 
     def compute_error(self, ctx: TickContext) -> np.ndarray:
         return ctx.qdot0
