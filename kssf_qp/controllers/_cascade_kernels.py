@@ -1,7 +1,7 @@
-"""numba kernels of the task-priority cascade (``hqp.py``): the tiny dense algebra of one
+"""numba kernels of the task-priority cascade (``cascade.py``): the tiny dense algebra of one
 level, one compiled call per step instead of a chain of small numpy/LAPACK wrappers.
 
-They compute exactly the numpy expressions of ``Cascade`` (``hqp.py``), which is kept as
+They compute exactly the numpy expressions of ``Cascade`` (``cascade.py``), which is kept as
 the readable reference path (``KSSF_QP_NO_NUMBA=1``, tested against these kernels):
 
 * :func:`level_objective` -- ``H = lam I + A^T diag(w) A``, ``g = -A^T (w * b)`` (the
@@ -13,7 +13,7 @@ the readable reference path (``KSSF_QP_NO_NUMBA=1``, tested against these kernel
   satisfies ``lo - 1e-12 <= C x <= hi + 1e-12`` (``C = I`` when it has no rows);
 * :func:`null_basis` -- ``N_k = N_{k-1} null(A_k N_{k-1})`` from a Householder QR,
   turned toward the last tick's basis (the same subspace as the SVD of the numpy path,
-  ``hqp.null_space_svd``);
+  ``cascade.null_space_svd``);
 * :func:`small_qp` -- exact solve of a level with <= 2 free variables;
 * :func:`run_levels` -- all of it for every level of a tick in one call.
 
@@ -151,7 +151,7 @@ def shortcut(H, g, C, lo, hi, x):
 
 # ---------------------------------------------------------------------------------------
 # The fused cascade: task rows, level objectives, shortcuts and null-space updates of all
-# levels in one compiled call per tick (``hqp.Cascade._solve_numba``). It returns to
+# levels in one compiled call per tick (``cascade.Cascade._solve_numba``). It returns to
 # Python only where a level needs the QP solver, then is resumed with the solver's answer.
 
 #: :func:`run_levels` return codes; the level concerned is written to ``info[0]``
@@ -276,7 +276,7 @@ def program_layout(n, K, T, R, M, V):
 @numba.njit(cache=True, nogil=True)
 def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0, qdot0,
                lb, ub, G, hc, cz, lz, uz):
-    """Levels ``k0 ..`` of the cascade of ``hqp.Cascade`` (module docstring of ``hqp.py``),
+    """Levels ``k0 ..`` of the cascade of ``cascade.Cascade`` (module docstring of ``cascade.py``),
     on a program packed into ``ints``, ``flts``, ``buf`` (:func:`program_layout`).
 
     ``k0 == 0`` and not ``resume``: first the compiled tasks' rows (:func:`fill_rows` with
@@ -457,7 +457,7 @@ def null_basis(A, N, d_next, prev, out):
     ``d_next = d - r`` (the nominal dimension). Householder QR of ``M^T = (A N)^T`` (d, r)
     gives ``Q`` (d, d) whose last ``d - r`` columns span ``null(M)`` (exactly when M has
     full row rank; at a rank drop a subspace of it, conservative like the SVD choice of
-    ``hqp.null_space_svd``). The basis is then turned toward ``prev`` (n, d_next), the last
+    ``cascade.null_space_svd``). The basis is then turned toward ``prev`` (n, d_next), the last
     tick's basis of this level: ``prev`` projected onto the new subspace and
     re-orthonormalised (modified Gram-Schmidt), so that a slowly moving subspace gets a
     slowly moving basis (warm starts in z stay meaningful). If the projection degenerates

@@ -11,7 +11,7 @@ import pytest
 import quadprog
 
 from kssf_qp.controllers.backends import SolverSettings
-from kssf_qp.controllers.hqp import Cascade
+from kssf_qp.controllers.cascade import Cascade
 from kssf_qp.controllers.limits import Constraint
 from kssf_qp.controllers.tasks import Task, TaskRows
 

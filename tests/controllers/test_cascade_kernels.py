@@ -1,5 +1,5 @@
 """The numba cascade kernels (``_cascade_kernels.py``) against the numpy reference path of
-``hqp.Cascade`` and independent numpy formulas."""
+``cascade.Cascade`` and independent numpy formulas."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 
 from kssf_qp.controllers import _cascade_kernels as ck
 from kssf_qp.controllers.backends import SolverSettings
-from kssf_qp.controllers.hqp import Cascade, null_space_svd
+from kssf_qp.controllers.cascade import Cascade, null_space_svd
 from kssf_qp.controllers.tasks import Task, TaskRows
 
 
@@ -222,7 +222,7 @@ class _Kin:
 
 
 _NO_COMPILED = pytest.mark.skipif(
-    __import__("kssf_qp.controllers.hqp", fromlist=["_ck"])._ck is None,
+    __import__("kssf_qp.controllers.cascade", fromlist=["_ck"])._ck is None,
     reason="compiled cascade disabled (KSSF_QP_NO_NUMBA=1)")
 
 
@@ -231,7 +231,7 @@ _NO_COMPILED = pytest.mark.skipif(
 def test_compiled_task_rows_equal_task_rows(relaxed):
     """``fill_rows`` gives every built-in task exactly the rows of its ``Task.rows``, and
     the compiled cascade with them equals the numpy reference cascade."""
-    from kssf_qp.controllers.hqp import Cascade
+    from kssf_qp.controllers.cascade import Cascade
     from kssf_qp.controllers.tasks import (
         CartesianRepulsionTask,
         DampingTask,
@@ -284,7 +284,7 @@ def test_compiled_task_rows_equal_task_rows(relaxed):
 @_NO_COMPILED
 def test_nonfinite_rows_fail_the_cascade():
     """A NaN in a task's data ends the compiled cascade with a reason, no NaN qdot."""
-    from kssf_qp.controllers.hqp import Cascade
+    from kssf_qp.controllers.cascade import Cascade
 
     n = 7
     task = _RandomTask(np.eye(3, n), np.array([0.0, np.nan, 0.0]))
@@ -295,7 +295,7 @@ def test_nonfinite_rows_fail_the_cascade():
 
 def test_null_basis_spans_the_svd_null_space_and_follows_prev():
     """``null_basis`` (Householder QR + alignment) spans the same subspace as the SVD
-    reference ``hqp.null_space_svd`` (equal projectors), is orthonormal, annihilates ``A N``,
+    reference ``cascade.null_space_svd`` (equal projectors), is orthonormal, annihilates ``A N``,
     returns ``prev`` itself when ``prev`` already spans the subspace, and stays close to
     it when the rows move a little (continuity)."""
     rng = np.random.default_rng(31)

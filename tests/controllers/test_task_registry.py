@@ -9,8 +9,9 @@ import pytest
 
 from kssf_qp.controllers.backends import SolverSettings
 from kssf_qp.controllers.base import ControlInput, EETarget
+from kssf_qp.controllers.cascade import Cascade
 from kssf_qp.controllers.config import HqpConfig, TaskSpec
-from kssf_qp.controllers.hqp import Cascade, HqpController
+from kssf_qp.controllers.hqp import HqpController
 from kssf_qp.controllers.tasks import TASK_TYPES, Task, TaskRows, TickContext
 from kssf_qp.errors import ConfigError
 

@@ -1,7 +1,7 @@
 """General inequality rows on ``qdot``: the second kind of hard limit, next to :class:`Box`.
 
 A :class:`Constraint` is a set of rows ``G qdot <= h`` (``G`` (m, n), ``h`` (m,)) that the
-cascade of ``hqp.py`` stacks on every level, as mink's ``Limit.compute_qp_inequalities``
+cascade of ``cascade.py`` stacks on every level, as mink's ``Limit.compute_qp_inequalities``
 does. ``slack_weight`` (m,) >= 0 says which rows may be softened when no command satisfies
 them all (a source faster than the arm can escape): a row with weight w > 0 may become
 ``G_i qdot <= h_i + s_i`` with ``s_i >= 0`` at cost ``w s_i^2``; weight 0 is a hard row.

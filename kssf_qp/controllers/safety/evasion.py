@@ -10,15 +10,6 @@ listed in ``robot.self_collision`` -- one tick computes
 
 with one batched ``FieldBank.evaluate`` call for all pairs, then
 
-Two options, both off by default (the paper's behaviour) and used by the shipped hqp
-settings: ``gradient_guard`` -- on the approach line of a fast source the kinetostatic
-gradient points *toward* the source although eq. 2 holds (see ``docs/``), so a reversed
-gradient (``g . (r - m1) < 0``) is replaced by the static one ``2 gamma (r - m1)``;
-``self_range_m`` -- the self-collision field never vanishes (``|dp0| = 1/CSF``), so link
-sources whose centroid is farther than this from a control point are left out (arms far
-apart do not push each other).
-
-
     dp0_S  = sum_l dp0_{S,l}                 (P, 3) world frame  [1/(field unit)]
     SF_arm = sum_{S in arm} |dp0_S|          (sec. 3.2; optionally human sources only)
     qdot0  = sum_S k_v J_{S,v}^T dp0_S       (n,) [rad/s]                      (eq. 12/13)
@@ -38,7 +29,7 @@ CSF <= 0 (gamma below the bound of eq. 2) would flip eq. 11. Two mechanisms prev
   positive. The field is then that of the fastest relative motion eq. 2 admits: a
   faster approach is as dangerous as the fastest one the chosen gamma can represent.
   Without this, a fast joint motion makes CSF -> 0, |dp0| = 1/CSF explodes and the
-  velocity it commands feeds back into v (a runaway seen on Baxter with plain J^+).
+  velocity it commands feeds back into v (a runaway).
   Pairs scaled are counted in ``EvasionResult.n_saturated``.
 * a floor: the value is floored at ``csf_floor`` so the displacement keeps the gradient
   direction with the largest allowed magnitude ``1 / csf_floor``; such pairs are counted
@@ -49,6 +40,14 @@ kinetostatic gradient still points toward a source that approaches fast enough
 (``kssf_qp.field.gradient_reversal_speed``; for a forearm box the velocity cap does not
 prevent it beyond 0.24 m across the box, ``docs/REPRODUCTION.md``). That is what
 ``gradient_guard`` is for.
+
+Two options, both off by default (the paper's behaviour) and used by the shipped hqp
+settings: ``gradient_guard`` -- on the approach line of a fast source the kinetostatic
+gradient points *toward* the source although eq. 2 holds (see ``docs/``), so a reversed
+gradient (``g . (r - m1) < 0``) is replaced by the static one ``2 gamma (r - m1)``;
+``self_range_m`` -- the self-collision field never vanishes (``|dp0| = 1/CSF``), so link
+sources whose centroid is farther than this from a control point are left out (arms far
+apart do not push each other).
 
 The pair index arrays (which control point, which source, which field row), the scatter
 matrices and the kernel's scratch buffers are built once per layout (robot + the tuple of
