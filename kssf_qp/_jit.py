@@ -8,6 +8,8 @@ it is true); nothing else in the package reads the variable.
 
 Options: :func:`njit` is ``numba.njit`` with :data:`OPTIONS` (on-disk cache, GIL
 released) plus per-kernel extras (``inline="always"``, ``error_model="numpy"``).
+:func:`jitable` marks a plain-Python function that kernels call (compiled into them) and
+that the numpy references call as it is: one implementation serves both paths.
 
 Cache: numba keys a cached kernel on the source file that defines it, so a kernel that
 inlines a function or freezes a constant from another module would load stale machine
@@ -90,6 +92,17 @@ def njit(fn=None, /, **options):
             numba.config.CACHE_DIR = saved
 
     return compile_cached if fn is None else compile_cached(fn)
+
+
+def jitable(fn):
+    """``fn`` itself, made callable from compiled kernels too when the switch is on
+    (``numba.extending.register_jitable``): Python callers run the plain function, a
+    kernel compiles it into its own code."""
+    if not enabled():
+        return fn
+    from numba.extending import register_jitable
+
+    return register_jitable(fn)
 
 
 #: the modules that compile code with numba (a test checks this list against the sources)

@@ -25,9 +25,10 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+import kssf_qp.controllers._small_qp as _sq
+from kssf_qp._jit import njit
 from kssf_qp.controllers._pose_kernels import pose_error6
 from kssf_qp.controllers.tasks.base import (
     CODE_CART_REP,
@@ -38,7 +39,7 @@ from kssf_qp.controllers.tasks.base import (
 )
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def level_objective(lam, A, b, w, Ib, Iw, H, g):
     """The level objective ``sum_t w_t |A_t qdot - b_t|^2 + lam |qdot|^2`` as
     ``H = lam I + A^T diag(w) A + sum_m diag(Iw_m)`` (n, n) and
@@ -66,7 +67,7 @@ def level_objective(lam, A, b, w, Ib, Iw, H, g):
             g[j] -= Iw[m, j] * Ib[m, j]
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def project(H, g, x, N, Hz, gz):
     """``Hz = N^T H N`` (d, d), ``gz = N^T (H x + g)`` (d,) into the given outputs."""
     n, d = N.shape
@@ -92,19 +93,7 @@ def project(H, g, x, N, Hz, gz):
         gz[a] = s
 
 
-@numba.njit(cache=True, nogil=True)
-def _feasible(N, z, lo, hi, d):
-    """``lo - 1e-12 <= N[:, :d] z <= hi + 1e-12`` row by row."""
-    for i in range(N.shape[0]):
-        s = 0.0
-        for a in range(d):
-            s += N[i, a] * z[a]
-        if not (s >= lo[i] - 1e-12 and s <= hi[i] + 1e-12):
-            return False
-    return True
-
-
-@numba.njit(cache=True, nogil=True)
+@njit
 def shortcut(H, g, C, lo, hi, x):
     """The exact unconstrained shortcut of ``Cascade._shortcut``; writes ``x`` (d,) and
     returns True when it applies (H well conditioned, ``lo <= C x <= hi``), else False.
@@ -146,7 +135,7 @@ def shortcut(H, g, C, lo, hi, x):
             if not (x[i] >= lo[i] - 1e-12 and x[i] <= hi[i] + 1e-12):
                 return False
         return True
-    return _feasible(C, x, lo, hi, d)
+    return _sq.feasible(C, x, lo, hi, d)
 
 
 # ---------------------------------------------------------------------------------------
@@ -158,7 +147,7 @@ def shortcut(H, g, C, lo, hi, x):
 DONE, NEED_SOLVE, NONFINITE = 0, 1, 2
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def box_bounds(q, v_lo, v_hi, p_lo, p_hi, k, lb, ub):
     """``limits/``: the velocity box ``[v_lo, v_hi]`` intersected with the position box
     ``k (p_lo - q) <= qdot <= k (p_hi - q)`` as in ``limits.box.intersect`` (never empty)
@@ -170,7 +159,7 @@ def box_bounds(q, v_lo, v_hi, p_lo, p_hi, k, lb, ub):
         ub[j] = max(hi, lo)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def fill_rows(t_level, t_code, t_arm, t_slot, t_nrows, t_weight, t_gain, t_vec,
               q, ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0, qdot0, A, b, w, Ib, Iw):
     """Rows of every compiled task (``t_code`` != 0) into the level buffers: general rows
@@ -226,13 +215,13 @@ def fill_rows(t_level, t_code, t_arm, t_slot, t_nrows, t_weight, t_gain, t_vec,
                     Ib[k, s, j] = qdot0[j]
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _clip_into(v, lb, ub, out):
     for j in range(v.shape[0]):
         out[j] = min(max(v[j], lb[j]), ub[j])
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _all_finite(H, g):
     for i in range(g.shape[0]):
         if not math.isfinite(g[i]):
@@ -243,7 +232,7 @@ def _all_finite(H, g):
     return True
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def program_layout(n, K, T, R, M, V):
     """Section boundaries of a cascade program's three flat arrays (n joints, K levels,
     T tasks, R general rows and M identity tasks per level at most, V task vector length):
@@ -273,7 +262,7 @@ def program_layout(n, K, T, R, M, V):
     return oi, of, (o0, o1, o2, o3, o4, o5, o6, o7, o8, o9)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0, qdot0,
                lb, ub, G, hc, cz, lz, uz):
     """Levels ``k0 ..`` of the cascade of ``cascade.Cascade`` (module docstring of ``cascade.py``),
@@ -394,7 +383,7 @@ def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_
     return DONE
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _rows_ok(G, hc, x):
     """``G x <= hc + 1e-12`` row by row (False on NaN)."""
     for i in range(G.shape[0]):
@@ -406,7 +395,7 @@ def _rows_ok(G, hc, x):
     return True
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _stack_rows(N, G, hc, x, lo, hi, C, cl, cu):
     """A null-space level's constraint rows with general rows: ``C = [N; G N]`` (n + M,
     d), ``cl = [lo; -inf]``, ``cu = [hi; hc - G x]``."""
@@ -429,7 +418,7 @@ def _stack_rows(N, G, hc, x, lo, hi, C, cl, cu):
         cu[n + r] = hc[r] - gx
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def work_offsets(n):
     """Offsets of ``H, g, Hz, gz, N, lo, hi, x`` in :func:`run_levels`' ``work`` buffer."""
     nn = n * n
@@ -437,7 +426,7 @@ def work_offsets(n):
         3 * nn + 4 * n
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _apply_step(x, N, z, lb, ub):
     """``x <- clip(x + N z, lb, ub)``."""
     n, d = N.shape
@@ -448,7 +437,7 @@ def _apply_step(x, N, z, lb, ub):
         x[j] = min(max(s, lb[j]), ub[j])
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def null_basis(A, N, d_next, prev, out):
     """An orthonormal basis (n, d_next) of ``{N z : A N z = 0}`` into ``out``, continuous
     from tick to tick.
@@ -561,85 +550,5 @@ def null_basis(A, N, d_next, prev, out):
                 out[i, c] = B[i, c]
 
 
-@numba.njit(cache=True, nogil=True)
-def small_qp(H, g, N, lo, hi, z):
-    """Exact solution of ``min 1/2 z^T H z + g^T z  s.t.  lo <= N z <= hi`` for d = 1, 2
-    variables (H (d, d) positive definite, N (m, d)) by enumerating active sets; writes
-    ``z`` (d,) and returns True, or False (d > 2, H not positive definite, or no feasible
-    candidate -- the caller then uses the QP solver).
-
-    The minimiser of a strictly convex QP in d <= 2 dimensions is the unconstrained one,
-    the minimiser on one constraint line ``a^T z = c`` (``a`` a row of N, c its lower or
-    upper bound), or the vertex of two such lines; the feasible candidate with the
-    smallest objective is the solution (the constraint test has a 1e-12 tolerance, as
-    :func:`shortcut`).
-    """
-    d = H.shape[0]
-    m = N.shape[0]
-    if d == 1:
-        h = H[0, 0]
-        if not h > 0.0:
-            return False
-        zl, zu = -np.inf, np.inf
-        for i in range(m):
-            a = N[i, 0]
-            if a > 0.0:
-                zl, zu = max(zl, lo[i] / a), min(zu, hi[i] / a)
-            elif a < 0.0:
-                zl, zu = max(zl, hi[i] / a), min(zu, lo[i] / a)
-            elif not (lo[i] <= 1e-12 and hi[i] >= -1e-12):
-                return False
-        if zl > zu:
-            return False
-        z[0] = min(max(-g[0] / h, zl), zu)
-        return True
-    if d != 2:
-        return False
-    h00, h01, h11 = H[0, 0], 0.5 * (H[0, 1] + H[1, 0]), H[1, 1]
-    det = h00 * h11 - h01 * h01
-    if not (h00 > 0.0 and det > 1e-12 * h00 * h11):
-        return False
-    i00, i01, i11 = h11 / det, -h01 / det, h00 / det  # H^{-1}
-    u0 = -(i00 * g[0] + i01 * g[1])
-    u1 = -(i01 * g[0] + i11 * g[1])
-    c = np.empty(2)
-    c[0], c[1] = u0, u1
-    if _feasible(N, c, lo, hi, 2):  # the unconstrained minimiser
-        z[0], z[1] = u0, u1
-        return True
-    best = np.inf
-    found = False
-    for i in range(m):  # one active line a^T z = b
-        a0, a1 = N[i, 0], N[i, 1]
-        w0, w1 = i00 * a0 + i01 * a1, i01 * a0 + i11 * a1  # H^{-1} a
-        den = a0 * w0 + a1 * w1
-        if not den > 0.0:
-            continue
-        for side in range(2):
-            b = lo[i] if side == 0 else hi[i]
-            if not math.isfinite(b):
-                continue
-            lam = (b - (a0 * u0 + a1 * u1)) / den
-            c[0], c[1] = u0 + lam * w0, u1 + lam * w1
-            f = 0.5 * (h00 * c[0] * c[0] + 2.0 * h01 * c[0] * c[1] + h11 * c[1] * c[1]) \
-                + g[0] * c[0] + g[1] * c[1]
-            if f < best and _feasible(N, c, lo, hi, 2):
-                best, z[0], z[1], found = f, c[0], c[1], True
-    for i in range(m):  # two active lines: their vertex
-        for j in range(i + 1, m):
-            a0, a1, b0, b1 = N[i, 0], N[i, 1], N[j, 0], N[j, 1]
-            dd = a0 * b1 - a1 * b0
-            if abs(dd) <= 1e-12 * (abs(a0) + abs(a1)) * (abs(b0) + abs(b1)):
-                continue
-            for si in range(2):
-                ci = lo[i] if si == 0 else hi[i]
-                for sj in range(2):
-                    cj = lo[j] if sj == 0 else hi[j]
-                    if not (math.isfinite(ci) and math.isfinite(cj)):
-                        continue
-                    c[0], c[1] = (ci * b1 - a1 * cj) / dd, (a0 * cj - ci * b0) / dd
-                    f = 0.5 * (h00 * c[0] * c[0] + 2.0 * h01 * c[0] * c[1]
-                               + h11 * c[1] * c[1]) + g[0] * c[0] + g[1] * c[1]
-                    if f < best and _feasible(N, c, lo, hi, 2):
-                        best, z[0], z[1], found = f, c[0], c[1], True
-    return found
+#: the exact solve of a level with <= 2 free variables, compiled (``_small_qp.small_qp``)
+small_qp = njit(_sq.small_qp)

@@ -34,7 +34,8 @@ QP objects are created once per level with fixed sizes and reused (``backends/``
   with d <= 2 free variables whose unconstrained minimiser is not feasible is solved
   exactly by enumerating its active sets (``_cascade_kernels.small_qp``: the interior,
   every constraint line, every vertex of two lines; the feasible candidate of least
-  cost; compiled path). Such levels are tiny (Baxter's level
+  cost; ``_small_qp.py``, one implementation that the compiled path compiles and the
+  numpy path runs). Such levels are tiny (Baxter's level
   2 has d = 2, Panda's d = 1) and their feasible sets, next to a box vertex, are thin
   slivers on which ProxQP can run into its iteration cap (up to 10,200 iterations,
   60 ms, then a failure) -- ``shortcut: false`` sends every level to the solver;
@@ -58,6 +59,7 @@ from typing import NamedTuple
 import numpy as np
 
 from kssf_qp._jit import kernels
+from kssf_qp.controllers._small_qp import small_qp
 from kssf_qp.controllers.backends import SolverSettings, make_level_solver
 from kssf_qp.controllers.limits import Constraint
 from kssf_qp.controllers.tasks import CODE_CART_REP, Task, TickContext
@@ -508,8 +510,15 @@ class Cascade:
                     hi = np.concatenate((hi, h - G @ x))
                 z = self._shortcut(Hz, gz, C, lo, hi) if self.shortcut else None
                 if z is None:
+                    lo, hi = lo - self.relax, hi + self.relax
+                    d = N.shape[1]
+                    if self.shortcut and d <= 2:  # exact, as on the compiled path
+                        z = np.zeros(d)
+                        if not small_qp(Hz, gz, np.ascontiguousarray(C), lo, hi, z):
+                            z = None
+                if z is None:
                     solver = self.row_solvers[k] if M else self.solvers[k]
-                    res = solver.solve(Hz, gz, C, lo - self.relax, hi + self.relax, None, None)
+                    res = solver.solve(Hz, gz, C, lo, hi, None, None)
                     if res.ok:
                         z = res.x
                     else:  # keep the higher levels' solution: feasible, optimal for them

@@ -373,3 +373,73 @@ def test_small_qp_matches_proxsuite_and_kkt(d):
         fs = 0.5 * np.einsum("ki,ij,kj->k", S[ok], H, S[ok]) + S[ok] @ g
         assert fs.size == 0 or fs.min() >= f - 1e-10 * (1.0 + abs(f)), trial
     assert n_active > 100  # the constrained cases were exercised
+
+
+def test_small_qp_python_and_compiled_are_one_algorithm():
+    """The numpy path's ``_small_qp.small_qp`` (plain Python) and the compiled kernel
+    return the same decision and the same z, bit for bit up to rounding, on random
+    thin QPs (the sliver case included)."""
+    from kssf_qp.controllers import _small_qp
+
+    rng = np.random.default_rng(47)
+    for trial in range(300):
+        d, m = int(rng.integers(1, 3)), int(rng.integers(1, 12))
+        M = rng.standard_normal((d, d))
+        H = M @ M.T + 0.1 * np.eye(d)
+        g = rng.standard_normal(d)
+        N = rng.standard_normal((m, d))
+        lo, hi = -rng.uniform(0.0, 1.0, m), rng.uniform(0.0, 1.0, m)
+        if trial % 3 == 0:
+            lo += rng.uniform(0.0, 1.2, m)  # sometimes infeasible
+        zp, zc = np.full(d, np.nan), np.full(d, np.nan)
+        okp = _small_qp.small_qp(H, g, N, lo, hi, zp)
+        okc = ck.small_qp(H, g, N, lo, hi, zc)
+        assert okp == okc, trial
+        if okp:
+            np.testing.assert_allclose(zp, zc, rtol=0, atol=1e-12, err_msg=str(trial))
+
+
+class _NoSolve:
+    """A level solver that must not be called."""
+
+    def solve(self, *a, **k):  # pragma: no cover - the failure case
+        raise AssertionError("a thin level went to the QP solver")
+
+
+@pytest.mark.parametrize("rows", [False, True])
+def test_numpy_path_solves_thin_levels_exactly_like_the_compiled_one(rows):
+    """Random cascades whose level 2 has d = 1 or 2 free variables and a box the level's
+    unconstrained minimiser violates: the numpy path solves it with ``small_qp`` (its
+    level solvers are replaced by ones that fail if called), and equals the compiled
+    path to round-off, with and without general rows."""
+    rng = np.random.default_rng(48 + rows)
+    n = 7
+    hit = 0
+    for trial in range(40):
+        d = int(rng.integers(1, 3))
+        levels = [[_RandomTask(rng.standard_normal((n - d, n)), rng.standard_normal(n - d))],
+                  [_RandomTask(np.eye(n), 3.0 * rng.standard_normal(n), 1.0, identity=True)]]
+        lb, ub = -rng.uniform(0.5, 1.5, n), rng.uniform(0.5, 1.5, n)
+        cons = None
+        if rows:
+            from kssf_qp.controllers.limits import Constraint
+
+            G = rng.standard_normal((3, n))
+            cons = Constraint(G, np.abs(rng.standard_normal(3)) + 0.5, np.zeros(3))
+        out = {}
+        for use in (True, False):
+            c = Cascade(levels, n, "proxsuite", SolverSettings(eps_abs=1e-10), 1e-9, True,
+                        use_numba=use)
+            if not use:
+                c.solvers[1:] = [_NoSolve()] * (len(c.solvers) - 1)
+                c.row_solvers[1:] = [_NoSolve()] * (len(c.row_solvers) - 1)
+            out[use] = c.solve(None, lb, ub, constraint=cons)
+        a, b = out[True], out[False]
+        if a.qdot is None:  # level 1 itself infeasible under the rows: both fail
+            assert b.qdot is None, trial
+            continue
+        x1 = a.level_x[0]
+        hit += int(np.any(np.isclose(a.qdot, lb) | np.isclose(a.qdot, ub))
+                   and np.abs(a.qdot - x1).max() > 1e-6)
+        np.testing.assert_allclose(b.qdot, a.qdot, rtol=0, atol=1e-9, err_msg=str(trial))
+    assert hit >= 10, hit  # level 2 met its box in most trials

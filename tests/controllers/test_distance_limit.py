@@ -202,9 +202,22 @@ def test_witness_jacobian_against_the_urdf_collision_model(panda):
     assert checked >= 5
 
 
+def test_switch_selects_the_rows(baxter):
+    """The compiled rows with numba on, the numpy reference with ``KSSF_QP_NO_NUMBA=1``."""
+    from kssf_qp import _jit
+
+    assert DistanceLimit(baxter, D_S, D_I, XI).use_numba == _jit.enabled()
+
+
+@pytest.mark.skipif(not __import__("kssf_qp._jit", fromlist=["enabled"]).enabled(),
+                    reason="compiled rows disabled (KSSF_QP_NO_NUMBA=1)")
 def test_numba_rows_equal_the_numpy_reference(baxter):
+    """The compiled rows against the numpy reference, directly and through the limit's
+    own numpy path (its rows, pair records and minimum distance)."""
     robot = baxter
     lim = DistanceLimit(robot, D_S, D_I, XI)
+    ref = DistanceLimit(robot, D_S, D_I, XI)
+    ref.use_numba = False
     rng = np.random.default_rng(14)
     for trial in range(8):
         q = robot.random_q(rng)
@@ -225,6 +238,12 @@ def test_numba_rows_equal_the_numpy_reference(baxter):
         np.testing.assert_allclose(con.h[u], h[u], atol=1e-11, err_msg=f"trial {trial}")
         np.testing.assert_array_equal(con.slack_weight[u], w[u])
         assert lim.min_distance == pytest.approx(pr.d.min(), abs=1e-12)
+        con_np = ref.compute_qp_inequalities(_tick(robot, q, states))
+        assert con_np.m == con.m and ref.min_distance == pytest.approx(lim.min_distance, abs=1e-12)
+        np.testing.assert_allclose(con_np.G[u], con.G[u], atol=1e-11)
+        np.testing.assert_allclose(con_np.h[u], con.h[u], atol=1e-11)
+        for a, b in zip(ref.last_pairs, lim.last_pairs, strict=True):
+            np.testing.assert_allclose(np.asarray(a)[u], np.asarray(b)[u], atol=1e-11)
 
 
 def test_slack_only_on_rows_that_rest_violates(panda):

@@ -9,10 +9,10 @@ gradient is ``2 gamma (r_w - c_w)``. Same numbers as ``FieldBarrierLimit``'s num
 
 from __future__ import annotations
 
-import numba
+from kssf_qp._jit import njit
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def static_barrier_rows(r_w, J, R, p, v_o, omega, m1, gamma, rho, alpha, reach, slack_w,
                         G, h, w, pair):
     """Rows of every (control point, source) pair with ``|r_w - c_w| < reach`` into ``G``

@@ -10,9 +10,9 @@ witness-point Jacobians). A box source's row uses the distance ``d - tau max(n^T
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
+from kssf_qp._jit import njit
 from kssf_qp.robot import _distance_kernels as dk
 
 #: floats per source in the packed source array: T_wl (16), v_o (3), omega (3), box
@@ -59,7 +59,7 @@ def damper_rows_np(E, radius, cap_o, cap_J, S, pairs, d_i, d_s, xi, slack_weight
     return G, h, np.where(h < 0.0, slack_weight, 0.0), pr
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@njit(inline="always")
 def _row(J, o, c, wx, wy, wz, nx, ny, nz, sign, G, k):  # pragma: no cover - compiled
     """G[k] += sign * n^T J_w for the witness w on capsule c: n^T J_v + (r x n)^T J_omega,
     r = w - o[c]."""
@@ -70,7 +70,7 @@ def _row(J, o, c, wx, wy, wz, nx, ny, nz, sign, G, k):  # pragma: no cover - com
                            + ax * J[c, 3, q] + ay * J[c, 4, q] + az * J[c, 5, q])  # fmt: skip
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def damper_rows(E, radius, cap_o, cap_J, S, pairs, d_i, d_s, xi, slack_weight, oi, of, G, h,
                 w):  # pragma: no cover - compiled
     """Rows ``G qdot <= h`` of every pair within ``d_i``; returns ``(m, d_min)``.

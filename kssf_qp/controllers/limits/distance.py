@@ -40,7 +40,8 @@ one period ``T``; a source moving at speed ``v`` covers ``v (tau + T)`` meanwhil
 at 1 m/s is 5 cm), and ``d_i`` far enough above ``d_s`` that the rows engage before the
 robot must move at ``xi``.
 
-Cost: one numba call per tick for the pairs and rows; the Python part copies each
+Cost: one numba call per tick for the pairs and rows (``KSSF_QP_NO_NUMBA=1``: the numpy
+reference ``_distance_rows.damper_rows_np``, tested equal); the Python part copies each
 source's pose and twist into one packed array (three small assignments per source).
 :meth:`DistanceLimit.compute_qp_inequalities` leaves the tick's diagnostics in
 ``n_pairs``, ``min_distance`` (+inf when no pair is within ``d_i``) and ``last_pairs``
@@ -54,10 +55,13 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from kssf_qp.controllers.limits._distance_rows import SRC_COLS, damper_rows
+from kssf_qp._jit import kernels
+from kssf_qp.controllers.limits._distance_rows import SRC_COLS, damper_rows_np
 from kssf_qp.controllers.limits.constraint import Constraint, ConstraintTick
 from kssf_qp.errors import ConfigError, KssfError
 from kssf_qp.robot._distance_kernels import PairResult
+
+_dr = kernels("kssf_qp.controllers.limits._distance_rows")
 
 #: source kinds a DistanceLimit can use
 KINDS = ("obstacle", "human", "self")
@@ -131,6 +135,8 @@ class DistanceLimit:
         self.n_pairs = 0
         self.min_distance = math.inf
         self._m = 0
+        #: the compiled rows (``_distance_rows.damper_rows``), else the numpy reference
+        self.use_numba = _dr is not None
 
     def _box(self, field) -> np.ndarray:
         hit = self._geo.get(id(field))
@@ -190,12 +196,28 @@ class DistanceLimit:
         G = np.empty((size, n))
         h = np.empty(size)
         w = np.empty(size)
-        m, d_min = damper_rows(kin.capsule_endpoints, self._radius, kin.capsule_origins, J, S,
-                               self._pairs, self.d_i, self.d_s, self.xi, self.slack_weight,
-                               oi, of, G, h, w)  # fmt: skip
+        if self.use_numba:
+            m, d_min = _dr.damper_rows(kin.capsule_endpoints, self._radius, kin.capsule_origins,
+                                       J, S, self._pairs, self.d_i, self.d_s, self.xi,
+                                       self.slack_weight, oi, of, G, h, w)  # fmt: skip
+        else:
+            m, d_min = self._rows_numpy(kin, S, oi, of, G, h, w)
         self.n_pairs, self.min_distance = int(m), float(d_min)
         self._m = int(m)
         return Constraint(G[:m], h[:m], w[:m])
+
+    def _rows_numpy(self, kin, S, oi, of, G, h, w) -> tuple[int, float]:
+        """:func:`~kssf_qp.controllers.limits._distance_rows.damper_rows_np` (the numpy
+        reference, ``KSSF_QP_NO_NUMBA=1``) written into the compiled kernel's outputs."""
+        Gn, hn, wn, pr = damper_rows_np(kin.capsule_endpoints, self._radius,
+                                        kin.capsule_origins, kin.capsule_jacobians, S,
+                                        self._pairs, self.d_i, self.d_s, self.xi,
+                                        self.slack_weight)  # fmt: skip
+        m = len(hn)
+        G[:m], h[:m], w[:m] = Gn, hn, wn
+        oi[:m, 0], oi[:m, 1], oi[:m, 2] = pr.capsule, pr.other, pr.kind
+        of[:m, 0], of[:m, 1:4], of[:m, 4:7], of[:m, 7:10] = pr.d, pr.w_robot, pr.w_other, pr.n
+        return m, float(pr.d.min()) if m else math.inf
 
     @property
     def last_pairs(self) -> PairResult:
