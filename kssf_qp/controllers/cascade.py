@@ -62,6 +62,7 @@ from kssf_qp._jit import kernels
 from kssf_qp.controllers._small_qp import small_qp
 from kssf_qp.controllers.backends import SolverSettings, make_level_solver
 from kssf_qp.controllers.limits import Constraint
+from kssf_qp.controllers.stops import Stop, StopReason
 from kssf_qp.controllers.tasks import CODE_CART_REP, Task, TickContext
 
 _ck = kernels("kssf_qp.controllers._cascade_kernels")
@@ -81,11 +82,14 @@ def null_space_svd(A: np.ndarray, N: np.ndarray | None, d_next: int) -> np.ndarr
 class CascadeResult(NamedTuple):
     """``qdot`` (n,) the lowest solved level's solution (None on failure);
     ``level_x``: per solved level its solution (a list, or a (K, n) array on the compiled
-    path: index and iterate it alike); ``reason``: failure text or None."""
+    path: index and iterate it alike); ``reason``: why it failed (a
+    :class:`~kssf_qp.controllers.stops.Stop`: ``SOLVER`` for a level or the slack level
+    the solver did not solve, ``NONFINITE_TASK_DATA``, ``OTHER`` for rows that do not fit
+    the kinematics), None on success."""
 
     qdot: np.ndarray | None
     level_x: Sequence[np.ndarray]
-    reason: str | None
+    reason: Stop | None
 
 
 class TickArrays(NamedTuple):
@@ -330,7 +334,7 @@ class Cascade:
                 return res
             h = self.slack_stage(constraint, lb, ub)
             if h is None:
-                return CascadeResult(None, [], "solver: slack level failed")
+                return CascadeResult(None, [], Stop(StopReason.SOLVER, "slack level failed"))
         return self._levels(ctx, lb, ub, arrays, G, h)
 
     def _levels(self, ctx, lb, ub, arrays, G, h) -> CascadeResult:
@@ -418,8 +422,9 @@ class Cascade:
             ta = (tick_arrays(ctx, self.arms, self.n) if ctx is not None
                   else _EMPTY_TICK.get(self.n) or _empty_tick(self.n))
         if p.cart_rows and [3 * ta.cp_J.shape[0]] != p.cart_rows:
-            return CascadeResult(None, [], f"Cartesian repulsion has {p.cart_rows} rows, the "
-                                           f"kinematics {ta.cp_J.shape[0]} control points")
+            return CascadeResult(None, [], Stop(
+                StopReason.OTHER, f"Cartesian repulsion has {p.cart_rows} rows, the "
+                                  f"kinematics {ta.cp_J.shape[0]} control points"))
         if p.python:
             p.fill_python_rows(ctx)
         self.degraded = 0
@@ -438,14 +443,14 @@ class Cascade:
             k = int(p.info[0])
             if st == _ck.NONFINITE:
                 return CascadeResult(None, p.xs[:k].copy(),
-                                     f"non-finite task data on level {k + 1}")
+                                     Stop(StopReason.NONFINITE_TASK_DATA, f"on level {k + 1}"))
             if k == 0:
                 if M:
                     res = self.row_solvers[0].solve(p.H, p.g, G, _neg_inf(M), h, lb, ub)
                 else:
                     res = self.solvers[0].solve(p.H, p.g, None, None, None, lb, ub)
                 if not res.ok:
-                    return CascadeResult(None, [], f"solver: level 1 {res.status}")
+                    return CascadeResult(None, [], _level1_failed(res.status))
                 p.z[:n] = res.x
             else:
                 d = self.dims[k]
@@ -491,12 +496,12 @@ class Cascade:
                 if x0 is None and M:
                     res = self.row_solvers[0].solve(H, g, G, _neg_inf(M), h, lb, ub)
                     if not res.ok:
-                        return CascadeResult(None, xs, f"solver: level 1 {res.status}")
+                        return CascadeResult(None, xs, _level1_failed(res.status))
                     x0 = res.x
                 elif x0 is None:
                     res = self.solvers[0].solve(H, g, None, None, None, lb, ub)
                     if not res.ok:
-                        return CascadeResult(None, xs, f"solver: level 1 {res.status}")
+                        return CascadeResult(None, xs, _level1_failed(res.status))
                     x0 = res.x
                 x = np.clip(x0, lb, ub)
             else:
@@ -530,6 +535,11 @@ class Cascade:
                 A_k = np.concatenate(A_rows, axis=0) if len(A_rows) > 1 else A_rows[0]
                 N = null_space_svd(A_k, N, self.dims[k + 1])
         return CascadeResult(x, xs, None)
+
+
+def _level1_failed(status: str) -> Stop:
+    """The stop of a level 1 the solver did not solve (``"solver: level 1 <status>"``)."""
+    return Stop(StopReason.SOLVER, f"level 1 {status}")
 
 
 def _neg_inf(M: int) -> np.ndarray:

@@ -65,6 +65,7 @@ from kssf_qp.controllers.safety.failsafe import FailSafe
 from kssf_qp.controllers.safety.front import SafetyFront
 from kssf_qp.controllers.safety.references import EEReferences
 from kssf_qp.controllers.safety.relaxation import Relaxation
+from kssf_qp.controllers.stops import Stop, StopReason
 from kssf_qp.controllers.tasks import CODE_CART_REP, EEPoseTask, Task, TaskBuild, TickContext
 
 _ck = kernels("kssf_qp.controllers._cascade_kernels")
@@ -141,7 +142,7 @@ class HqpController:
         self.degraded_levels = 0
         self.fallbacks = 0
 
-    def _stop(self, inp: ControlInput, reason: str, t0: float, **kw) -> ControlOutput:
+    def _stop(self, inp: ControlInput, reason: Stop | str, t0: float, **kw) -> ControlOutput:
         self._qdot_prev = np.zeros(self.n)
         return self.failsafe.stop(inp.t, reason, self.n, self.arms, t0, **kw)
 
@@ -189,15 +190,16 @@ class HqpController:
         if self.constraints:
             cons = self.constraint_rows(kin, q, f.sources)
             if cons.m and not (np.isfinite(cons.G).all() and not np.isnan(cons.h).any()):
-                return self._stop(inp, "non-finite constraint rows", t0, m=m, sf=ev.sf,
-                                  dp0=ev.dp0)
+                return self._stop(inp, Stop(StopReason.NONFINITE_CONSTRAINT_ROWS), t0, m=m,
+                                  sf=ev.sf, dp0=ev.dp0)
         res = self.cascade.solve(ctx, lb, ub, ta, cons)
         self.degraded_levels += self.cascade.degraded
         self.last_cascade = res
         fallback = False
         if res.qdot is None:
-            if cons is None or not cons.m or not (res.reason or "").startswith("solver"):
-                return self._stop(inp, res.reason or "solver", t0, m=m, sf=ev.sf, dp0=ev.dp0)
+            reason = res.reason or Stop(StopReason.SOLVER)
+            if cons is None or not cons.m or reason.reason is not StopReason.SOLVER:
+                return self._stop(inp, reason, t0, m=m, sf=ev.sf, dp0=ev.dp0)
             # a task level with safety rows failed (iteration budget, a degenerate active
             # set): the top level's own command (least violation, smallest qdot), else the
             # last command scaled into the box; counted, not a stop

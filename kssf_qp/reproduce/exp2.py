@@ -251,6 +251,17 @@ def _one_run(raw: dict, path: Path, controller: str, speed: float, mode: str,
                    float(v_ee[min(arrive, len(v_ee) - 1)]), profile)
 
 
+def recorded_path(path: str | Path) -> str:
+    """How a result file names the task file it ran: relative to the working directory
+    when the file is below it (``tasks/exp2_human_arm_speeds.yaml``), else its file name,
+    so that the record does not depend on where the checkout lives."""
+    p = Path(path).absolute()
+    try:
+        return p.relative_to(Path.cwd().absolute()).as_posix()
+    except ValueError:
+        return p.name
+
+
 def _pct(a: float, b: float) -> float:
     return (a - b) / b * 100.0
 
@@ -342,7 +353,7 @@ def run_exp2(
         "definition": DEFINITION,
         "paper": dict(PAPER),
         "controller": controller,
-        "task": str(path),
+        "task": recorded_path(path),
         "settle_s": float(settle_s),
         "accel_fraction": accel_fraction,
         "travel_m": float(raw["sources"][FOREARM]["motion"]["distance"]

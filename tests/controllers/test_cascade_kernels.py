@@ -9,6 +9,7 @@ import pytest
 from kssf_qp.controllers import _cascade_kernels as ck
 from kssf_qp.controllers.backends import SolverSettings
 from kssf_qp.controllers.cascade import Cascade, null_space_svd
+from kssf_qp.controllers.stops import StopReason
 from kssf_qp.controllers.tasks import Task, TaskRows
 
 
@@ -290,7 +291,8 @@ def test_nonfinite_rows_fail_the_cascade():
     task = _RandomTask(np.eye(3, n), np.array([0.0, np.nan, 0.0]))
     c = Cascade([[task]], n, "proxsuite", SolverSettings(), 1e-9, use_numba=True)
     res = c.solve(None, -np.ones(n), np.ones(n))
-    assert res.qdot is None and "non-finite" in res.reason
+    assert res.qdot is None and res.reason.reason is StopReason.NONFINITE_TASK_DATA
+    assert res.reason.message == "non-finite task data on level 1"
 
 
 def test_null_basis_spans_the_svd_null_space_and_follows_prev():

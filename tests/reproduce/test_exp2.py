@@ -171,3 +171,12 @@ def test_read_task_rejects_a_file_without_the_trapezoid(tmp_path):
         exp2.read_task(p)
     with pytest.raises(ConfigError, match="not found"):
         exp2.read_task(tmp_path / "missing.yaml")
+
+
+def test_recorded_task_path_does_not_name_the_checkout(tmp_path, monkeypatch):
+    """Below the working directory: the relative path; elsewhere: the file name."""
+    (tmp_path / "tasks").mkdir()
+    monkeypatch.chdir(tmp_path)
+    assert exp2.recorded_path(tmp_path / "tasks" / "exp2.yaml") == "tasks/exp2.yaml"
+    assert exp2.recorded_path("tasks/exp2.yaml") == "tasks/exp2.yaml"
+    assert exp2.recorded_path(tmp_path.parent / "elsewhere" / "x.yaml") == "x.yaml"
