@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 from kssf_qp.controllers.limits import ConstraintTick
 from kssf_qp.controllers.limits.field_barrier import FieldBarrierLimit
@@ -34,6 +35,8 @@ def _moved(T, v_o, omega, dt):
     return T2
 
 
+@pytest.mark.skipif(not __import__("kssf_qp._jit", fromlist=["enabled"]).enabled(),
+                    reason="compiled rows disabled (KSSF_QP_NO_NUMBA=1)")
 def test_rows_compiled_equal_numpy(panda):
     rng = np.random.default_rng(41)
     lim = FieldBarrierLimit(panda, 0.25, 5.0, 0.6)
