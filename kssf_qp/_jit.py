@@ -117,6 +117,7 @@ KERNEL_MODULES = (
     "kssf_qp.field._numba_kernel",
     "kssf_qp.field._numba_moments",
     "kssf_qp.robot._distance_kernels",
+    "kssf_qp.robot._sphere_kernels",
     "kssf_qp.robot.kinematics",
     "kssf_qp.world._pose_rows",
     "kssf_qp.world.human._body_kernels",

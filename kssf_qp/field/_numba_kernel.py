@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from kssf_qp._jit import njit
+from kssf_qp.field.evaluate import GAMMA, N_PARAMS, RADIUS, TRC
 
 #: Status codes returned by :func:`csf_kernel` and :func:`csf_points` in ``status[0]``
 #: (row in ``status[1]``): a bad index, a non-finite input, a non-finite result.
@@ -85,8 +86,8 @@ def csf_row(params, j, rx, ry, rz, vx, vy, vz):
     cxy = params[j, 6]
     cxz = params[j, 7]
     cyz = params[j, 8]
-    trc = params[j, 12]
-    gamma = params[j, 13]
+    trc = params[j, TRC]
+    gamma = params[j, GAMMA]
     uu = ux * ux + uy * uy + uz * uz
     vu = vx * ux + vy * uy + vz * uz
     cvx = cxx * vx + cxy * vy + cxz * vz
@@ -136,8 +137,8 @@ def csf_kernel(params, index, r, v, want_grad, value, grad, disp, valid, bound_o
         ux = r[k, 0] - params[j, 0]
         uy = r[k, 1] - params[j, 1]
         uz = r[k, 2] - params[j, 2]
-        dist = math.sqrt(ux * ux + uy * uy + uz * uz) + params[j, 14]
-        bound_ok[k] = dist * math.sqrt(vx * vx + vy * vy + vz * vz) <= params[j, 13]
+        dist = math.sqrt(ux * ux + uy * uy + uz * uz) + params[j, RADIUS]
+        bound_ok[k] = dist * math.sqrt(vx * vx + vy * vy + vz * vz) <= params[j, GAMMA]
 
 
 @njit(error_model="numpy")
@@ -185,8 +186,8 @@ def csf_points(params, r, v, want_grad, value, grad, status):
 
 def warm_up() -> None:
     """Compile (or load from cache) the kernel for writable and read-only inputs."""
-    params = np.zeros((1, 15))
-    params[0, 13] = 1.0
+    params = np.zeros((1, N_PARAMS))
+    params[0, GAMMA] = 1.0
     for writeable in (True, False):
         one = np.zeros((1, 3))
         one.setflags(write=writeable)
