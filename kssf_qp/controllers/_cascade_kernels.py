@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 
+import kssf_qp.controllers._cascade_layout as L
 import kssf_qp.controllers._small_qp as _sq
 from kssf_qp._jit import njit
 from kssf_qp.controllers._pose_kernels import pose_error6
@@ -233,40 +234,11 @@ def _all_finite(H, g):
 
 
 @njit
-def program_layout(n, K, T, R, M, V):
-    """Section boundaries of a cascade program's three flat arrays (n joints, K levels,
-    T tasks, R general rows and M identity tasks per level at most, V task vector length):
-
-    * ``ints`` (int64): header ``(n, K, T, R, M, V)`` | task table (T, 5) | level table
-      (3, K) | ``info`` (1,);
-    * ``flts``: ``par`` (3,) | task weights and gains (T, 2) | task vectors (T, V);
-    * ``buf``: ``A`` (K, R, n) | ``b`` (K, R) | ``w`` (K, R) | ``Ib`` (K, M, n) | ``Iw``
-      (K, M, n) | ``work`` (3 n^2 + 5 n,) | ``Nprev`` (K, n^2) | ``xs`` (K, n) | ``z`` (n,).
-
-    Returns the three tuples of boundaries (first 0 ... last = the array's length)."""
-    ints = (6, 6 + 5 * T, 6 + 5 * T + 3 * K, 7 + 5 * T + 3 * K)
-    oi = (0, ints[0], ints[1], ints[2], ints[3])
-    of = (0, 3, 3 + 2 * T, 3 + 2 * T + T * V)
-    sizes = (K * R * n, K * R, K * R, K * M * n, K * M * n, 3 * n * n + 5 * n, K * n * n,
-             K * n, n)
-    o0 = 0
-    o1 = o0 + sizes[0]
-    o2 = o1 + sizes[1]
-    o3 = o2 + sizes[2]
-    o4 = o3 + sizes[3]
-    o5 = o4 + sizes[4]
-    o6 = o5 + sizes[5]
-    o7 = o6 + sizes[6]
-    o8 = o7 + sizes[7]
-    o9 = o8 + sizes[8]
-    return oi, of, (o0, o1, o2, o3, o4, o5, o6, o7, o8, o9)
-
-
-@njit
 def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0, qdot0,
                lb, ub, G, hc, cz, lz, uz):
-    """Levels ``k0 ..`` of the cascade of ``cascade.Cascade`` (module docstring of ``cascade.py``),
-    on a program packed into ``ints``, ``flts``, ``buf`` (:func:`program_layout`).
+    """Levels ``k0 ..`` of the cascade of ``cascade.Cascade`` (module docstring of
+    ``cascade.py``), on a program packed into ``ints``, ``flts``, ``buf``; the header of
+    ``ints`` holds the dimensions and every section's boundaries (``_cascade_layout``).
 
     ``k0 == 0`` and not ``resume``: first the compiled tasks' rows (:func:`fill_rows` with
     the task table ``tint`` (T, 5) = level, code, arm, slot, rows; ``tflt`` (T, 2) =
@@ -277,8 +249,8 @@ def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_
     else (d <= 2) the exact :func:`small_qp` on the rows widened by ``relax``;
     ``xs[k] = x``; then ``N <- null_basis(A_k, N, d_{k+1})`` (the basis turned toward last
     tick's basis of the level, kept in ``Nprev[k + 1]``). ``par`` = (lam, relax, shortcut
-    on 1/0). ``work`` (3 n^2 + 5 n,) holds ``H`` (n, n), ``g``, ``Hz`` (d, d), ``gz``,
-    ``N`` (n, d), ``lo``, ``hi``, ``x`` in this order (:func:`work_offsets`).
+    on 1/0). ``work`` holds ``H`` (n, n), ``g``, ``Hz`` (d, d), ``gz``, ``N`` (n, d),
+    ``lo``, ``hi``, ``x`` (``_cascade_layout.WORK``).
 
     General rows ``G qdot <= hc`` (``G`` (M, n), ``hc`` (M,), M may be 0) hold on every
     level: level 1 checks them in its shortcut; on level k >= 2 the level's constraint
@@ -294,29 +266,32 @@ def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_
     k`` if level k's objective is not finite.
     """
     n, K, T, R, M, V = ints[0], ints[1], ints[2], ints[3], ints[4], ints[5]
-    oi, of, ob = program_layout(n, K, T, R, M, V)
-    tint = ints[oi[1]:oi[2]].reshape((T, 5))
-    levint = ints[oi[2]:oi[3]].reshape((3, K))
-    info = ints[oi[3]:oi[4]]
-    par = flts[of[0]:of[1]]
-    tflt = flts[of[1]:of[2]].reshape((T, 2))
-    tvec = flts[of[2]:of[3]].reshape((T, V))
-    A = buf[ob[0]:ob[1]].reshape((K, R, n))
-    b = buf[ob[1]:ob[2]].reshape((K, R))
-    w = buf[ob[2]:ob[3]].reshape((K, R))
-    Ib = buf[ob[3]:ob[4]].reshape((K, M, n))
-    Iw = buf[ob[4]:ob[5]].reshape((K, M, n))
-    work = buf[ob[5]:ob[6]]
-    Nprev = buf[ob[6]:ob[7]].reshape((K, n * n))
-    xs = buf[ob[7]:ob[8]].reshape((K, n))
-    z = buf[ob[8]:ob[9]]
+    oi = ints[L.H_INTS:L.H_FLTS]  # section boundaries, written by the program (layout)
+    of = ints[L.H_FLTS:L.H_BUF]
+    ob = ints[L.H_BUF:L.H_WORK]
+    ow = ints[L.H_WORK:L.HEADER]
+    tint = ints[oi[L.I_TINT]:oi[L.I_TINT + 1]].reshape((T, 5))
+    levint = ints[oi[L.I_LEVINT]:oi[L.I_LEVINT + 1]].reshape((3, K))
+    info = ints[oi[L.I_INFO]:oi[L.I_INFO + 1]]
+    par = flts[of[L.F_PAR]:of[L.F_PAR + 1]]
+    tflt = flts[of[L.F_TFLT]:of[L.F_TFLT + 1]].reshape((T, 2))
+    tvec = flts[of[L.F_TVEC]:of[L.F_TVEC + 1]].reshape((T, V))
+    A = buf[ob[L.B_A]:ob[L.B_A + 1]].reshape((K, R, n))
+    b = buf[ob[L.B_B]:ob[L.B_B + 1]].reshape((K, R))
+    w = buf[ob[L.B_W]:ob[L.B_W + 1]].reshape((K, R))
+    Ib = buf[ob[L.B_IB]:ob[L.B_IB + 1]].reshape((K, M, n))
+    Iw = buf[ob[L.B_IW]:ob[L.B_IW + 1]].reshape((K, M, n))
+    work = buf[ob[L.B_WORK]:ob[L.B_WORK + 1]]
+    Nprev = buf[ob[L.B_NPREV]:ob[L.B_NPREV + 1]].reshape((K, n * n))
+    xs = buf[ob[L.B_XS]:ob[L.B_XS + 1]].reshape((K, n))
+    z = buf[ob[L.B_Z]:ob[L.B_Z + 1]]
     lam, relax, use_shortcut = par[0], par[1], par[2] != 0.0
-    oH, og, oHz, ogz, oN, olo, ohi, ox = work_offsets(n)
-    H = work[oH:og].reshape((n, n))
-    g = work[og:oHz]
-    lo = work[olo:ohi]
-    hi = work[ohi:ox]
-    x = work[ox:ox + n]
+    oHz, ogz, oN = ow[L.W_HZ], ow[L.W_GZ], ow[L.W_N]
+    H = work[ow[L.W_H]:ow[L.W_H + 1]].reshape((n, n))
+    g = work[ow[L.W_G]:ow[L.W_G + 1]]
+    lo = work[ow[L.W_LO]:ow[L.W_LO + 1]]
+    hi = work[ow[L.W_HI]:ow[L.W_HI + 1]]
+    x = work[ow[L.W_X]:ow[L.W_X + 1]]
     if k0 == 0 and not resume:
         fill_rows(tint[:, 0], tint[:, 1], tint[:, 2], tint[:, 3], tint[:, 4], tflt[:, 0],
                   tflt[:, 1], tvec, q, ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0, qdot0, A, b,
@@ -416,14 +391,6 @@ def _stack_rows(N, G, hc, x, lo, hi, C, cl, cu):
             C[n + r, a] = s
         cl[n + r] = -np.inf
         cu[n + r] = hc[r] - gx
-
-
-@njit
-def work_offsets(n):
-    """Offsets of ``H, g, Hz, gz, N, lo, hi, x`` in :func:`run_levels`' ``work`` buffer."""
-    nn = n * n
-    return 0, nn, nn + n, 2 * nn + n, 2 * nn + 2 * n, 3 * nn + 2 * n, 3 * nn + 3 * n, \
-        3 * nn + 4 * n
 
 
 @njit

@@ -59,11 +59,12 @@ from typing import NamedTuple
 import numpy as np
 
 from kssf_qp._jit import kernels
+from kssf_qp.controllers._cascade_layout import layout
 from kssf_qp.controllers._small_qp import small_qp
 from kssf_qp.controllers.backends import SolverSettings, make_level_solver
 from kssf_qp.controllers.limits import Constraint
 from kssf_qp.controllers.stops import Stop, StopReason
-from kssf_qp.controllers.tasks import CODE_CART_REP, Task, TickContext
+from kssf_qp.controllers.tasks import CODE_CART_REP, Task, Tick, make_tick
 
 _ck = kernels("kssf_qp.controllers._cascade_kernels")
 
@@ -92,43 +93,6 @@ class CascadeResult(NamedTuple):
     reason: Stop | None
 
 
-class TickArrays(NamedTuple):
-    """The tick's data as the compiled cascade reads it (A arms, P control points):
-    ``q`` (n,); ``ee_T`` (A, 4, 4), ``ee_J`` (A, 6, n) actual EE poses and Jacobians;
-    ``ref_T`` (A, 4, 4), ``ref_tw`` (A, 6) references; ``m`` (A,); ``cp_J`` (P, 3, n),
-    ``dp0`` (P, 3), ``qdot0`` (n,) (the relaxed EE rows blend toward ``J qdot0``)."""
-
-    q: np.ndarray
-    ee_T: np.ndarray
-    ee_J: np.ndarray
-    ref_T: np.ndarray
-    ref_tw: np.ndarray
-    m: np.ndarray
-    cp_J: np.ndarray
-    dp0: np.ndarray
-    qdot0: np.ndarray
-
-
-def tick_arrays(ctx: TickContext, arms: list[str], n: int) -> TickArrays:
-    """:class:`TickArrays` gathered from a :class:`TickContext` (the generic path; the
-    controller passes its own preassembled arrays to ``Cascade.solve``)."""
-    A = len(arms)
-    kin = ctx.kin
-    ee_T, ee_J = np.zeros((A, 4, 4)), np.zeros((A, 6, n))
-    ref_T, ref_tw = np.zeros((A, 4, 4)), np.zeros((A, 6))
-    m = np.ones(A)
-    for i, a in enumerate(arms):
-        ee_T[i], ee_J[i] = kin.ee_pose(a), kin.ee_jacobian(a)
-        if a in ctx.ee_ref:
-            ref_T[i], ref_tw[i] = ctx.ee_ref[a], ctx.ee_ref_twist[a]
-        m[i] = ctx.m.get(a, 1.0)
-    cp_J = np.zeros((0, 3, n)) if kin is None else np.asarray(kin.cp_jacobians, dtype=float)
-    dp0 = np.zeros((cp_J.shape[0], 3)) if ctx.dp0 is None else np.asarray(ctx.dp0, dtype=float)
-    qdot0 = np.zeros(n) if ctx.qdot0 is None else np.asarray(ctx.qdot0, dtype=float)
-    return TickArrays(np.asarray(ctx.q, dtype=float), ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0,
-                      qdot0)
-
-
 class _Program:
     """The compiled form of a cascade (numba path): a task table and work buffers.
 
@@ -138,8 +102,8 @@ class _Program:
     ``b``/``w`` (K, R), ``Ib``/``Iw`` (K, M, n); ``H`` (n, n), ``g`` (n,); per level
     ``Hz[k]`` (d, d), ``gz[k]`` (d,), ``N[k]`` (n, d); ``Nprev`` (K, n*n) each level's basis
     of the last tick; ``lo``/``hi``/``x``/``z`` (n,); ``xs`` (K, n). All are views into the
-    three flat arrays ``ints``, ``flts``, ``buf`` the kernel takes
-    (``_cascade_kernels.program_layout``).
+    three flat arrays ``ints``, ``flts``, ``buf`` the kernel takes, laid out by the tables
+    of ``_cascade_layout``.
     """
 
     def __init__(self, levels: list[list[Task]], dims: list[int], n: int, arms: list[str]):
@@ -153,29 +117,22 @@ class _Program:
             else:
                 rows[k] += t.n_rows
         R, M, V = max([*rows, 1]), max([*ident, 1]), max(n, 6)
-        # everything the kernel reads lives in three flat arrays (``ints``, ``flts``, ``buf``;
-        # layout ``_cascade_kernels.program_layout``): each array argument costs dispatch
-        # time; the attributes below are views into them
-        oi, of, ob = _ck.program_layout(n, K, T, R, M, V)
-        self.ints = np.zeros(oi[-1], dtype=np.int64)
-        self.flts = np.zeros(of[-1])
-        self.buf = np.zeros(ob[-1])
-        self.ints[:6] = (n, K, T, R, M, V)
-        ii, ff, bb = self.ints, self.flts, self.buf
-        self.tint = ii[oi[1]:oi[2]].reshape(T, 5)  # level, code, arm, slot, rows per task
-        self.levint = ii[oi[2]:oi[3]].reshape(3, K)  # rows, identity tasks, dims per level
-        self.info = ii[oi[3]:oi[4]]
-        self.par = ff[of[0]:of[1]]  # lam, relax, shortcut (set by Cascade)
-        self.tflt = ff[of[1]:of[2]].reshape(T, 2)  # weight, gain per task
-        self.vec = ff[of[2]:of[3]].reshape(T, V)
-        self.A = bb[ob[0]:ob[1]].reshape(K, R, n)
-        self.b, self.w = bb[ob[1]:ob[2]].reshape(K, R), bb[ob[2]:ob[3]].reshape(K, R)
-        self.Ib = bb[ob[3]:ob[4]].reshape(K, M, n)
-        self.Iw = bb[ob[4]:ob[5]].reshape(K, M, n)
-        self.work = bb[ob[5]:ob[6]]  # H, g, Hz, gz, N, lo, hi, x (work_offsets)
-        self.Nprev = bb[ob[6]:ob[7]].reshape(K, n * n)  # last tick's null-space bases
-        self.xs = bb[ob[7]:ob[8]].reshape(K, n)
-        self.z = bb[ob[8]:ob[9]]
+        # everything the kernel reads lives in three flat arrays (``ints``, ``flts``, ``buf``):
+        # each array argument costs dispatch time; their sections are declared once in
+        # ``_cascade_layout`` and the attributes below are named views into them
+        lay = layout(n, K, T, R, M, V)
+        self.ints, self.flts, self.buf = lay.allocate()
+        v = lay.views(self.ints, self.flts, self.buf)
+        self.tint = v["tint"]  # level, code, arm, slot, rows per task
+        self.levint = v["levint"]  # rows, identity tasks, dims per level
+        self.info = v["info"]
+        self.par = v["par"]  # lam, relax, shortcut (set by Cascade)
+        self.tflt = v["tflt"]  # weight, gain per task
+        self.vec = v["tvec"]
+        self.A, self.b, self.w, self.Ib, self.Iw = v["A"], v["b"], v["w"], v["Ib"], v["Iw"]
+        self.work = v["work"]  # H, g, Hz, gz, N, lo, hi, x (_cascade_layout.WORK)
+        self.Nprev = v["Nprev"]  # last tick's null-space bases
+        self.xs, self.z = v["xs"], v["z"]
         self.level, self.code, self.arm, self.slot, self.nrows = (self.tint[:, j]
                                                                   for j in range(5))
         self.weight, self.gain = self.tflt[:, 0], self.tflt[:, 1]
@@ -202,19 +159,16 @@ class _Program:
         #: rows of the Cartesian repulsion tasks (3 per control point): the tick's cp_J
         #: must match, else the kernel would read past it
         self.cart_rows = sorted({t.n_rows for _, t in tasks if t.kernel_code == CODE_CART_REP})
-        nn = n * n
-        wk = self.work
-        self.H, self.g = wk[:nn].reshape(n, n), wk[nn:nn + n]
-        self.Hz = [wk[nn + n:nn + n + d * d].reshape(d, d) for d in dims]  # per level
-        self.gz = [wk[2 * nn + n:2 * nn + n + d] for d in dims]
-        self.N = [wk[2 * nn + 2 * n:2 * nn + 2 * n + n * d].reshape(n, d) for d in dims]
-        self.lo, self.hi = wk[3 * nn + 2 * n:3 * nn + 3 * n], wk[3 * nn + 3 * n:3 * nn + 4 * n]
-        self.x = wk[3 * nn + 4 * n:]
+        self.H, self.g = v["H"], v["g"]
+        self.lo, self.hi, self.x = v["lo"], v["hi"], v["x"]
+        self.Hz = [v["Hz"][:d * d].reshape(d, d) for d in dims]  # per level
+        self.gz = [v["gz"][:d] for d in dims]
+        self.N = [v["N"][:n * d].reshape(n, d) for d in dims]
 
-    def fill_python_rows(self, ctx: TickContext) -> None:
+    def fill_python_rows(self, tick: Tick) -> None:
         for i, t in self.python:
             k, s = self.level[i], self.slot[i]
-            A, b, w = t.rows(ctx)
+            A, b, w = t.rows(tick)
             if self.ident_flag[i]:
                 self.Ib[k, s], self.Iw[k, s] = b, w
             else:
@@ -306,41 +260,42 @@ class Cascade:
             return x
         return None
 
-    def solve(self, ctx: TickContext | None, lb: np.ndarray, ub: np.ndarray,
-              arrays: TickArrays | None = None,
+    def solve(self, tick: Tick | None, lb: np.ndarray, ub: np.ndarray,
               constraint: Constraint | None = None) -> CascadeResult:
-        """Solve the cascade for the tick ``ctx``, the box ``lb <= qdot <= ub`` (n,) and the
-        general rows ``constraint`` (``G qdot <= h``, on every level; None or 0 rows: none).
+        """Solve the cascade for the tick ``tick`` (:class:`~kssf_qp.controllers.tasks.Tick`,
+        read by the compiled row fillers and by ``Task.rows`` alike; None for tasks that
+        read no kinematics), the box ``lb <= qdot <= ub`` (n,) and the general rows
+        ``constraint`` (``G qdot <= h``, on every level; None or 0 rows: none).
 
-        ``arrays``: the tick's data already stacked (:class:`TickArrays`) for the compiled
-        path; then ``ctx`` is only read by tasks without a kernel code (may be None if
-        there are none). With rows that ``qdot = 0`` violates, the levels are tried on the
-        rows as they are; if level 1 finds no command, the top level finds the least
-        violation (:meth:`slack_stage`, reported in :attr:`last_slack`) and the levels run
-        on the softened rows."""
+        With rows that ``qdot = 0`` violates, the levels are tried on the rows as they are;
+        if level 1 finds no command, the top level finds the least violation
+        (:meth:`slack_stage`, reported in :attr:`last_slack`) and the levels run on the
+        softened rows."""
         self.last_slack = 0.0
         self.last_rows = 0
         self._slack_x = None
         if constraint is None or not constraint.m:
-            return self._levels(ctx, lb, ub, arrays, None, None)
+            return self._levels(tick, lb, ub, None, None)
         G = np.ascontiguousarray(constraint.G, dtype=float)
         h = np.asarray(constraint.h, dtype=float)
         self.last_rows = constraint.m
         if np.any((constraint.slack_weight > 0.0) & (h < 0.0)):
             # rows that qdot = 0 violates: try them as they are first (a command in the box
             # usually meets them); only if level 1 finds none, the slack level is needed
-            res = self._levels(ctx, lb, ub, arrays, G, h)
+            res = self._levels(tick, lb, ub, G, h)
             if res.qdot is not None:
                 return res
             h = self.slack_stage(constraint, lb, ub)
             if h is None:
                 return CascadeResult(None, [], Stop(StopReason.SOLVER, "slack level failed"))
-        return self._levels(ctx, lb, ub, arrays, G, h)
+        return self._levels(tick, lb, ub, G, h)
 
-    def _levels(self, ctx, lb, ub, arrays, G, h) -> CascadeResult:
+    def _levels(self, tick, lb, ub, G, h) -> CascadeResult:
+        if tick is None:
+            tick = _EMPTY_TICK.get(self.n) or _empty_tick(self.n)
         if self.use_numba:
-            return self._solve_numba(ctx, lb, ub, arrays, G, h)
-        return self._solve_numpy(ctx, lb, ub, G, h)
+            return self._solve_numba(tick, lb, ub, G, h)
+        return self._solve_numpy(tick, lb, ub, G, h)
 
     def slack_stage(self, c: Constraint, lb: np.ndarray, ub: np.ndarray) -> np.ndarray | None:
         """The top level of a cascade with general rows: the least-violating command.
@@ -405,28 +360,18 @@ class Cascade:
             self._lz, self._uz = np.zeros(n + self._cap), np.zeros(n + self._cap)
         return self._cz, self._lz, self._uz
 
-    @property
-    def needs_context(self) -> bool:
-        """True if :meth:`solve` reads a :class:`TickContext` (numpy path, or tasks whose
-        rows come from Python)."""
-        return not self.use_numba or bool(self._prog.python)
-
-    def _solve_numba(self, ctx: TickContext | None, lb: np.ndarray, ub: np.ndarray,
-                     arrays: TickArrays | None = None, G: np.ndarray | None = None,
-                     h: np.ndarray | None = None) -> CascadeResult:
+    def _solve_numba(self, tick: Tick, lb: np.ndarray, ub: np.ndarray,
+                     G: np.ndarray | None = None, h: np.ndarray | None = None) -> CascadeResult:
         """:meth:`_solve_numpy` in one compiled call (``_cascade_kernels.run_levels``), back in
         Python only for a level that needs the solver."""
         p = self._prog
-        ta = arrays
-        if ta is None:
-            ta = (tick_arrays(ctx, self.arms, self.n) if ctx is not None
-                  else _EMPTY_TICK.get(self.n) or _empty_tick(self.n))
+        ta = tick
         if p.cart_rows and [3 * ta.cp_J.shape[0]] != p.cart_rows:
             return CascadeResult(None, [], Stop(
                 StopReason.OTHER, f"Cartesian repulsion has {p.cart_rows} rows, the "
                                   f"kinematics {ta.cp_J.shape[0]} control points"))
         if p.python:
-            p.fill_python_rows(ctx)
+            p.fill_python_rows(tick)
         self.degraded = 0
         n = self.n
         if G is None:
@@ -470,7 +415,7 @@ class Cascade:
         xs = p.xs.copy()
         return CascadeResult(xs[-1], xs, None)
 
-    def _solve_numpy(self, ctx: TickContext, lb: np.ndarray, ub: np.ndarray,
+    def _solve_numpy(self, tick: Tick, lb: np.ndarray, ub: np.ndarray,
                      G: np.ndarray | None = None, h: np.ndarray | None = None) -> CascadeResult:
         """The readable reference implementation (``KSSF_QP_NO_NUMBA=1``); ``G``, ``h``:
         general rows ``G qdot <= h`` on every level (None: none)."""
@@ -484,7 +429,7 @@ class Cascade:
             g = np.zeros(self.n)
             A_rows = []
             for t in lv:
-                A, b, w = t.rows(ctx)
+                A, b, w = t.rows(tick)
                 Aw = A.T * w
                 H += Aw @ A
                 g -= Aw @ b
@@ -555,13 +500,12 @@ def _no_rows(n: int) -> tuple[np.ndarray, np.ndarray]:
 _NO_ROWS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
 
-def _empty_tick(n: int) -> TickArrays:
-    """Tick arrays for cascades without EE/repulsion tasks (tests with generic tasks)."""
-    z = np.zeros
-    ta = TickArrays(z(n), z((0, 4, 4)), z((0, 6, n)), z((0, 4, 4)), z((0, 6)), z(0),
-                    z((0, 3, n)), z((0, 3)), z(n))
-    _EMPTY_TICK[n] = ta
-    return ta
+def _empty_tick(n: int) -> Tick:
+    """The tick of a cascade whose tasks read no kinematics (generic tasks in tests)."""
+    _EMPTY_TICK[n] = make_tick(None, (), np.zeros(n))
+    return _EMPTY_TICK[n]
 
 
-_EMPTY_TICK: dict[int, TickArrays] = {}
+_EMPTY_TICK: dict[int, Tick] = {}
+
+

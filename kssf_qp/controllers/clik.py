@@ -43,7 +43,6 @@ class ClikCommand:
         self.use_numba = _kk is not None if use_numba is None else (use_numba and _kk is not None)
         A = len(self.arms)
         self._ref_T, self._ref_tw = np.zeros((A, 4, 4)), np.zeros((A, 6))
-        self._ee_T, self._ee_J = np.zeros((A, 4, 4)), np.zeros((A, 6, n))
         self._m, self._ones = np.ones(A), np.ones(A)
         self._zero_n = np.zeros(n)
         self._J, self._rhs = np.zeros((6 * A, n)), np.zeros(6 * A)
@@ -78,16 +77,11 @@ class ClikCommand:
 
     def _numba(self, kin, pose, twist, m, qdot0) -> np.ndarray | None:
         """:meth:`_numpy` in one ``_clik_kernels.clik_tick`` call (SVD fallback in Python)."""
-        ee_T, ee_J = getattr(kin, "ee_poses", None), getattr(kin, "ee_jacobians", None)
+        ee_T, ee_J = kin.ee_poses, kin.ee_jacobians  # (A, 4, 4), (A, 6, n), arm order
         ref_T, ref_tw = self._ref_T, self._ref_tw
         for i, a in enumerate(self.arms):
-            if ee_T is None:  # a Kinematics without the stacked arrays
-                self._ee_T[i] = kin.ee_pose(a)
-                self._ee_J[i] = kin.ee_jacobian(a)
             ref_T[i] = pose[a]
             ref_tw[i] = twist[a]
-        if ee_T is None:
-            ee_T, ee_J = self._ee_T, self._ee_J
         if m is None:
             mv = self._ones
         else:

@@ -48,7 +48,7 @@ import numpy as np
 from kssf_qp._jit import kernels
 from kssf_qp.controllers.backends import SolverSettings
 from kssf_qp.controllers.base import ControlInput, ControlOutput
-from kssf_qp.controllers.cascade import Cascade, CascadeResult, TickArrays
+from kssf_qp.controllers.cascade import Cascade, CascadeResult
 from kssf_qp.controllers.config import HqpConfig, TaskSpec, task_class
 from kssf_qp.controllers.limits import (
     Box,
@@ -66,7 +66,7 @@ from kssf_qp.controllers.safety.front import SafetyFront
 from kssf_qp.controllers.safety.references import EEReferences
 from kssf_qp.controllers.safety.relaxation import Relaxation
 from kssf_qp.controllers.stops import Stop, StopReason
-from kssf_qp.controllers.tasks import CODE_CART_REP, EEPoseTask, Task, TaskBuild, TickContext
+from kssf_qp.controllers.tasks import CODE_CART_REP, EEPoseTask, Task, TaskBuild, TickBuffers
 
 _ck = kernels("kssf_qp.controllers._cascade_kernels")
 
@@ -116,14 +116,12 @@ class HqpController:
         self.constraints = build_constraints(robot, cfg.constraints)
         self.fallbacks = 0  # ticks that sent the scaled last command (failed row solve)
         self.has_constraints = bool(self.constraints)
-        self._needs_context = self.cascade.needs_context
         self._qdot_prev = np.zeros(n)
-        A = len(self.arms)
         self._lb, self._ub = np.zeros(n), np.zeros(n)
-        self._uses_cp_J = any(t.kernel_code == CODE_CART_REP for lv in levels for t in lv)
-        self._buf = TickArrays(np.zeros(n), np.zeros((A, 4, 4)), np.zeros((A, 6, n)),
-                               np.zeros((A, 4, 4)), np.zeros((A, 6)), np.ones(A),
-                               np.zeros((0, 3, n)), np.zeros((0, 3)), np.zeros(n))
+        # the control points' Jacobians go into the tick only if a task reads them
+        # (Cartesian repulsion, or a task whose rows come from Python)
+        cp = any(t.kernel_code in (CODE_CART_REP, 0) for lv in levels for t in lv)
+        self._ticks = TickBuffers(self.arms, n, cp_jacobians=cp)
         self.last_cascade: CascadeResult | None = None
         self.degraded_levels = 0  # lower-level solves that fell back to z = 0 since reset
 
@@ -155,24 +153,6 @@ class HqpController:
         _ck.box_bounds(q, v.lower, v.upper, p.lo, p.hi, p.k, self._lb, self._ub)
         return Box(self._lb, self._ub)
 
-    def _tick_arrays(self, kin: Any, q: np.ndarray, refs: Any, m: dict[str, float],
-                     ev: Any) -> TickArrays:
-        """The controller's own :class:`TickArrays` buffers filled for this tick (valid until
-        the next step; the cascades read them within the tick)."""
-        b = self._buf
-        ee_T, ee_J = getattr(kin, "ee_poses", None), getattr(kin, "ee_jacobians", None)
-        for i, a in enumerate(self.arms):
-            if ee_T is None:  # a Kinematics without the stacked arrays
-                b.ee_T[i] = kin.ee_pose(a)
-                b.ee_J[i] = kin.ee_jacobian(a)
-            b.ref_T[i] = refs.pose[a]
-            b.ref_tw[i] = refs.twist[a]
-            b.m[i] = m[a]
-        if ee_T is None:
-            ee_T, ee_J = b.ee_T, b.ee_J
-        cp_J = kin.cp_jacobians if self._uses_cp_J else b.cp_J
-        return TickArrays(q, ee_T, ee_J, b.ref_T, b.ref_tw, b.m, cp_J, ev.dp0, ev.qdot0)
-
     def step(self, inp: ControlInput) -> ControlOutput:
         t0 = time.perf_counter()
         kin = inp.kin
@@ -181,18 +161,14 @@ class HqpController:
             return self._stop(inp, f.reason, t0, **SafetyFront.stop_fields(f))
         q, ev, m, refs = f.q, f.ev, f.m, f.refs
         lb, ub = self.bounds(q)
-        ta = self._tick_arrays(kin, q, refs, m, ev) if self.cascade.use_numba else None
-        ctx = None
-        if self._needs_context:
-            ctx = TickContext(kin=kin, q=q, ee_ref=refs.pose, ee_ref_twist=refs.twist, m=m,
-                              dp0=ev.dp0, qdot0=ev.qdot0)
+        tick = self._ticks.build(kin, q, refs.pose, refs.twist, m, ev.dp0, ev.qdot0)
         cons = None
         if self.constraints:
             cons = self.constraint_rows(kin, q, f.sources)
             if cons.m and not (np.isfinite(cons.G).all() and not np.isnan(cons.h).any()):
                 return self._stop(inp, Stop(StopReason.NONFINITE_CONSTRAINT_ROWS), t0, m=m,
                                   sf=ev.sf, dp0=ev.dp0)
-        res = self.cascade.solve(ctx, lb, ub, ta, cons)
+        res = self.cascade.solve(tick, lb, ub, cons)
         self.degraded_levels += self.cascade.degraded
         self.last_cascade = res
         fallback = False
@@ -210,7 +186,8 @@ class HqpController:
             self.fallbacks += 1
         else:
             # (the compiled cascade returns qdot already clipped into the box)
-            qdot = res.qdot if ta is not None else np.minimum(np.maximum(res.qdot, lb), ub)
+            qdot = (res.qdot if self.cascade.use_numba
+                    else np.minimum(np.maximum(res.qdot, lb), ub))
         out = self.failsafe.finish(inp.t, qdot, inp.tick_elapsed_s, t0, self.arms, m=m,
                                    sf=ev.sf, dp0=ev.dp0, ee_ref=refs.pose)
         if cons is not None:

@@ -3,7 +3,8 @@
 They follow the contract of docs/ARCHITECTURE.md so the controller tests do not depend
 on the robot layer: ``robot.arms`` (name, ee_frame, joint_idx, control_point_idx,
 link_source_idx), ``robot.control_points`` (frame + offset), ``robot.link_sources``
-(frame + field), ``robot.self_collision``; ``kin.ee_pose(arm)``, ``kin.ee_jacobian(arm)``
+(frame + field), ``robot.self_collision``; ``kin.ee_pose(arm)``, ``kin.ee_jacobian(arm)``,
+``kin.ee_poses``, ``kin.ee_jacobians`` (stacked in arm order)
 (LOCAL_WORLD_ALIGNED), ``kin.cp_positions/cp_jacobians/cp_velocities``,
 ``kin.link_poses/link_v_o/link_omega``, ``kin.q``.
 """
@@ -118,6 +119,12 @@ class FakeKinematics:
         for arr in (self.cp_positions, self.cp_jacobians, self.cp_velocities,
                     self.link_poses, self.link_v_o, self.link_omega):
             arr.setflags(write=False)
+
+        # the stacked arrays of the tick record (tasks.TickKinematics), in arm order
+        self.ee_poses = np.array([self._ee[a.name][0] for a in robot.arms])
+        self.ee_jacobians = np.array([self._ee[a.name][1] for a in robot.arms])
+        self.ee_poses.setflags(write=False)
+        self.ee_jacobians.setflags(write=False)
 
     def ee_pose(self, arm: str) -> np.ndarray:
         return self._ee[arm][0]

@@ -67,7 +67,7 @@ def test_cascade_with_rows_equals_independent_lexicographic_solve(use_numba):
         levels, lb, ub, c = _problem(rng, n)
         cas = Cascade(levels, n, "proxsuite", SolverSettings(eps_abs=1e-9, max_iter=2000), lam,
                       use_numba=use_numba)
-        res = cas.solve(None, lb, ub, None, c)
+        res = cas.solve(None, lb, ub, c)
         assert res.reason is None, f"trial {trial}: {res.reason}"
         Aeq, beq = None, None
         for k, lv in enumerate(levels):
@@ -120,7 +120,7 @@ def test_compiled_and_numpy_paths_agree_with_rows():
         for use_numba in (True, False):
             cas = Cascade(levels, n, "proxsuite", SolverSettings(eps_abs=1e-10, max_iter=4000),
                           1e-9, use_numba=use_numba)
-            res = cas.solve(None, lb, ub, None, c)
+            res = cas.solve(None, lb, ub, c)
             assert res.reason is None
             xs.append(np.asarray(res.qdot))
         assert np.allclose(xs[0], xs[1], atol=1e-5), f"trial {trial}: {xs[0]} vs {xs[1]}"
@@ -132,7 +132,7 @@ def test_no_rows_is_the_plain_cascade():
     levels, lb, ub, _c = _problem(rng, n)
     a = Cascade(levels, n, "proxsuite", SolverSettings(), 1e-9).solve(None, lb, ub)
     b = Cascade(levels, n, "proxsuite", SolverSettings(), 1e-9).solve(
-        None, lb, ub, None, Constraint.empty(n))
+        None, lb, ub, Constraint.empty(n))
     assert np.array_equal(np.asarray(a.qdot), np.asarray(b.qdot))
 
 
@@ -151,7 +151,7 @@ def test_slack_level_softens_only_what_no_command_can_meet(use_numba):
     h = np.array([-1.5, -0.4, 0.5])
     c = Constraint(G, h, np.array([1e4, 1e4, 0.0]))
     cas = Cascade(levels, n, "proxsuite", SolverSettings(), 1e-9, use_numba=use_numba)
-    res = cas.solve(None, lb, ub, None, c)
+    res = cas.solve(None, lb, ub, c)
     assert res.reason is None
     x = np.asarray(res.qdot)
     assert cas.last_slack == pytest.approx(0.5, abs=1e-6)
@@ -161,7 +161,7 @@ def test_slack_level_softens_only_what_no_command_can_meet(use_numba):
     assert x[2] == pytest.approx(0.05, abs=1e-9)           # the task, row inactive
     # every row is feasible when a command exists: no slack
     c2 = Constraint(G[1:], h[1:], np.array([1e4, 0.0]))
-    cas.solve(None, lb, ub, None, c2)
+    cas.solve(None, lb, ub, c2)
     assert cas.last_slack == 0.0
 
 
@@ -177,7 +177,7 @@ def test_row_solvers_agree_where_both_solve():
         for rb in ("daqp", "proxsuite"):
             cas = Cascade(levels, n, "proxsuite", SolverSettings(eps_abs=1e-10, max_iter=4000),
                           1e-9, row_backend=rb)
-            res = cas.solve(None, lb, ub, None, c)
+            res = cas.solve(None, lb, ub, c)
             out[rb] = (res.qdot, cas.degraded)
         if any(x is None or deg for x, deg in out.values()):
             continue

@@ -130,7 +130,7 @@ class _RandomTask(Task):
         self.identity_jacobian = identity
         self.w = np.full(self.n_rows, weight)
 
-    def rows(self, ctx):
+    def rows(self, tick):
         return TaskRows(self.A, self.b, self.w)
 
 
@@ -214,6 +214,8 @@ class _Kin:
         self.T = {a: _random_pose(rng) for a in ("l", "r")}
         self.J = {a: rng.standard_normal((6, n)) for a in ("l", "r")}
         self.cp_jacobians = rng.standard_normal((P, 3, n))
+        self.ee_poses = np.array([self.T[a] for a in ("l", "r")])
+        self.ee_jacobians = np.array([self.J[a] for a in ("l", "r")])
 
     def ee_pose(self, a):
         return self.T[a]
@@ -239,7 +241,7 @@ def test_compiled_task_rows_equal_task_rows(relaxed):
         EEPoseTask,
         JointRepulsionTask,
         PostureTask,
-        TickContext,
+        make_tick,
     )
 
     rng = np.random.default_rng(23 + relaxed)
@@ -247,10 +249,10 @@ def test_compiled_task_rows_equal_task_rows(relaxed):
     for trial in range(10):
         kin = _Kin(rng, n, P)
         gain = rng.uniform(0.5, 20.0, 6)
-        ctx = TickContext(
-            kin=kin, q=rng.standard_normal(n),
-            ee_ref={a: _random_pose(rng) for a in ("l", "r")},
-            ee_ref_twist={a: rng.standard_normal(6) for a in ("l", "r")},
+        tick = make_tick(
+            kin, ("l", "r"), rng.standard_normal(n),
+            ref_pose={a: _random_pose(rng) for a in ("l", "r")},
+            ref_twist={a: rng.standard_normal(6) for a in ("l", "r")},
             m={"l": float(rng.uniform(0, 1)) if relaxed else 1.0, "r": 1.0},
             dp0=rng.standard_normal((P, 3)), qdot0=rng.standard_normal(n))
         levels = [[EEPoseTask("l", gain, 2.0), EEPoseTask("r", gain, 1.0)],
@@ -260,10 +262,10 @@ def test_compiled_task_rows_equal_task_rows(relaxed):
         lb, ub = -rng.uniform(0.05, 3.0, n), rng.uniform(0.05, 3.0, n)
         fast = Cascade(levels, n, "proxsuite", SolverSettings(), 1e-9, True, use_numba=True,
                        arms=["l", "r"])
-        res = fast.solve(ctx, lb, ub)
+        res = fast.solve(tick, lb, ub)
         p = fast._prog
         for i, t in enumerate(t for lv in fast.levels for t in lv):
-            A, b, w = t.rows(ctx)
+            A, b, w = t.rows(tick)
             k, s = p.level[i], p.slot[i]
             if t.identity_jacobian:
                 assert np.allclose(p.Ib[k, s], b, rtol=0, atol=1e-14), (trial, t.name)
@@ -274,7 +276,7 @@ def test_compiled_task_rows_equal_task_rows(relaxed):
                 assert np.abs(p.b[k, s:s + r] - b).max() < 1e-13, (trial, t.name)
                 assert np.array_equal(p.w[k, s:s + r], w), (trial, t.name)
         ref = Cascade(levels, n, "proxsuite", SolverSettings(), 1e-9, True,
-                      use_numba=False).solve(ctx, lb, ub)
+                      use_numba=False).solve(tick, lb, ub)
         assert res.qdot is not None and ref.qdot is not None, (res.reason, ref.reason)
         err = np.abs(res.qdot - ref.qdot).max()
         assert err < 1e-6, f"trial {trial}: compiled {res.qdot} numpy {ref.qdot}"
@@ -445,3 +447,34 @@ def test_numpy_path_solves_thin_levels_exactly_like_the_compiled_one(rows):
                    and np.abs(a.qdot - x1).max() > 1e-6)
         np.testing.assert_allclose(b.qdot, a.qdot, rtol=0, atol=1e-9, err_msg=str(trial))
     assert hit >= 10, hit  # level 2 met its box in most trials
+
+
+def test_program_layout_sections_tile_the_arrays():
+    """The declared tables (``_cascade_layout``) give contiguous sections of the declared
+    sizes that tile each array exactly; the header holds the dimensions and boundaries;
+    the named views alias their arrays at those boundaries."""
+    from kssf_qp.controllers import _cascade_layout as L
+
+    rng = np.random.default_rng(49)
+    for _ in range(20):
+        n, K, T, R, M = (int(v) for v in rng.integers(1, 9, 5))
+        V = max(n, 6)
+        lay = L.layout(n, K, T, R, M, V)
+        ints, flts, buf = lay.allocate()
+        assert ints[:6].tolist() == [n, K, T, R, M, V]
+        for table, arr, base, hb in ((L.INTS, ints, L.HEADER, L.H_INTS),
+                                     (L.FLTS, flts, 0, L.H_FLTS), (L.BUF, buf, 0, L.H_BUF)):
+            bounds = ints[hb:hb + len(table) + 1] - (base if table is L.INTS else 0)
+            sizes = [int(np.prod(lay.shapes[name])) for name, _ in table]
+            assert bounds.tolist() == np.concatenate(([0], np.cumsum(sizes))).tolist()
+            assert base + bounds[-1] == arr.size
+        assert lay.shapes["work"] == (3 * n * n + 5 * n,)
+        v = lay.views(ints, flts, buf)
+        v["z"][:] = 7.0
+        assert np.all(buf[-n:] == 7.0) and np.count_nonzero(buf) == n
+        v["info"][0] = 3
+        assert ints[-1] == 3
+        ow = ints[L.H_WORK:L.HEADER]
+        v["x"][:] = 1.0
+        work = buf[ints[L.H_BUF + L.B_WORK]:ints[L.H_BUF + L.B_WORK + 1]]
+        assert np.all(work[ow[L.W_X]:ow[L.W_X + 1]] == 1.0)

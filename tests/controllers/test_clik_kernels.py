@@ -92,12 +92,11 @@ def test_pinv_solve_falls_back_when_rank_deficient_or_too_ill_conditioned():
 
 
 class _Kin:
-    """Kinematics stub: per-arm EE poses/Jacobians, optionally the stacked arrays."""
+    """Kinematics stub: per-arm EE poses/Jacobians and their stacked arrays."""
 
-    def __init__(self, T, J, stacked):
+    def __init__(self, T, J):
         self._T, self._J, self._names = T, J, [f"a{i}" for i in range(len(T))]
-        if stacked:
-            self.ee_poses, self.ee_jacobians = np.array(T), np.array(J)
+        self.ee_poses, self.ee_jacobians = np.array(T), np.array(J)
 
     def ee_pose(self, arm):
         return self._T[self._names.index(arm)]
@@ -111,10 +110,9 @@ def _random_pose(rng):
 
 
 @needs_numba
-@pytest.mark.parametrize("stacked", [True, False])
 @pytest.mark.parametrize("deficient", [False, True])
 @pytest.mark.parametrize("damping", [0.0, 0.02])
-def test_clik_command_numba_equals_numpy(stacked, deficient, damping):
+def test_clik_command_numba_equals_numpy(deficient, damping):
     rng = np.random.default_rng(7)
     for A, n in ((1, 7), (2, 14), (2, 15)):
         arms = [f"a{i}" for i in range(A)]
@@ -123,7 +121,7 @@ def test_clik_command_numba_equals_numpy(stacked, deficient, damping):
             J = [rng.normal(size=(6, n)) for _ in arms]
             if deficient:
                 J[0][3] = J[0][1]  # rank-deficient: the SVD fallback on the compiled path
-            kin = _Kin(T, J, stacked)
+            kin = _Kin(T, J)
             pose = {a: T[i] @ pin.SE3(pin.exp3(0.5 * rng.normal(size=3)),
                                       0.1 * rng.normal(size=3)).homogeneous
                     for i, a in enumerate(arms)}
@@ -151,11 +149,11 @@ def test_clik_command_non_finite_gives_none(use_numba):
     T, J = [_random_pose(rng)], [rng.normal(size=(6, 7))]
     cmd = ClikCommand(["a0"], 7, np.full(6, 3.0), 0.0, use_numba=use_numba)
     pose, twist = {"a0": _random_pose(rng)}, {"a0": np.zeros(6)}
-    assert cmd(_Kin(T, J, True), pose, twist) is not None
+    assert cmd(_Kin(T, J), pose, twist) is not None
     Jb = [J[0].copy()]
     Jb[0][2, 3] = np.nan
-    assert cmd(_Kin(T, Jb, True), pose, twist) is None
-    assert cmd(_Kin(T, J, True), pose, {"a0": np.array([0, 0, np.inf, 0, 0, 0.0])}) is None
+    assert cmd(_Kin(T, Jb), pose, twist) is None
+    assert cmd(_Kin(T, J), pose, {"a0": np.array([0, 0, np.inf, 0, 0, 0.0])}) is None
 
 
 def _link_field(name):

@@ -12,7 +12,7 @@ from kssf_qp.controllers.base import ControlInput, EETarget
 from kssf_qp.controllers.cascade import Cascade
 from kssf_qp.controllers.config import HqpConfig, TaskSpec
 from kssf_qp.controllers.hqp import HqpController
-from kssf_qp.controllers.tasks import TASK_TYPES, Task, TaskRows, TickContext
+from kssf_qp.controllers.tasks import TASK_TYPES, Task, TaskRows, Tick, make_tick
 from kssf_qp.errors import ConfigError
 
 from .fakes import FakeBank, no_constraints, panda
@@ -37,9 +37,10 @@ class EEHeightTask(Task):
     def from_spec(cls, spec, build, path):
         return [cls(a, spec.gain, spec.weight) for a in (spec.arms or build.arms)]
 
-    def rows(self, ctx: TickContext) -> TaskRows:
-        z = ctx.kin.ee_pose(self.arm)[2, 3]
-        J = ctx.kin.ee_jacobian(self.arm)[2:3]
+    def rows(self, tick: Tick) -> TaskRows:
+        i = tick.arm_index(self.arm)
+        z = tick.ee_T[i][2, 3]
+        J = tick.ee_J[i][2:3]
         return TaskRows(J, np.array([self.gain * (self.Z_GOAL - z)]), self._w)
 
 
@@ -74,14 +75,14 @@ def test_registered_task_runs_on_both_cascade_paths(toy):
     assert not out.stopped, out.reason
     np.testing.assert_allclose(out.qdot, expect, atol=1e-7)
     # both cascade paths on the controller's tasks
-    ctx = TickContext(kin=kin, q=q, qdot0=np.zeros(robot.n))
+    tick = make_tick(kin, ctl.arms, q)
     lb, ub = ctl.bounds(q)
     lb, ub = lb.copy(), ub.copy()
     res = {}
     for use in (True, False):
         cas = Cascade(ctl.cascade.levels, robot.n, "proxsuite", SolverSettings(), 1e-9,
                       use_numba=use, arms=ctl.arms)
-        res[use] = cas.solve(ctx, lb, ub)
+        res[use] = cas.solve(tick, lb, ub)
         assert res[use].qdot is not None, res[use].reason
         np.testing.assert_allclose(res[use].qdot, expect, atol=1e-7, err_msg=f"numba {use}")
     np.testing.assert_allclose(res[True].qdot, res[False].qdot, atol=1e-9)
@@ -114,3 +115,27 @@ def test_registry_classes_declare_their_keys():
         assert set(cls.config_keys) <= set(TASK_KEYS) - {"type", "weight"}, name
         assert set(cls.defaults) <= set(cls.config_keys), name
         assert cls.summary, name
+
+
+def test_tick_record_holds_the_kinematics_per_arm():
+    """``TickBuffers.build`` stacks what the per-arm accessors give (stand-in kinematics)
+    and fills the references and m in the tick's arm order; missing m is 1."""
+    from .fakes import baxter
+
+    robot = baxter()
+    rng = np.random.default_rng(3)
+    q = robot.q_neutral + 0.1 * rng.standard_normal(robot.n)
+    kin = robot.kinematics(q)
+    arms = [a.name for a in robot.arms]
+    ref = {a: np.eye(4) * (i + 1) for i, a in enumerate(arms)}
+    tw = {a: np.full(6, float(i)) for i, a in enumerate(arms)}
+    tick = make_tick(kin, arms, q, ref, tw, {arms[0]: 0.25})
+    for i, a in enumerate(arms):
+        assert tick.arm_index(a) == i
+        np.testing.assert_array_equal(tick.ee_T[i], kin.ee_pose(a))
+        np.testing.assert_array_equal(tick.ee_J[i], kin.ee_jacobian(a))
+        np.testing.assert_array_equal(tick.ref_T[i], ref[a])
+        np.testing.assert_array_equal(tick.ref_tw[i], tw[a])
+    assert tick.m.tolist() == [0.25, 1.0]
+    assert tick.cp_J.shape == (len(robot.control_points), 3, robot.n)
+    assert not tick.dp0.any() and not tick.qdot0.any()

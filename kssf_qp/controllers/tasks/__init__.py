@@ -9,12 +9,13 @@ the config schema (``controllers/config.py``) and hqp's builder read it, so a ta
 is one file plus one line here (``docs/ARCHITECTURE.md``, "Adding a task type").
 """
 
-from kssf_qp.controllers.tasks.base import CODE_CART_REP, Task, TaskBuild, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_CART_REP, Task, TaskBuild, TaskRows
 from kssf_qp.controllers.tasks.damping import DampingTask
 from kssf_qp.controllers.tasks.ee_pose import EEPoseTask
 from kssf_qp.controllers.tasks.posture import PostureTask
 from kssf_qp.controllers.tasks.repulsion_cartesian import CartesianRepulsionTask
 from kssf_qp.controllers.tasks.repulsion_joint import JointRepulsionTask
+from kssf_qp.controllers.tasks.tick import Tick, TickBuffers, TickKinematics, make_tick
 
 #: task-file type name -> task class (in the order the reference lists them)
 TASK_TYPES: dict[str, type[Task]] = {
@@ -36,5 +37,8 @@ __all__ = [
     "Task",
     "TaskBuild",
     "TaskRows",
-    "TickContext",
+    "Tick",
+    "TickBuffers",
+    "TickKinematics",
+    "make_tick",
 ]

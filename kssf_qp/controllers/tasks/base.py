@@ -1,8 +1,9 @@
-"""Task base class and the per-tick context tasks read from.
+"""Task base class: rows of a least-squares objective from the tick record
+(:class:`~kssf_qp.controllers.tasks.tick.Tick`).
 
 A task is a linear least-squares objective on the joint velocity ``qdot`` (n,):
 
-    w * |A qdot - b|^2,    A = compute_jacobian(ctx) (r, n),  b = target velocity (r,)
+    w * |A qdot - b|^2,    A = compute_jacobian(tick) (r, n),  b = target velocity (r,)
 
 mink style: ``compute_error`` is the task error ``e(q)`` and ``compute_jacobian`` its
 Jacobian with ``de/dt = -A qdot`` for the pose task (error = desired - actual) and
@@ -19,10 +20,11 @@ configures it (:attr:`Task.summary`, :attr:`Task.config_keys`,
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
+
+from kssf_qp.controllers.tasks.tick import Tick
 
 #: task kernel codes (``Task.kernel_code``) of the compiled cascade
 #: (``_cascade_kernels.fill_rows``); 0 = rows copied from ``Task.rows`` (Python)
@@ -35,26 +37,6 @@ class TaskRows(NamedTuple):
     A: np.ndarray
     b: np.ndarray
     w: np.ndarray
-
-
-@dataclass
-class TickContext:
-    """What tasks see at one tick.
-
-    ``kin``: Kinematics; ``q`` (n,) [rad]; ``ee_ref``: arm -> (4, 4) reference pose;
-    ``ee_ref_twist``: arm -> (6,) reference twist [m/s, rad/s]; ``m``: arm -> relaxation
-    scalar; ``dp0`` (P, 3): summed evasive displacements per control point (world);
-    ``qdot0`` (n,): joint-space evasive velocity ``sum_S k_v J_{S,v}^T dp0`` [rad/s] (a
-    relaxed EE task blends toward ``J qdot0``, see ``hqp.py``).
-    """
-
-    kin: Any
-    q: np.ndarray
-    ee_ref: dict[str, np.ndarray] = field(default_factory=dict)
-    ee_ref_twist: dict[str, np.ndarray] = field(default_factory=dict)
-    m: dict[str, float] = field(default_factory=dict)
-    dp0: np.ndarray | None = None
-    qdot0: np.ndarray | None = None
 
 
 class TaskBuild(NamedTuple):
@@ -103,5 +85,5 @@ class Task:
         ``build``; ``path`` is the entry's key path (``levels[i][j]``) for ConfigErrors."""
         raise NotImplementedError(f"{cls.__name__}.from_spec")  # pragma: no cover
 
-    def rows(self, ctx: TickContext) -> TaskRows:  # pragma: no cover - interface
+    def rows(self, tick: Tick) -> TaskRows:  # pragma: no cover - interface
         raise NotImplementedError

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from kssf_qp.controllers.tasks.base import CODE_DAMPING, Task, TaskBuild, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_DAMPING, Task, TaskBuild, TaskRows
+from kssf_qp.controllers.tasks.tick import Tick
 
 
 class DampingTask(Task):
@@ -26,11 +27,11 @@ class DampingTask(Task):
     def from_spec(cls, spec, build: TaskBuild, path: str) -> list[Task]:
         return [cls(build.n, spec.weight)]
 
-    def compute_error(self, ctx: TickContext) -> np.ndarray:
+    def compute_error(self, tick: Tick) -> np.ndarray:
         return self._b
 
-    def compute_jacobian(self, ctx: TickContext) -> np.ndarray:
+    def compute_jacobian(self, tick: Tick) -> np.ndarray:
         return self._A
 
-    def rows(self, ctx: TickContext) -> TaskRows:
+    def rows(self, tick: Tick) -> TaskRows:
         return TaskRows(self._A, self._b, self._w)

@@ -8,7 +8,7 @@ velocity is the paper's ``xdot_d + K_e (x_d - x)`` (sec. 3.2):
 
 In the QP the task row target is blended with the relaxation scalar m of the arm as in
 eq. 13 (``hqp.py``):  ``b = m v_T + (1 - m) J qdot0``, ``qdot0`` the evasive joint
-velocity (``ctx.qdot0``); with m = 1 or no ``qdot0``, ``b = v_T``.
+velocity (``tick.qdot0``); with m = 1, ``b = v_T``.
 """
 
 from __future__ import annotations
@@ -16,7 +16,8 @@ from __future__ import annotations
 import numpy as np
 
 from kssf_qp.controllers.pose_error import pose_error
-from kssf_qp.controllers.tasks.base import CODE_EE_POSE, Task, TaskBuild, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_EE_POSE, Task, TaskBuild, TaskRows
+from kssf_qp.controllers.tasks.tick import Tick
 from kssf_qp.errors import ConfigError
 
 
@@ -52,22 +53,23 @@ class EEPoseTask(Task):
         vec[:6] = self.gain
         return arms.index(self.arm), 0.0, vec
 
-    def compute_error(self, ctx: TickContext) -> np.ndarray:
+    def compute_error(self, tick: Tick) -> np.ndarray:
         """``e`` (6,): position [m] and quaternion-vector orientation error."""
-        return pose_error(ctx.ee_ref[self.arm], ctx.kin.ee_pose(self.arm)).error
+        i = tick.arm_index(self.arm)
+        return pose_error(tick.ref_T[i], tick.ee_T[i]).error
 
-    def compute_jacobian(self, ctx: TickContext) -> np.ndarray:
+    def compute_jacobian(self, tick: Tick) -> np.ndarray:
         """``J`` (6, n): the arm's end-effector Jacobian (``[v; omega]``, world axes)."""
-        return ctx.kin.ee_jacobian(self.arm)
+        return tick.ee_J[tick.arm_index(self.arm)]
 
-    def task_velocity(self, ctx: TickContext) -> np.ndarray:
+    def task_velocity(self, tick: Tick) -> np.ndarray:
         """``v_T = xdot_ref + K_e e`` (6,) [m/s, rad/s]."""
-        return ctx.ee_ref_twist[self.arm] + self.gain * self.compute_error(ctx)
+        return tick.ref_tw[tick.arm_index(self.arm)] + self.gain * self.compute_error(tick)
 
-    def rows(self, ctx: TickContext) -> TaskRows:
-        b = self.task_velocity(ctx)
-        J = self.compute_jacobian(ctx)
-        m = ctx.m.get(self.arm, 1.0)
-        if m < 1.0 and ctx.qdot0 is not None:
-            b = m * b + (1.0 - m) * (J @ ctx.qdot0)
+    def rows(self, tick: Tick) -> TaskRows:
+        b = self.task_velocity(tick)
+        J = self.compute_jacobian(tick)
+        m = tick.m[tick.arm_index(self.arm)]
+        if m < 1.0:
+            b = m * b + (1.0 - m) * (J @ tick.qdot0)
         return TaskRows(J, b, self._w)

@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from kssf_qp.controllers.tasks.base import CODE_POSTURE, Task, TaskBuild, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_POSTURE, Task, TaskBuild, TaskRows
+from kssf_qp.controllers.tasks.tick import Tick
 from kssf_qp.errors import ConfigError
 
 
@@ -40,14 +41,14 @@ class PostureTask(Task):
                                   f"must have {build.n} joint values, got {target.shape[0]}")
         return [cls(target, spec.gain, spec.weight)]
 
-    def compute_error(self, ctx: TickContext) -> np.ndarray:
-        return self.q_target - ctx.q
+    def compute_error(self, tick: Tick) -> np.ndarray:
+        return self.q_target - tick.q
 
     def kernel_params(self, arms: list[str], n: int) -> tuple[int, float, np.ndarray]:
         return 0, self.gain, self.q_target
 
-    def compute_jacobian(self, ctx: TickContext) -> np.ndarray:
+    def compute_jacobian(self, tick: Tick) -> np.ndarray:
         return self._A
 
-    def rows(self, ctx: TickContext) -> TaskRows:
-        return TaskRows(self._A, self.gain * self.compute_error(ctx), self._w)
+    def rows(self, tick: Tick) -> TaskRows:
+        return TaskRows(self._A, self.gain * self.compute_error(tick), self._w)

@@ -13,7 +13,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from kssf_qp.controllers.tasks.base import CODE_CART_REP, Task, TaskBuild, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_CART_REP, Task, TaskBuild, TaskRows
+from kssf_qp.controllers.tasks.tick import Tick
 
 
 class CartesianRepulsionTask(Task):
@@ -39,14 +40,14 @@ class CartesianRepulsionTask(Task):
         """One task over all of the robot's control points."""
         return [cls(len(build.robot.control_points), build.n, spec.gain, spec.weight)]
 
-    def compute_error(self, ctx: TickContext) -> np.ndarray:
-        return self.gain * ctx.dp0.reshape(-1)
+    def compute_error(self, tick: Tick) -> np.ndarray:
+        return self.gain * tick.dp0.reshape(-1)
 
     def kernel_params(self, arms: list[str], n: int) -> tuple[int, float, np.ndarray]:
         return 0, self.gain, np.zeros(n)
 
-    def compute_jacobian(self, ctx: TickContext) -> np.ndarray:
-        return np.asarray(ctx.kin.cp_jacobians).reshape(self.n_rows, self.n)
+    def compute_jacobian(self, tick: Tick) -> np.ndarray:
+        return np.asarray(tick.cp_J).reshape(self.n_rows, self.n)
 
-    def rows(self, ctx: TickContext) -> TaskRows:
-        return TaskRows(self.compute_jacobian(ctx), self.compute_error(ctx), self._w)
+    def rows(self, tick: Tick) -> TaskRows:
+        return TaskRows(self.compute_jacobian(tick), self.compute_error(tick), self._w)

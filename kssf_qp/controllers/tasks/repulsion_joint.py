@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from kssf_qp.controllers.tasks.base import CODE_JOINT_REP, Task, TaskBuild, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_JOINT_REP, Task, TaskBuild, TaskRows
+from kssf_qp.controllers.tasks.tick import Tick
 
 
 class JointRepulsionTask(Task):
@@ -32,11 +33,11 @@ class JointRepulsionTask(Task):
     def from_spec(cls, spec, build: TaskBuild, path: str) -> list[Task]:
         return [cls(build.n, spec.weight)]
 
-    def compute_error(self, ctx: TickContext) -> np.ndarray:
-        return ctx.qdot0
+    def compute_error(self, tick: Tick) -> np.ndarray:
+        return tick.qdot0
 
-    def compute_jacobian(self, ctx: TickContext) -> np.ndarray:
+    def compute_jacobian(self, tick: Tick) -> np.ndarray:
         return self._A
 
-    def rows(self, ctx: TickContext) -> TaskRows:
-        return TaskRows(self._A, ctx.qdot0, self._w)
+    def rows(self, tick: Tick) -> TaskRows:
+        return TaskRows(self._A, tick.qdot0, self._w)
