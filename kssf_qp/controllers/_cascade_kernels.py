@@ -1,7 +1,7 @@
-"""numba kernels of the task-priority cascade (``hqp.py``): the tiny dense algebra of one
+"""numba kernels of the task-priority cascade (``cascade.py``): the tiny dense algebra of one
 level, one compiled call per step instead of a chain of small numpy/LAPACK wrappers.
 
-They compute exactly the numpy expressions of ``Cascade`` (``hqp.py``), which is kept as
+They compute exactly the numpy expressions of ``Cascade`` (``cascade.py``), which is kept as
 the readable reference path (``KSSF_QP_NO_NUMBA=1``, tested against these kernels):
 
 * :func:`level_objective` -- ``H = lam I + A^T diag(w) A``, ``g = -A^T (w * b)`` (the
@@ -13,7 +13,7 @@ the readable reference path (``KSSF_QP_NO_NUMBA=1``, tested against these kernel
   satisfies ``lo - 1e-12 <= C x <= hi + 1e-12`` (``C = I`` when it has no rows);
 * :func:`null_basis` -- ``N_k = N_{k-1} null(A_k N_{k-1})`` from a Householder QR,
   turned toward the last tick's basis (the same subspace as the SVD of the numpy path,
-  ``hqp.null_space_svd``);
+  ``cascade.null_space_svd``);
 * :func:`small_qp` -- exact solve of a level with <= 2 free variables;
 * :func:`run_levels` -- all of it for every level of a tick in one call.
 
@@ -25,9 +25,11 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+import kssf_qp.controllers._cascade_layout as L
+import kssf_qp.controllers._small_qp as _sq
+from kssf_qp._jit import njit
 from kssf_qp.controllers._pose_kernels import pose_error6
 from kssf_qp.controllers.tasks.base import (
     CODE_CART_REP,
@@ -38,7 +40,7 @@ from kssf_qp.controllers.tasks.base import (
 )
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def level_objective(lam, A, b, w, Ib, Iw, H, g):
     """The level objective ``sum_t w_t |A_t qdot - b_t|^2 + lam |qdot|^2`` as
     ``H = lam I + A^T diag(w) A + sum_m diag(Iw_m)`` (n, n) and
@@ -66,7 +68,7 @@ def level_objective(lam, A, b, w, Ib, Iw, H, g):
             g[j] -= Iw[m, j] * Ib[m, j]
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def project(H, g, x, N, Hz, gz):
     """``Hz = N^T H N`` (d, d), ``gz = N^T (H x + g)`` (d,) into the given outputs."""
     n, d = N.shape
@@ -92,19 +94,7 @@ def project(H, g, x, N, Hz, gz):
         gz[a] = s
 
 
-@numba.njit(cache=True, nogil=True)
-def _feasible(N, z, lo, hi, d):
-    """``lo - 1e-12 <= N[:, :d] z <= hi + 1e-12`` row by row."""
-    for i in range(N.shape[0]):
-        s = 0.0
-        for a in range(d):
-            s += N[i, a] * z[a]
-        if not (s >= lo[i] - 1e-12 and s <= hi[i] + 1e-12):
-            return False
-    return True
-
-
-@numba.njit(cache=True, nogil=True)
+@njit
 def shortcut(H, g, C, lo, hi, x):
     """The exact unconstrained shortcut of ``Cascade._shortcut``; writes ``x`` (d,) and
     returns True when it applies (H well conditioned, ``lo <= C x <= hi``), else False.
@@ -146,19 +136,19 @@ def shortcut(H, g, C, lo, hi, x):
             if not (x[i] >= lo[i] - 1e-12 and x[i] <= hi[i] + 1e-12):
                 return False
         return True
-    return _feasible(C, x, lo, hi, d)
+    return _sq.feasible(C, x, lo, hi, d)
 
 
 # ---------------------------------------------------------------------------------------
 # The fused cascade: task rows, level objectives, shortcuts and null-space updates of all
-# levels in one compiled call per tick (``hqp.Cascade._solve_numba``). It returns to
+# levels in one compiled call per tick (``cascade.Cascade._solve_numba``). It returns to
 # Python only where a level needs the QP solver, then is resumed with the solver's answer.
 
 #: :func:`run_levels` return codes; the level concerned is written to ``info[0]``
 DONE, NEED_SOLVE, NONFINITE = 0, 1, 2
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def box_bounds(q, v_lo, v_hi, p_lo, p_hi, k, lb, ub):
     """``limits/``: the velocity box ``[v_lo, v_hi]`` intersected with the position box
     ``k (p_lo - q) <= qdot <= k (p_hi - q)`` as in ``limits.box.intersect`` (never empty)
@@ -170,7 +160,7 @@ def box_bounds(q, v_lo, v_hi, p_lo, p_hi, k, lb, ub):
         ub[j] = max(hi, lo)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def fill_rows(t_level, t_code, t_arm, t_slot, t_nrows, t_weight, t_gain, t_vec,
               q, ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0, qdot0, A, b, w, Ib, Iw):
     """Rows of every compiled task (``t_code`` != 0) into the level buffers: general rows
@@ -226,13 +216,13 @@ def fill_rows(t_level, t_code, t_arm, t_slot, t_nrows, t_weight, t_gain, t_vec,
                     Ib[k, s, j] = qdot0[j]
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _clip_into(v, lb, ub, out):
     for j in range(v.shape[0]):
         out[j] = min(max(v[j], lb[j]), ub[j])
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _all_finite(H, g):
     for i in range(g.shape[0]):
         if not math.isfinite(g[i]):
@@ -243,41 +233,12 @@ def _all_finite(H, g):
     return True
 
 
-@numba.njit(cache=True, nogil=True)
-def program_layout(n, K, T, R, M, V):
-    """Section boundaries of a cascade program's three flat arrays (n joints, K levels,
-    T tasks, R general rows and M identity tasks per level at most, V task vector length):
-
-    * ``ints`` (int64): header ``(n, K, T, R, M, V)`` | task table (T, 5) | level table
-      (3, K) | ``info`` (1,);
-    * ``flts``: ``par`` (3,) | task weights and gains (T, 2) | task vectors (T, V);
-    * ``buf``: ``A`` (K, R, n) | ``b`` (K, R) | ``w`` (K, R) | ``Ib`` (K, M, n) | ``Iw``
-      (K, M, n) | ``work`` (3 n^2 + 5 n,) | ``Nprev`` (K, n^2) | ``xs`` (K, n) | ``z`` (n,).
-
-    Returns the three tuples of boundaries (first 0 ... last = the array's length)."""
-    ints = (6, 6 + 5 * T, 6 + 5 * T + 3 * K, 7 + 5 * T + 3 * K)
-    oi = (0, ints[0], ints[1], ints[2], ints[3])
-    of = (0, 3, 3 + 2 * T, 3 + 2 * T + T * V)
-    sizes = (K * R * n, K * R, K * R, K * M * n, K * M * n, 3 * n * n + 5 * n, K * n * n,
-             K * n, n)
-    o0 = 0
-    o1 = o0 + sizes[0]
-    o2 = o1 + sizes[1]
-    o3 = o2 + sizes[2]
-    o4 = o3 + sizes[3]
-    o5 = o4 + sizes[4]
-    o6 = o5 + sizes[5]
-    o7 = o6 + sizes[6]
-    o8 = o7 + sizes[7]
-    o9 = o8 + sizes[8]
-    return oi, of, (o0, o1, o2, o3, o4, o5, o6, o7, o8, o9)
-
-
-@numba.njit(cache=True, nogil=True)
+@njit
 def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0, qdot0,
                lb, ub, G, hc, cz, lz, uz):
-    """Levels ``k0 ..`` of the cascade of ``hqp.Cascade`` (module docstring of ``hqp.py``),
-    on a program packed into ``ints``, ``flts``, ``buf`` (:func:`program_layout`).
+    """Levels ``k0 ..`` of the cascade of ``cascade.Cascade`` (module docstring of
+    ``cascade.py``), on a program packed into ``ints``, ``flts``, ``buf``; the header of
+    ``ints`` holds the dimensions and every section's boundaries (``_cascade_layout``).
 
     ``k0 == 0`` and not ``resume``: first the compiled tasks' rows (:func:`fill_rows` with
     the task table ``tint`` (T, 5) = level, code, arm, slot, rows; ``tflt`` (T, 2) =
@@ -288,8 +249,8 @@ def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_
     else (d <= 2) the exact :func:`small_qp` on the rows widened by ``relax``;
     ``xs[k] = x``; then ``N <- null_basis(A_k, N, d_{k+1})`` (the basis turned toward last
     tick's basis of the level, kept in ``Nprev[k + 1]``). ``par`` = (lam, relax, shortcut
-    on 1/0). ``work`` (3 n^2 + 5 n,) holds ``H`` (n, n), ``g``, ``Hz`` (d, d), ``gz``,
-    ``N`` (n, d), ``lo``, ``hi``, ``x`` in this order (:func:`work_offsets`).
+    on 1/0). ``work`` holds ``H`` (n, n), ``g``, ``Hz`` (d, d), ``gz``, ``N`` (n, d),
+    ``lo``, ``hi``, ``x`` (``_cascade_layout.WORK``).
 
     General rows ``G qdot <= hc`` (``G`` (M, n), ``hc`` (M,), M may be 0) hold on every
     level: level 1 checks them in its shortcut; on level k >= 2 the level's constraint
@@ -305,29 +266,32 @@ def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_
     k`` if level k's objective is not finite.
     """
     n, K, T, R, M, V = ints[0], ints[1], ints[2], ints[3], ints[4], ints[5]
-    oi, of, ob = program_layout(n, K, T, R, M, V)
-    tint = ints[oi[1]:oi[2]].reshape((T, 5))
-    levint = ints[oi[2]:oi[3]].reshape((3, K))
-    info = ints[oi[3]:oi[4]]
-    par = flts[of[0]:of[1]]
-    tflt = flts[of[1]:of[2]].reshape((T, 2))
-    tvec = flts[of[2]:of[3]].reshape((T, V))
-    A = buf[ob[0]:ob[1]].reshape((K, R, n))
-    b = buf[ob[1]:ob[2]].reshape((K, R))
-    w = buf[ob[2]:ob[3]].reshape((K, R))
-    Ib = buf[ob[3]:ob[4]].reshape((K, M, n))
-    Iw = buf[ob[4]:ob[5]].reshape((K, M, n))
-    work = buf[ob[5]:ob[6]]
-    Nprev = buf[ob[6]:ob[7]].reshape((K, n * n))
-    xs = buf[ob[7]:ob[8]].reshape((K, n))
-    z = buf[ob[8]:ob[9]]
+    oi = ints[L.H_INTS:L.H_FLTS]  # section boundaries, written by the program (layout)
+    of = ints[L.H_FLTS:L.H_BUF]
+    ob = ints[L.H_BUF:L.H_WORK]
+    ow = ints[L.H_WORK:L.HEADER]
+    tint = ints[oi[L.I_TINT]:oi[L.I_TINT + 1]].reshape((T, 5))
+    levint = ints[oi[L.I_LEVINT]:oi[L.I_LEVINT + 1]].reshape((3, K))
+    info = ints[oi[L.I_INFO]:oi[L.I_INFO + 1]]
+    par = flts[of[L.F_PAR]:of[L.F_PAR + 1]]
+    tflt = flts[of[L.F_TFLT]:of[L.F_TFLT + 1]].reshape((T, 2))
+    tvec = flts[of[L.F_TVEC]:of[L.F_TVEC + 1]].reshape((T, V))
+    A = buf[ob[L.B_A]:ob[L.B_A + 1]].reshape((K, R, n))
+    b = buf[ob[L.B_B]:ob[L.B_B + 1]].reshape((K, R))
+    w = buf[ob[L.B_W]:ob[L.B_W + 1]].reshape((K, R))
+    Ib = buf[ob[L.B_IB]:ob[L.B_IB + 1]].reshape((K, M, n))
+    Iw = buf[ob[L.B_IW]:ob[L.B_IW + 1]].reshape((K, M, n))
+    work = buf[ob[L.B_WORK]:ob[L.B_WORK + 1]]
+    Nprev = buf[ob[L.B_NPREV]:ob[L.B_NPREV + 1]].reshape((K, n * n))
+    xs = buf[ob[L.B_XS]:ob[L.B_XS + 1]].reshape((K, n))
+    z = buf[ob[L.B_Z]:ob[L.B_Z + 1]]
     lam, relax, use_shortcut = par[0], par[1], par[2] != 0.0
-    oH, og, oHz, ogz, oN, olo, ohi, ox = work_offsets(n)
-    H = work[oH:og].reshape((n, n))
-    g = work[og:oHz]
-    lo = work[olo:ohi]
-    hi = work[ohi:ox]
-    x = work[ox:ox + n]
+    oHz, ogz, oN = ow[L.W_HZ], ow[L.W_GZ], ow[L.W_N]
+    H = work[ow[L.W_H]:ow[L.W_H + 1]].reshape((n, n))
+    g = work[ow[L.W_G]:ow[L.W_G + 1]]
+    lo = work[ow[L.W_LO]:ow[L.W_LO + 1]]
+    hi = work[ow[L.W_HI]:ow[L.W_HI + 1]]
+    x = work[ow[L.W_X]:ow[L.W_X + 1]]
     if k0 == 0 and not resume:
         fill_rows(tint[:, 0], tint[:, 1], tint[:, 2], tint[:, 3], tint[:, 4], tflt[:, 0],
                   tflt[:, 1], tvec, q, ee_T, ee_J, ref_T, ref_tw, m, cp_J, dp0, qdot0, A, b,
@@ -394,7 +358,7 @@ def run_levels(k0, resume, ints, flts, buf, q, ee_T, ee_J, ref_T, ref_tw, m, cp_
     return DONE
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _rows_ok(G, hc, x):
     """``G x <= hc + 1e-12`` row by row (False on NaN)."""
     for i in range(G.shape[0]):
@@ -406,7 +370,7 @@ def _rows_ok(G, hc, x):
     return True
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _stack_rows(N, G, hc, x, lo, hi, C, cl, cu):
     """A null-space level's constraint rows with general rows: ``C = [N; G N]`` (n + M,
     d), ``cl = [lo; -inf]``, ``cu = [hi; hc - G x]``."""
@@ -429,15 +393,7 @@ def _stack_rows(N, G, hc, x, lo, hi, C, cl, cu):
         cu[n + r] = hc[r] - gx
 
 
-@numba.njit(cache=True, nogil=True)
-def work_offsets(n):
-    """Offsets of ``H, g, Hz, gz, N, lo, hi, x`` in :func:`run_levels`' ``work`` buffer."""
-    nn = n * n
-    return 0, nn, nn + n, 2 * nn + n, 2 * nn + 2 * n, 3 * nn + 2 * n, 3 * nn + 3 * n, \
-        3 * nn + 4 * n
-
-
-@numba.njit(cache=True, nogil=True)
+@njit
 def _apply_step(x, N, z, lb, ub):
     """``x <- clip(x + N z, lb, ub)``."""
     n, d = N.shape
@@ -448,7 +404,7 @@ def _apply_step(x, N, z, lb, ub):
         x[j] = min(max(s, lb[j]), ub[j])
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def null_basis(A, N, d_next, prev, out):
     """An orthonormal basis (n, d_next) of ``{N z : A N z = 0}`` into ``out``, continuous
     from tick to tick.
@@ -457,7 +413,7 @@ def null_basis(A, N, d_next, prev, out):
     ``d_next = d - r`` (the nominal dimension). Householder QR of ``M^T = (A N)^T`` (d, r)
     gives ``Q`` (d, d) whose last ``d - r`` columns span ``null(M)`` (exactly when M has
     full row rank; at a rank drop a subspace of it, conservative like the SVD choice of
-    ``hqp.null_space_svd``). The basis is then turned toward ``prev`` (n, d_next), the last
+    ``cascade.null_space_svd``). The basis is then turned toward ``prev`` (n, d_next), the last
     tick's basis of this level: ``prev`` projected onto the new subspace and
     re-orthonormalised (modified Gram-Schmidt), so that a slowly moving subspace gets a
     slowly moving basis (warm starts in z stay meaningful). If the projection degenerates
@@ -561,85 +517,5 @@ def null_basis(A, N, d_next, prev, out):
                 out[i, c] = B[i, c]
 
 
-@numba.njit(cache=True, nogil=True)
-def small_qp(H, g, N, lo, hi, z):
-    """Exact solution of ``min 1/2 z^T H z + g^T z  s.t.  lo <= N z <= hi`` for d = 1, 2
-    variables (H (d, d) positive definite, N (m, d)) by enumerating active sets; writes
-    ``z`` (d,) and returns True, or False (d > 2, H not positive definite, or no feasible
-    candidate -- the caller then uses the QP solver).
-
-    The minimiser of a strictly convex QP in d <= 2 dimensions is the unconstrained one,
-    the minimiser on one constraint line ``a^T z = c`` (``a`` a row of N, c its lower or
-    upper bound), or the vertex of two such lines; the feasible candidate with the
-    smallest objective is the solution (the constraint test has a 1e-12 tolerance, as
-    :func:`shortcut`).
-    """
-    d = H.shape[0]
-    m = N.shape[0]
-    if d == 1:
-        h = H[0, 0]
-        if not h > 0.0:
-            return False
-        zl, zu = -np.inf, np.inf
-        for i in range(m):
-            a = N[i, 0]
-            if a > 0.0:
-                zl, zu = max(zl, lo[i] / a), min(zu, hi[i] / a)
-            elif a < 0.0:
-                zl, zu = max(zl, hi[i] / a), min(zu, lo[i] / a)
-            elif not (lo[i] <= 1e-12 and hi[i] >= -1e-12):
-                return False
-        if zl > zu:
-            return False
-        z[0] = min(max(-g[0] / h, zl), zu)
-        return True
-    if d != 2:
-        return False
-    h00, h01, h11 = H[0, 0], 0.5 * (H[0, 1] + H[1, 0]), H[1, 1]
-    det = h00 * h11 - h01 * h01
-    if not (h00 > 0.0 and det > 1e-12 * h00 * h11):
-        return False
-    i00, i01, i11 = h11 / det, -h01 / det, h00 / det  # H^{-1}
-    u0 = -(i00 * g[0] + i01 * g[1])
-    u1 = -(i01 * g[0] + i11 * g[1])
-    c = np.empty(2)
-    c[0], c[1] = u0, u1
-    if _feasible(N, c, lo, hi, 2):  # the unconstrained minimiser
-        z[0], z[1] = u0, u1
-        return True
-    best = np.inf
-    found = False
-    for i in range(m):  # one active line a^T z = b
-        a0, a1 = N[i, 0], N[i, 1]
-        w0, w1 = i00 * a0 + i01 * a1, i01 * a0 + i11 * a1  # H^{-1} a
-        den = a0 * w0 + a1 * w1
-        if not den > 0.0:
-            continue
-        for side in range(2):
-            b = lo[i] if side == 0 else hi[i]
-            if not math.isfinite(b):
-                continue
-            lam = (b - (a0 * u0 + a1 * u1)) / den
-            c[0], c[1] = u0 + lam * w0, u1 + lam * w1
-            f = 0.5 * (h00 * c[0] * c[0] + 2.0 * h01 * c[0] * c[1] + h11 * c[1] * c[1]) \
-                + g[0] * c[0] + g[1] * c[1]
-            if f < best and _feasible(N, c, lo, hi, 2):
-                best, z[0], z[1], found = f, c[0], c[1], True
-    for i in range(m):  # two active lines: their vertex
-        for j in range(i + 1, m):
-            a0, a1, b0, b1 = N[i, 0], N[i, 1], N[j, 0], N[j, 1]
-            dd = a0 * b1 - a1 * b0
-            if abs(dd) <= 1e-12 * (abs(a0) + abs(a1)) * (abs(b0) + abs(b1)):
-                continue
-            for si in range(2):
-                ci = lo[i] if si == 0 else hi[i]
-                for sj in range(2):
-                    cj = lo[j] if sj == 0 else hi[j]
-                    if not (math.isfinite(ci) and math.isfinite(cj)):
-                        continue
-                    c[0], c[1] = (ci * b1 - a1 * cj) / dd, (a0 * cj - ci * b0) / dd
-                    f = 0.5 * (h00 * c[0] * c[0] + 2.0 * h01 * c[0] * c[1]
-                               + h11 * c[1] * c[1]) + g[0] * c[0] + g[1] * c[1]
-                    if f < best and _feasible(N, c, lo, hi, 2):
-                        best, z[0], z[1], found = f, c[0], c[1], True
-    return found
+#: the exact solve of a level with <= 2 free variables, compiled (``_small_qp.small_qp``)
+small_qp = njit(_sq.small_qp)

@@ -1,5 +1,5 @@
 """The numba cascade kernels (``_cascade_kernels.py``) against the numpy reference path of
-``hqp.Cascade`` and independent numpy formulas."""
+``cascade.Cascade`` and independent numpy formulas."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ import pytest
 
 from kssf_qp.controllers import _cascade_kernels as ck
 from kssf_qp.controllers.backends import SolverSettings
-from kssf_qp.controllers.hqp import Cascade, null_space_svd
+from kssf_qp.controllers.cascade import Cascade, null_space_svd
+from kssf_qp.controllers.stops import StopReason
 from kssf_qp.controllers.tasks import Task, TaskRows
 
 
@@ -129,7 +130,7 @@ class _RandomTask(Task):
         self.identity_jacobian = identity
         self.w = np.full(self.n_rows, weight)
 
-    def rows(self, ctx):
+    def rows(self, tick):
         return TaskRows(self.A, self.b, self.w)
 
 
@@ -213,6 +214,8 @@ class _Kin:
         self.T = {a: _random_pose(rng) for a in ("l", "r")}
         self.J = {a: rng.standard_normal((6, n)) for a in ("l", "r")}
         self.cp_jacobians = rng.standard_normal((P, 3, n))
+        self.ee_poses = np.array([self.T[a] for a in ("l", "r")])
+        self.ee_jacobians = np.array([self.J[a] for a in ("l", "r")])
 
     def ee_pose(self, a):
         return self.T[a]
@@ -222,7 +225,7 @@ class _Kin:
 
 
 _NO_COMPILED = pytest.mark.skipif(
-    __import__("kssf_qp.controllers.hqp", fromlist=["_ck"])._ck is None,
+    __import__("kssf_qp.controllers.cascade", fromlist=["_ck"])._ck is None,
     reason="compiled cascade disabled (KSSF_QP_NO_NUMBA=1)")
 
 
@@ -231,14 +234,14 @@ _NO_COMPILED = pytest.mark.skipif(
 def test_compiled_task_rows_equal_task_rows(relaxed):
     """``fill_rows`` gives every built-in task exactly the rows of its ``Task.rows``, and
     the compiled cascade with them equals the numpy reference cascade."""
-    from kssf_qp.controllers.hqp import Cascade
+    from kssf_qp.controllers.cascade import Cascade
     from kssf_qp.controllers.tasks import (
         CartesianRepulsionTask,
         DampingTask,
         EEPoseTask,
         JointRepulsionTask,
         PostureTask,
-        TickContext,
+        make_tick,
     )
 
     rng = np.random.default_rng(23 + relaxed)
@@ -246,10 +249,10 @@ def test_compiled_task_rows_equal_task_rows(relaxed):
     for trial in range(10):
         kin = _Kin(rng, n, P)
         gain = rng.uniform(0.5, 20.0, 6)
-        ctx = TickContext(
-            kin=kin, q=rng.standard_normal(n),
-            ee_ref={a: _random_pose(rng) for a in ("l", "r")},
-            ee_ref_twist={a: rng.standard_normal(6) for a in ("l", "r")},
+        tick = make_tick(
+            kin, ("l", "r"), rng.standard_normal(n),
+            ref_pose={a: _random_pose(rng) for a in ("l", "r")},
+            ref_twist={a: rng.standard_normal(6) for a in ("l", "r")},
             m={"l": float(rng.uniform(0, 1)) if relaxed else 1.0, "r": 1.0},
             dp0=rng.standard_normal((P, 3)), qdot0=rng.standard_normal(n))
         levels = [[EEPoseTask("l", gain, 2.0), EEPoseTask("r", gain, 1.0)],
@@ -259,10 +262,10 @@ def test_compiled_task_rows_equal_task_rows(relaxed):
         lb, ub = -rng.uniform(0.05, 3.0, n), rng.uniform(0.05, 3.0, n)
         fast = Cascade(levels, n, "proxsuite", SolverSettings(), 1e-9, True, use_numba=True,
                        arms=["l", "r"])
-        res = fast.solve(ctx, lb, ub)
+        res = fast.solve(tick, lb, ub)
         p = fast._prog
         for i, t in enumerate(t for lv in fast.levels for t in lv):
-            A, b, w = t.rows(ctx)
+            A, b, w = t.rows(tick)
             k, s = p.level[i], p.slot[i]
             if t.identity_jacobian:
                 assert np.allclose(p.Ib[k, s], b, rtol=0, atol=1e-14), (trial, t.name)
@@ -273,7 +276,7 @@ def test_compiled_task_rows_equal_task_rows(relaxed):
                 assert np.abs(p.b[k, s:s + r] - b).max() < 1e-13, (trial, t.name)
                 assert np.array_equal(p.w[k, s:s + r], w), (trial, t.name)
         ref = Cascade(levels, n, "proxsuite", SolverSettings(), 1e-9, True,
-                      use_numba=False).solve(ctx, lb, ub)
+                      use_numba=False).solve(tick, lb, ub)
         assert res.qdot is not None and ref.qdot is not None, (res.reason, ref.reason)
         err = np.abs(res.qdot - ref.qdot).max()
         assert err < 1e-6, f"trial {trial}: compiled {res.qdot} numpy {ref.qdot}"
@@ -284,18 +287,19 @@ def test_compiled_task_rows_equal_task_rows(relaxed):
 @_NO_COMPILED
 def test_nonfinite_rows_fail_the_cascade():
     """A NaN in a task's data ends the compiled cascade with a reason, no NaN qdot."""
-    from kssf_qp.controllers.hqp import Cascade
+    from kssf_qp.controllers.cascade import Cascade
 
     n = 7
     task = _RandomTask(np.eye(3, n), np.array([0.0, np.nan, 0.0]))
     c = Cascade([[task]], n, "proxsuite", SolverSettings(), 1e-9, use_numba=True)
     res = c.solve(None, -np.ones(n), np.ones(n))
-    assert res.qdot is None and "non-finite" in res.reason
+    assert res.qdot is None and res.reason.reason is StopReason.NONFINITE_TASK_DATA
+    assert res.reason.message == "non-finite task data on level 1"
 
 
 def test_null_basis_spans_the_svd_null_space_and_follows_prev():
     """``null_basis`` (Householder QR + alignment) spans the same subspace as the SVD
-    reference ``hqp.null_space_svd`` (equal projectors), is orthonormal, annihilates ``A N``,
+    reference ``cascade.null_space_svd`` (equal projectors), is orthonormal, annihilates ``A N``,
     returns ``prev`` itself when ``prev`` already spans the subspace, and stays close to
     it when the rows move a little (continuity)."""
     rng = np.random.default_rng(31)
@@ -373,3 +377,104 @@ def test_small_qp_matches_proxsuite_and_kkt(d):
         fs = 0.5 * np.einsum("ki,ij,kj->k", S[ok], H, S[ok]) + S[ok] @ g
         assert fs.size == 0 or fs.min() >= f - 1e-10 * (1.0 + abs(f)), trial
     assert n_active > 100  # the constrained cases were exercised
+
+
+def test_small_qp_python_and_compiled_are_one_algorithm():
+    """The numpy path's ``_small_qp.small_qp`` (plain Python) and the compiled kernel
+    return the same decision and the same z, bit for bit up to rounding, on random
+    thin QPs (the sliver case included)."""
+    from kssf_qp.controllers import _small_qp
+
+    rng = np.random.default_rng(47)
+    for trial in range(300):
+        d, m = int(rng.integers(1, 3)), int(rng.integers(1, 12))
+        M = rng.standard_normal((d, d))
+        H = M @ M.T + 0.1 * np.eye(d)
+        g = rng.standard_normal(d)
+        N = rng.standard_normal((m, d))
+        lo, hi = -rng.uniform(0.0, 1.0, m), rng.uniform(0.0, 1.0, m)
+        if trial % 3 == 0:
+            lo += rng.uniform(0.0, 1.2, m)  # sometimes infeasible
+        zp, zc = np.full(d, np.nan), np.full(d, np.nan)
+        okp = _small_qp.small_qp(H, g, N, lo, hi, zp)
+        okc = ck.small_qp(H, g, N, lo, hi, zc)
+        assert okp == okc, trial
+        if okp:
+            np.testing.assert_allclose(zp, zc, rtol=0, atol=1e-12, err_msg=str(trial))
+
+
+class _NoSolve:
+    """A level solver that must not be called."""
+
+    def solve(self, *a, **k):  # pragma: no cover - the failure case
+        raise AssertionError("a thin level went to the QP solver")
+
+
+@pytest.mark.parametrize("rows", [False, True])
+def test_numpy_path_solves_thin_levels_exactly_like_the_compiled_one(rows):
+    """Random cascades whose level 2 has d = 1 or 2 free variables and a box the level's
+    unconstrained minimiser violates: the numpy path solves it with ``small_qp`` (its
+    level solvers are replaced by ones that fail if called), and equals the compiled
+    path to round-off, with and without general rows."""
+    rng = np.random.default_rng(48 + rows)
+    n = 7
+    hit = 0
+    for trial in range(40):
+        d = int(rng.integers(1, 3))
+        levels = [[_RandomTask(rng.standard_normal((n - d, n)), rng.standard_normal(n - d))],
+                  [_RandomTask(np.eye(n), 3.0 * rng.standard_normal(n), 1.0, identity=True)]]
+        lb, ub = -rng.uniform(0.5, 1.5, n), rng.uniform(0.5, 1.5, n)
+        cons = None
+        if rows:
+            from kssf_qp.controllers.limits import Constraint
+
+            G = rng.standard_normal((3, n))
+            cons = Constraint(G, np.abs(rng.standard_normal(3)) + 0.5, np.zeros(3))
+        out = {}
+        for use in (True, False):
+            c = Cascade(levels, n, "proxsuite", SolverSettings(eps_abs=1e-10), 1e-9, True,
+                        use_numba=use)
+            if not use:
+                c.solvers[1:] = [_NoSolve()] * (len(c.solvers) - 1)
+                c.row_solvers[1:] = [_NoSolve()] * (len(c.row_solvers) - 1)
+            out[use] = c.solve(None, lb, ub, constraint=cons)
+        a, b = out[True], out[False]
+        if a.qdot is None:  # level 1 itself infeasible under the rows: both fail
+            assert b.qdot is None, trial
+            continue
+        x1 = a.level_x[0]
+        hit += int(np.any(np.isclose(a.qdot, lb) | np.isclose(a.qdot, ub))
+                   and np.abs(a.qdot - x1).max() > 1e-6)
+        np.testing.assert_allclose(b.qdot, a.qdot, rtol=0, atol=1e-9, err_msg=str(trial))
+    assert hit >= 10, hit  # level 2 met its box in most trials
+
+
+def test_program_layout_sections_tile_the_arrays():
+    """The declared tables (``_cascade_layout``) give contiguous sections of the declared
+    sizes that tile each array exactly; the header holds the dimensions and boundaries;
+    the named views alias their arrays at those boundaries."""
+    from kssf_qp.controllers import _cascade_layout as L
+
+    rng = np.random.default_rng(49)
+    for _ in range(20):
+        n, K, T, R, M = (int(v) for v in rng.integers(1, 9, 5))
+        V = max(n, 6)
+        lay = L.layout(n, K, T, R, M, V)
+        ints, flts, buf = lay.allocate()
+        assert ints[:6].tolist() == [n, K, T, R, M, V]
+        for table, arr, base, hb in ((L.INTS, ints, L.HEADER, L.H_INTS),
+                                     (L.FLTS, flts, 0, L.H_FLTS), (L.BUF, buf, 0, L.H_BUF)):
+            bounds = ints[hb:hb + len(table) + 1] - (base if table is L.INTS else 0)
+            sizes = [int(np.prod(lay.shapes[name])) for name, _ in table]
+            assert bounds.tolist() == np.concatenate(([0], np.cumsum(sizes))).tolist()
+            assert base + bounds[-1] == arr.size
+        assert lay.shapes["work"] == (3 * n * n + 5 * n,)
+        v = lay.views(ints, flts, buf)
+        v["z"][:] = 7.0
+        assert np.all(buf[-n:] == 7.0) and np.count_nonzero(buf) == n
+        v["info"][0] = 3
+        assert ints[-1] == 3
+        ow = ints[L.H_WORK:L.HEADER]
+        v["x"][:] = 1.0
+        work = buf[ints[L.H_BUF + L.B_WORK]:ints[L.H_BUF + L.B_WORK + 1]]
+        assert np.all(work[ow[L.W_X]:ow[L.W_X + 1]] == 1.0)

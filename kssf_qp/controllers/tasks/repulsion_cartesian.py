@@ -8,14 +8,22 @@ Control points with ``dp0 = 0`` ask to stay still; the task weight keeps that so
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
 import numpy as np
 
-from kssf_qp.controllers.tasks.base import CODE_CART_REP, Task, TaskRows, TickContext
+from kssf_qp.controllers.tasks.base import CODE_CART_REP, Task, TaskBuild, TaskRows
+from kssf_qp.controllers.tasks.tick import Tick
 
 
 class CartesianRepulsionTask(Task):
     """``w sum_S |J_{S,v} qdot - k dp0_S|^2`` over the P control points."""
 
+    summary = "each control point's velocity follows gain * dp0"
+    config_keys = ("gain",)
+    defaults: ClassVar[Mapping[str, Any]] = {"gain": 0.05}
+    role = "repulsion"
     kernel_code = CODE_CART_REP
 
     def __init__(self, n_points: int, n: int, gain: float, weight: float = 1.0):
@@ -27,14 +35,19 @@ class CartesianRepulsionTask(Task):
         self.name = "repulsion_cartesian"
         self._w = np.full(self.n_rows, self.weight)
 
-    def compute_error(self, ctx: TickContext) -> np.ndarray:
-        return self.gain * ctx.dp0.reshape(-1)
+    @classmethod
+    def from_spec(cls, spec, build: TaskBuild, path: str) -> list[Task]:
+        """One task over all of the robot's control points."""
+        return [cls(len(build.robot.control_points), build.n, spec.gain, spec.weight)]
+
+    def compute_error(self, tick: Tick) -> np.ndarray:
+        return self.gain * tick.dp0.reshape(-1)
 
     def kernel_params(self, arms: list[str], n: int) -> tuple[int, float, np.ndarray]:
         return 0, self.gain, np.zeros(n)
 
-    def compute_jacobian(self, ctx: TickContext) -> np.ndarray:
-        return np.asarray(ctx.kin.cp_jacobians).reshape(self.n_rows, self.n)
+    def compute_jacobian(self, tick: Tick) -> np.ndarray:
+        return np.asarray(tick.cp_J).reshape(self.n_rows, self.n)
 
-    def rows(self, ctx: TickContext) -> TaskRows:
-        return TaskRows(self.compute_jacobian(ctx), self.compute_error(ctx), self._w)
+    def rows(self, tick: Tick) -> TaskRows:
+        return TaskRows(self.compute_jacobian(tick), self.compute_error(tick), self._w)
