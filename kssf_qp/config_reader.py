@@ -43,6 +43,13 @@ _HOLDS = {">": operator.gt, ">=": operator.ge, "<": operator.lt, "<=": operator.
 UNKNOWN_KEY = "unknown key; {hint}allowed: {allowed}"
 
 
+def comma_names(text: str | None) -> list[str] | None:
+    """The names of a comma-separated command-line value (``"none, pinv,hqp"``), blanks
+    dropped; None for None or an empty value."""
+    names = [n.strip() for n in (text or "").split(",") if n.strip()]
+    return names or None
+
+
 def unknown_key(key: Any, allowed: Iterable[str]) -> str:
     """The message of an unknown ``key`` among ``allowed`` (:data:`UNKNOWN_KEY`): the allowed
     keys in the schema's order, with the closest one suggested when there is one."""

@@ -15,6 +15,7 @@ import json
 import tempfile
 from pathlib import Path
 
+from kssf_qp.config_reader import comma_names
 from kssf_qp.data import SWEEPS_DIR
 
 BENCH_NAME = "sweep"
@@ -37,9 +38,7 @@ def run(args: argparse.Namespace) -> dict:
     from kssf_qp.sweep.runner import run_sweep
     from kssf_qp.sweep.spec import load_sweep
 
-    names = [c.strip() for c in args.controllers.split(",") if c.strip()] \
-        if args.controllers else None
-    spec = load_sweep(args.spec, n=args.n, controllers=names)
+    spec = load_sweep(args.spec, n=args.n, controllers=comma_names(args.controllers))
     counts = [int(w) for w in str(args.workers).split(",") if w.strip()]
     result = {"sweep": spec.name, "scenarios": spec.total,
               "controllers": list(spec.controllers), "runs": {}}

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from kssf_qp.cli.out_paths import check_out_dir, check_out_file
 from kssf_qp.cli.progress import ProgressBar
+from kssf_qp.config_reader import comma_names
 from kssf_qp.controllers.factory import CONTROLLER_TYPES
 from kssf_qp.errors import ConfigError, KssfWarning
 from kssf_qp.scenario.keypath import parse_assignment
@@ -274,7 +275,7 @@ def _report_run(args, spec, name: str, sim, result) -> None:
 
 
 def cmd_compare(args) -> int:
-    names = [n.strip() for n in args.controllers.split(",") if n.strip()]
+    names = comma_names(args.controllers) or []
     duration = _duration(args.duration)
     check_out_dir(args.out, "--out")
     check_out_file(args.json, "--json")

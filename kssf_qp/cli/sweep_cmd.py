@@ -9,6 +9,7 @@ from pathlib import Path
 
 from kssf_qp.cli.progress import ProgressBar
 from kssf_qp.cli.run_cmd import task_args
+from kssf_qp.config_reader import comma_names
 from kssf_qp.errors import ConfigError
 
 
@@ -47,8 +48,7 @@ def cmd_sweep(args) -> int:
     from kssf_qp.scenario.keypath import parse_assignment
     from kssf_qp.sweep.spec import load_sweep
 
-    names = ([c.strip() for c in args.controllers.split(",") if c.strip()]
-             if args.controllers else None)
+    names = comma_names(args.controllers)
     spec = load_sweep(args.spec, n=args.n, sets=[parse_assignment(s) for s in args.sets],
                       controllers=names)
     if args.only is not None:

@@ -149,6 +149,7 @@ class CollisionChecker:
         ids = [i for i, go in enumerate(gm.geometryObjects) if include_base or go.parentJoint != 0]
         self._ids = ids
         self._ids_arr = np.array(ids, dtype=np.int64)
+        self._placed: np.ndarray | None = None  # the q of the current placement
         self._M = [self._oMg_items[i] for i in ids]
         self._oMg = self._bulk_view(gm)
         self.robot_geometry = [gm.geometryObjects[i].name for i in ids]
@@ -259,9 +260,14 @@ class CollisionChecker:
         return view if np.array_equal(view, ref) else None  # pragma: no branch
 
     def _place(self, q) -> None:
+        """Place the geometry (and ``data.oMi``) at ``q``; nothing to do when the last
+        placement was at the same ``q`` (a caller bounding, then measuring one state)."""
         q = np.asarray(q, dtype=float)
         if q.shape != (self.robot.n,) or not np.all(np.isfinite(q)):
             raise StateError(f"q must be finite with shape ({self.robot.n},), got {q.shape}")
+        if self._placed is not None and np.array_equal(q, self._placed):
+            return
+        self._placed = q.copy()
         pin.updateGeometryPlacements(
             self.model, self.data, self.geometry_model, self.geometry_data, q
         )
@@ -299,15 +305,11 @@ class CollisionChecker:
         running minimum passed as the cutoff keeps the minimum over many calls exact.
         """
         S = len(self.external)
-        if len(poses) != S:
-            raise KssfError(f"got {len(poses)} poses for {S} external geometries")
+        T = self._poses(poses)
         self._place(q)
         out = np.full(S, np.inf)
         if S == 0 or not self._ids:
             return out
-        T = np.asarray(poses, dtype=float)
-        if T.shape != (S, 4, 4):
-            raise StateError(f"object poses must be (4,4) transforms, got shape {T.shape}")
         lb = self._sphere_bounds(T)  # (S, G) bounding-sphere lower bounds
         lb_min = lb.min(axis=1)
         best_all = np.full(S, np.inf) if cutoff is None else np.asarray(cutoff, dtype=float)
@@ -327,12 +329,23 @@ class CollisionChecker:
         out[skipped] = lb_min[skipped]
         return out
 
+    def _poses(self, poses) -> np.ndarray:
+        """The objects' poses as one contiguous (S, 4, 4) array, one per external geometry
+        (finiteness is checked where they are used)."""
+        S = len(self.external)
+        if len(poses) != S:
+            raise KssfError(f"got {len(poses)} poses for {S} external geometries")
+        T = np.ascontiguousarray(poses, dtype=float)
+        if S and T.shape != (S, 4, 4):
+            raise StateError(f"object poses must be (4,4) transforms, got shape {T.shape}")
+        return T.reshape(S, 4, 4)
+
     def _sphere_bounds(self, T: np.ndarray) -> np.ndarray:
         """(S, G) lower bounds ``|c_g - c_s| - r_g - r_s`` of every (object, geometry)
         pair at the placed posture; object poses ``T`` (S, 4, 4) must be finite."""
         lb = np.empty((len(T), len(self._ids)))
         if _sk is not None:
-            ok = _sk.sphere_bounds(np.ascontiguousarray(T), self._c_world, self._r,
+            ok = _sk.sphere_bounds(T, self._c_world, self._r,
                                    self._ext_c, self._ext_r, lb)
         else:
             ok = bool(np.all(np.isfinite(T)))
@@ -360,14 +373,10 @@ class CollisionChecker:
         this is the broad phase alone, for callers that measure later
         (:class:`~kssf_qp.sim.ground_truth.MinimumGroundTruth`)."""
         S = len(self.external)
-        if len(poses) != S:
-            raise KssfError(f"got {len(poses)} poses for {S} external geometries")
+        T = self._poses(poses)
         self._place(q)
         ext = np.full(S, np.inf)
         if S and self._ids:
-            T = np.asarray(poses, dtype=float)
-            if T.shape != (S, 4, 4):
-                raise StateError(f"object poses must be (4,4) transforms, got shape {T.shape}")
             ext = self._sphere_bounds(T).min(axis=1)
         own = float(self._self_bounds().min()) if self_pairs and self.self_pairs else np.nan
         return ext, own
@@ -380,10 +389,9 @@ class CollisionChecker:
         out = np.full(len(self.external), -np.inf)
         if self._caps is None:
             return out
-        T = np.ascontiguousarray(poses, dtype=float).reshape(-1, 4, 4)
-        if T.shape[0] != len(self.external) or not np.all(np.isfinite(T)):
-            raise StateError(f"object poses must be finite (4,4) transforms, got shape "
-                             f"{T.shape}")
+        T = self._poses(poses)
+        if not np.all(np.isfinite(T)):
+            raise StateError("object poses must be finite (4,4) transforms")
         self._place(q)  # also places data.oMi
         _sk.capsule_box_min(self._oMi, *self._caps, T, self._H, self._boxes, out)
         return out

@@ -62,9 +62,15 @@ class GroundTruth:
         if poses is None:
             poses = [true_pose(s, t) for s in self.sources]
         d = self.checker.external_distances(q, poses) if self.sources else np.zeros(0)
+        self_ = float(self.checker.self_distance(q)) if self.self_distance else float("nan")
+        return self._record(d, self_)
+
+    def _record(self, d: np.ndarray, d_self: float) -> Distances:
+        """The record of one instant from the per-source values ``d`` (S,) and the
+        arm-arm value (used only when the self distance is measured)."""
         human = float(np.min(d[self._human])) if self._human else float("nan")
         obstacle = float(np.min(d[self._obstacle])) if self._obstacle else float("nan")
-        self_ = float(self.checker.self_distance(q)) if self.self_distance else float("nan")
+        self_ = float(d_self) if self.self_distance else float("nan")
         return Distances(human, obstacle, self_, self._per_source(d))
 
     def refine(self) -> dict[int, Distances]:
@@ -109,12 +115,6 @@ class MinimumGroundTruth(GroundTruth):
         self._q.append(np.array(q, dtype=float))
         self._T.append(np.array(poses, dtype=float))
         return self._nan
-
-    def _record(self, d: np.ndarray, d_self: float) -> Distances:
-        human = float(np.min(d[self._human])) if self._human else float("nan")
-        obstacle = float(np.min(d[self._obstacle])) if self._obstacle else float("nan")
-        self_ = float(d_self) if self.self_distance else float("nan")
-        return Distances(human, obstacle, self_, self._per_source(d))
 
     def refine(self) -> dict[int, Distances]:
         """The measured calls, by call index (0 = the first call since :meth:`reset`), each
