@@ -114,6 +114,7 @@ KERNEL_MODULES = (
     "kssf_qp.controllers.limits._barrier_kernels",
     "kssf_qp.controllers.limits._distance_rows",
     "kssf_qp.controllers.safety._evasion_kernels",
+    "kssf_qp.controllers.safety._recovery_kernels",
     "kssf_qp.field._numba_kernel",
     "kssf_qp.field._numba_moments",
     "kssf_qp.robot._broad_phase_kernels",

@@ -32,10 +32,10 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 from ruckig import InputParameter, OutputParameter, Result, Ruckig, RuckigError
 
 from kssf_qp.controllers.config import RecoveryConfig
+from kssf_qp.controllers.safety import _recovery_kernels as _rk
 
 
 class Reference(NamedTuple):
@@ -64,6 +64,8 @@ class ArmRecovery:
         self._in.max_acceleration = list(self._amax)
         self._in.max_jerk = [cfg.max_linear_jerk] * 3 + [cfg.max_angular_jerk] * 3
         self._in.target_acceleration = lin + ang
+        self._lim = np.array([self._vmax, self._amax])  # (2, 6) the limits ruckig_input clips to
+        self._buf = np.zeros((5, 6))  # ruckig's five input vectors (ruckig_input)
         self._zero6 = np.zeros(6)
         self._zero6.setflags(write=False)
         self.reset()
@@ -74,6 +76,8 @@ class ArmRecovery:
         self._v = np.zeros(6)  # reference twist [v; omega]
         self._a = np.zeros(6)  # reference acceleration (ruckig coordinates)
         self.recovering = False  # between a relaxation and the generator reaching the target
+        self._last = np.full(18, np.nan)  # the target of the last step (same_target)
+        self._planned = False  # the last update planned and ``_out`` holds its next state
 
     def _follow(self, T_d: np.ndarray, twist_d: np.ndarray) -> Reference:
         """Task consistent: the reference is the target itself. The state of motion kept
@@ -86,32 +90,40 @@ class ArmRecovery:
 
     def step(self, T_actual: np.ndarray, twist_actual: np.ndarray, T_d: np.ndarray,
              twist_d: np.ndarray, relaxed: bool) -> Reference:
-        """Advance one period; see the module docstring for the current/target states."""
+        """Advance one period; see the module docstring for the current/target states.
+
+        While the generator only plays out its own plan (recovering, not relaxed) toward an
+        unchanged target, its output is passed back as the input unchanged, so ruckig
+        samples the trajectory it already has instead of planning it again from a state
+        on it (the same trajectory; a new plan costs tens of us)."""
+        inp, out = self._in, self._out
+        new_target = not _rk.same_target(T_d, twist_d, self._last)
         if self._p is None:  # first tick: approach the target from where the arm is
             self.recovering = True
             p, R = T_actual[:3, 3].copy(), T_actual[:3, :3].copy()
-            v = np.clip(np.asarray(twist_actual, dtype=float), -self._vmax, self._vmax)
-            a = np.zeros(6)
+            _rk.ruckig_input(p, R, twist_actual, self._zero6, True, T_d, twist_d, self._lim,
+                             self._buf)
         elif not relaxed and not self.recovering:
             return self._follow(T_d, twist_d)
         elif relaxed:
             self.recovering = True
             p, R = T_actual[:3, 3].copy(), T_actual[:3, :3].copy()
-            v = np.clip(self._v, -self._vmax, self._vmax)
-            a = np.clip(self._a, -self._amax, self._amax)
+            _rk.ruckig_input(p, R, self._v, self._a, True, T_d, twist_d, self._lim,
+                             self._buf)
         else:
-            p, R, v, a = self._p, self._R, self._v, self._a
-        R_d = T_d[:3, :3]
-        phi = pin.log3(R @ R_d.T)
-        inp = self._in
-        inp.current_position = [*p, *phi]
-        inp.current_velocity = [*v[:3], *(v[3:] - twist_d[3:])]
-        inp.current_acceleration = list(a)
-        inp.target_position = [*T_d[:3, 3], 0.0, 0.0, 0.0]
-        tv = np.clip(twist_d[:3], -self._vmax[:3], self._vmax[:3])
-        inp.target_velocity = [*tv, 0.0, 0.0, 0.0]
+            p, R = self._p, self._R
+            if new_target or not self._planned:
+                _rk.ruckig_input(p, R, self._v, self._a, False, T_d, twist_d, self._lim,
+                                 self._buf)
+        if self._p is None or relaxed or new_target or not self._planned:
+            b = self._buf.tolist()
+            inp.current_position, inp.current_velocity, inp.current_acceleration = b[:3]
+            inp.target_position, inp.target_velocity = b[3], b[4]
+        else:
+            out.pass_to_input(inp)
+        self._planned = False
         try:
-            res = self._otg.update(inp, self._out)
+            res = self._otg.update(inp, out)
         except (RuckigError, ValueError):  # ruckig 0.19 raises ValueError for Result(-101)
             res = Result.Error
         if res not in (Result.Working, Result.Finished):
@@ -122,16 +134,16 @@ class ArmRecovery:
             else:  # a non-finite state (e.g. one corrupted pose) is not kept: the next
                 self.reset()  # tick starts again from the actual pose, as the first does
             return Reference(T, np.zeros(6), False)
-        out = self._out
-        pos = np.asarray(out.new_position)
-        vel = np.asarray(out.new_velocity)
-        self._a = np.asarray(out.new_acceleration)
+        pos = np.array(out.new_position)
+        self._a = np.array(out.new_acceleration)
         self._p = pos[:3]
-        self._R = pin.exp3(pos[3:]) @ R_d
-        self._v = np.concatenate((vel[:3], vel[3:] + twist_d[3:]))
+        self._R, self._v = np.empty((3, 3)), np.empty(6)
+        _rk.reference_from_output(pos, np.array(out.new_velocity), T_d, twist_d, self._R,
+                                  self._v)
         if res == Result.Finished and not relaxed:  # caught up: the task is consistent again
             self.recovering = False
             return self._follow(T_d, twist_d)
+        self._planned = True
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = self._R, self._p
         return Reference(T, self._v.copy(), True)
