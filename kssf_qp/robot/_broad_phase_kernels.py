@@ -27,7 +27,9 @@ ends in the joint frame, placed by the rows of ``data.oMi``). Per (capsule, box)
   distance itself is ``-`` the depth of the deepest point, which can be smaller than
   the penetration depth: no bound.)
 
-The object's bound is the smallest over the capsules.
+The object's bound is the smallest over the capsules. :func:`capsule_box_min_series`
+gives it at many instants at once from the capsules' world segments (as the robot's
+kinematics computes them each tick), with no placement at all.
 """
 
 from __future__ import annotations
@@ -79,6 +81,31 @@ def capsule_box_min(raw, cap_joint, p0, p1, radius, T, H, boxes, out):  # pragma
                           + raw[j, 6 + k] * p0[c, 2] + raw[j, 9 + k])
             E[c, 1, k] = (raw[j, k] * p1[c, 0] + raw[j, 3 + k] * p1[c, 1]
                           + raw[j, 6 + k] * p1[c, 2] + raw[j, 9 + k])
+    _placed_min(E, radius, T, H, boxes, out)
+
+
+@njit
+def capsule_box_min_series(E, radius, T, H, boxes, out):  # pragma: no cover - compiled
+    """:func:`capsule_box_min` at many instants from the capsules' world segments:
+    ``E`` (n, C, 2, 3), object poses ``T`` (n, S, 4, 4), ``out`` (n, S) (box rows only).
+    Returns False, with ``out`` partly written, when an entry of ``E`` or ``T`` is not
+    finite."""
+    for i in range(E.shape[0]):
+        for v in E[i].flat:
+            if not math.isfinite(v):
+                return False
+        for v in T[i].flat:
+            if not math.isfinite(v):
+                return False
+        _placed_min(E[i], radius, T[i], H, boxes, out[i])
+    return True
+
+
+@njit(inline="always")
+def _placed_min(E, radius, T, H, boxes, out):  # pragma: no cover - compiled
+    """``out[b]`` = the bound of each box ``b`` of ``boxes`` from the placed capsules
+    ``E`` (C, 2, 3): the smallest over the capsules."""
+    C = E.shape[0]
     row = np.empty(N_FLOAT_COLS)
     w = np.empty(24)
     for i in range(boxes.shape[0]):

@@ -396,6 +396,24 @@ class CollisionChecker:
         _sk.capsule_box_min(self._oMi, *self._caps, T, self._H, self._boxes, out)
         return out
 
+    def capsule_bounds_series(self, E, poses) -> np.ndarray | None:
+        """(n, S) :meth:`capsule_bounds` at n instants, from the capsules' world segments
+        ``E`` (n, C, 2, 3) (``Kinematics.capsule_endpoints`` of each instant: the robot is
+        not placed) and the objects' poses (n, S, 4, 4); ``-inf`` for objects that are not
+        boxes. None when the bound is off (see :meth:`capsule_bounds`)."""
+        if self._caps is None:
+            return None
+        E = np.ascontiguousarray(E, dtype=float)
+        T = np.ascontiguousarray(poses, dtype=float)
+        n, S, C = len(E), len(self.external), len(self._caps[0])
+        if E.shape != (n, C, 2, 3) or T.shape != (n, S, 4, 4):
+            raise StateError(f"need capsule segments ({n}, {C}, 2, 3) and object poses "
+                             f"({n}, {S}, 4, 4), got {E.shape} and {T.shape}")
+        out = np.full((n, S), -np.inf)
+        if not _sk.capsule_box_min_series(E, self._caps[3], T, self._H, self._boxes, out):
+            raise StateError("capsule segments and object poses must be finite")
+        return out
+
     def _self_bounds(self) -> np.ndarray:
         """(pairs,) bounding-sphere lower bounds of the measured arm-arm pairs."""
         cw, r = self._c_world, self._r

@@ -56,9 +56,11 @@ class GroundTruth:
     def reset(self) -> None:
         """Forget earlier calls (this measure keeps none)."""
 
-    def distances(self, q: np.ndarray, t: float, poses: np.ndarray | None = None) -> Distances:
+    def distances(self, q: np.ndarray, t: float, poses: np.ndarray | None = None,
+                  capsules: np.ndarray | None = None) -> Distances:
         """Distances at ``q``, time ``t`` (``poses`` (S,4,4): the sources' true poses at
-        ``t`` if the caller has them already)."""
+        ``t`` if the caller has them already; ``capsules``: the robot's capsule segments at
+        ``q``, ``Kinematics.capsule_endpoints``, which a measure may use for its bounds)."""
         if poses is None:
             poses = [true_pose(s, t) for s in self.sources]
         d = self.checker.external_distances(q, poses) if self.sources else np.zeros(0)
@@ -89,7 +91,12 @@ class MinimumGroundTruth(GroundTruth):
     (:meth:`CollisionChecker.external_distances`, the best distance found so far as the
     cutoff) until the next lower bound is at least the best distance found: no call left
     unmeasured can be closer. A call whose capsule bound
-    (:meth:`CollisionChecker.capsule_bounds`) already says so is not measured either. The
+    (:meth:`CollisionChecker.capsule_bounds`) already says so is not measured either. When
+    every object is a box and every call brought the robot's capsule segments, the capsule
+    bounds of all calls come from one compiled pass over the segments
+    (:meth:`CollisionChecker.capsule_bounds_series`) and replace the spheres: the robot is
+    placed only at the calls that are measured (and, with the arm-arm distance, at every
+    call for its sphere bounds). The
     refined series hold the measured calls (exact below the best, else a lower bound at
     least the series' minimum) and NaN elsewhere, so the minimum of each series is exactly
     the minimum over the calls, as if every call had been measured; the series are not
@@ -103,17 +110,25 @@ class MinimumGroundTruth(GroundTruth):
     def reset(self) -> None:
         self._q: list[np.ndarray] = []
         self._T: list[np.ndarray] = []
+        self._E: list[np.ndarray] | None = []  # capsule segments, None once a call had none
         nan = float("nan")
         self._nan = Distances(nan, nan, nan, np.full(len(self.sources), nan))
 
-    def distances(self, q: np.ndarray, t: float, poses: np.ndarray | None = None) -> Distances:
-        """Keep ``q`` and the objects' poses at time ``t`` for :meth:`refine` (``poses``
-        (S,4,4): the sources' true poses at ``t`` if the caller has them already); the
-        record is NaN."""
+    def distances(self, q: np.ndarray, t: float, poses: np.ndarray | None = None,
+                  capsules: np.ndarray | None = None) -> Distances:
+        """Keep ``q``, the objects' poses at time ``t`` (``poses`` (S,4,4): the sources'
+        true poses at ``t`` if the caller has them already) and the robot's capsule
+        segments at ``q`` (``capsules``, ``Kinematics.capsule_endpoints``: with them for
+        every call, :meth:`refine` bounds box objects without placing the robot) for
+        :meth:`refine`; the record is NaN."""
         if poses is None:
             poses = np.array([true_pose(s, t) for s in self.sources]).reshape(-1, 4, 4)
         self._q.append(np.array(q, dtype=float))
         self._T.append(np.array(poses, dtype=float))
+        if capsules is None:
+            self._E = None
+        elif self._E is not None:
+            self._E.append(np.array(capsules, dtype=float))
         return self._nan
 
     def refine(self) -> dict[int, Distances]:
@@ -122,17 +137,29 @@ class MinimumGroundTruth(GroundTruth):
         n, S = len(self._q), len(self.sources)
         if n == 0:
             return {}
+        measured = self._human + self._obstacle
+        cap = None  # the capsule bounds of every call at once, when every object is a box
+        if self._E is not None and measured:
+            cap = self.checker.capsule_bounds_series(np.array(self._E), np.array(self._T))
+            if cap is not None and not np.all(cap[:, measured] > -np.inf):
+                cap = None
         value = np.empty((n, S))
-        value_self = np.empty(n)
-        for i in range(n):
-            value[i], value_self[i] = self.checker.lower_bounds(
-                self._q[i], self._T[i], self_pairs=self.self_distance)
+        value_self = np.full(n, np.nan)
+        if cap is not None:
+            value[:] = cap
+            if self.self_distance:
+                for i in range(n):
+                    value_self[i] = self.checker.lower_bounds(self._q[i], self._T[i])[1]
+        else:
+            for i in range(n):
+                value[i], value_self[i] = self.checker.lower_bounds(
+                    self._q[i], self._T[i], self_pairs=self.self_distance)
         ext = np.zeros(n, dtype=bool)  # calls measured with coal, objects / arm-arm
         own = np.zeros(n, dtype=bool)
         exact = np.zeros((n, S), dtype=bool)
         best = np.full(S, np.inf)
-        tight = np.zeros(n, dtype=bool)
-        for s in self._human + self._obstacle:
+        tight = np.full(n, cap is not None)  # the capsule bound is in value[i]
+        for s in measured:
             v0 = value[:, s].copy()  # the order, and the stop, by the values at this point
             for i in np.argsort(v0, kind="stable"):
                 if v0[i] >= best[s]:

@@ -215,7 +215,8 @@ class Simulation:
             for j, src in enumerate(self.sources):
                 rec["source_T"][k, j] = true_pose(src, t)
             if gt is not None and k % self.distance_every == 0:
-                _record_distances(rec, k, gt.distances(q, t, rec["source_T"][k]))
+                _record_distances(rec, k, gt.distances(q, t, rec["source_T"][k],
+                                                     kin.capsule_endpoints))
             if self.on_tick is not None:
                 self.on_tick(TickFrame(t, q.copy(), rec["source_T"][k], rec["cp_pos"][k],
                                        rec["dp0"][k], rec["m"][k]))

@@ -100,3 +100,22 @@ def test_capsule_bounds_are_lower_bounds_of_coal_also_when_penetrating(checker, 
         tighter += int(np.sum(caps > spheres))
         overlapping += int(np.sum(exact < 0))
     assert overlapping > 50 and tighter > 300
+
+
+def test_capsule_bounds_series_from_the_kinematics_equal_the_placed_bounds(checker, panda):
+    """The bounds from the kinematics' capsule segments of many instants, in one call,
+    equal the bounds of placing the robot at each instant; bad shapes and non-finite input
+    are state errors."""
+    rng = np.random.default_rng(4)
+    qs = [pin.randomConfiguration(panda.pin_model) for _ in range(40)]
+    E = np.array([panda.kinematics(q).capsule_endpoints for q in qs])
+    T = np.array([[_random_pose(rng) for _ in checker.external] for _ in qs])
+    got = checker.capsule_bounds_series(E, T)
+    want = np.array([checker.capsule_bounds(q, T_i) for q, T_i in zip(qs, T, strict=True)])
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert np.all(np.isfinite(got))
+    with pytest.raises(StateError, match="capsule segments"):
+        checker.capsule_bounds_series(E[:, 1:], T)
+    E[3, 2, 0, 1] = np.nan
+    with pytest.raises(StateError, match="finite"):
+        checker.capsule_bounds_series(E, T)

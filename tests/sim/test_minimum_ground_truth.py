@@ -25,7 +25,8 @@ def test_minima_equal_the_every_tick_measure(task, controller, duration):
     runs = {}
     for mode in (True, "minimum"):
         sim = build_simulation(TASKS / task, controller, duration_s=duration,
-                               ground_truth=mode, convex_meshes=True)
+                               ground_truth=mode, convex_meshes=True,
+                               tick_budget_s=1e6)  # an overrun stop would change one run
         runs[mode] = sim.run()
     full, low = runs[True], runs["minimum"]
     measured = 0
@@ -44,3 +45,25 @@ def test_minima_equal_the_every_tick_measure(task, controller, duration):
             assert np.nanmin(m) == np.nanmin(f), name
     d_f, d_m = full.arrays["d_source"], low.arrays["d_source"]
     np.testing.assert_array_equal(np.nanmin(d_f, axis=0), np.nanmin(d_m, axis=0))
+
+
+def test_capsule_segments_or_spheres_give_the_same_minima():
+    """Replaying a run's states into the measure with the robot's capsule segments (one
+    compiled bound pass) and without them (spheres, the robot placed at every call) gives
+    the same exact minima."""
+    sim = build_simulation(TASKS / "panda_moving_obstacle.yaml", "none", duration_s=3.0,
+                           ground_truth="minimum", convex_meshes=True, tick_budget_s=1e6)
+    res = sim.run()
+    gt = sim.ground_truth
+    qs, poses = res.arrays["q"], res.arrays["source_T"]
+    minima = {}
+    for with_caps in (True, False):
+        gt.reset()
+        for q, T in zip(qs, poses, strict=True):
+            E = sim.robot.kinematics(q).capsule_endpoints if with_caps else None
+            gt.distances(q, 0.0, T, E)
+        refined = gt.refine()
+        minima[with_caps] = np.nanmin([d.per_source for d in refined.values()], axis=0)
+    assert np.isfinite(minima[True]).all()
+    np.testing.assert_array_equal(minima[True], minima[False])
+    assert minima[True][0] == res.metrics["min_distance_obstacle_m"]
