@@ -25,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 
 from kssf_qp.controllers.base import ControlInput, Controller
-from kssf_qp.sim.ground_truth import GroundTruth, true_pose
+from kssf_qp.sim.ground_truth import GroundTruth
 from kssf_qp.sim.metrics import compute_metrics
 from kssf_qp.sim.run_file import ARRAY_NAMES, RunData, save_run
 from kssf_qp.sim.targets import TargetTrajectory
@@ -177,6 +177,9 @@ class Simulation:
         q = self.q0.copy()
         qdot = np.zeros(n)
         clock = time.perf_counter
+        # sources whose true pose differs from their state (a tracked human), else None
+        truth = [s if getattr(s, "true_pose", None) is not None else None
+                 for s in self.sources]
         for k in range(T):
             t = k * dt
             t0 = clock()
@@ -212,8 +215,8 @@ class Simulation:
             if out.dp0 is not None and P:
                 rec["dp0"][k] = out.dp0
             rec["cp_pos"][k] = kin.cp_positions
-            for j, src in enumerate(self.sources):
-                rec["source_T"][k, j] = true_pose(src, t)
+            for j, src in enumerate(truth):  # the truth, or the state the controller saw
+                rec["source_T"][k, j] = states[j].T_wl if src is None else src.true_pose(t)
             if gt is not None and k % self.distance_every == 0:
                 _record_distances(rec, k, gt.distances(q, t, rec["source_T"][k],
                                                      kin.capsule_endpoints))
