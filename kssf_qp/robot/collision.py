@@ -435,6 +435,24 @@ class CollisionChecker:
                 best, pair = d, (self._link[a], self._link[b])
         return float(best), pair
 
+    def closest_link(self, q, poses: Sequence, s: int) -> tuple[float, str | None]:
+        """The distance [m] between the robot at ``q`` and external object ``s`` (poses as
+        for :meth:`external_distances`) and the link whose collision geometry achieves it
+        (the link in contact when the distance is negative; None without robot geometry).
+        Every geometry is measured: for one instant, not for a loop."""
+        T = self._poses(poses)
+        if not 0 <= s < len(self.external):
+            raise KssfError(f"no external object {s}; there are {len(self.external)}")
+        self._place(q)
+        M, geom = _pose(T[s]), self.external[s]
+        best, link = np.inf, None
+        for g in range(len(self._ids)):
+            self._res.clear()
+            d = float(coal.distance(self._geoms[g], self._M[g], geom, M, self._req, self._res))
+            if d < best:
+                best, link = d, self._link[g]
+        return best, link
+
     def distances(self, q, poses: Sequence = ()) -> DistanceReport:
         """External distances and the self distance at ``q`` in one record."""
         ext = self.external_distances(q, poses) if self.external else np.zeros(0)

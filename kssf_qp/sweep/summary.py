@@ -1,4 +1,5 @@
-"""A sweep's statistics: per controller, per approach-speed band, per aimed link, per grid cell.
+"""A sweep's statistics: per controller, per approach-speed band, per aimed link, per robot
+link in contact, per grid cell.
 
 The clearance of a run is its smallest ground-truth distance to any danger source (human
 boxes and obstacles, :mod:`kssf_qp.sim.metrics`); a *contact* is a run whose clearance is
@@ -97,6 +98,29 @@ def _by(rows: list[dict], controllers, key_of) -> dict[str, dict]:
             for k, g in groups.items()}
 
 
+def _contacts_by_closest_link(rows: list[dict], names, spec) -> dict[str, dict]:
+    """Per robot link in contact (``closest_link`` of the contact runs) and controller: the
+    contacts, and with approach speeds, the contacts per speed band."""
+    bands = spec.speed_bands
+    order = [band_label(b - 1e-9, bands) for b in bands] + [band_label(bands[-1], bands)]
+    speeds = any(r.get("family.speed_mps") is not None for r in rows)
+
+    def empty() -> dict:
+        return {"contacts": 0, **({"by_speed_band": dict.fromkeys(order, 0)} if speeds else {})}
+
+    out: dict[str, dict] = {}
+    for r in rows:
+        c = None if r.get("error") else clearance(r)
+        link = r.get("closest_link")
+        if c is None or c >= 0 or link is None:
+            continue
+        cell = out.setdefault(link, {n: empty() for n in names})[r["controller"]]
+        cell["contacts"] += 1
+        if r.get("family.speed_mps") is not None:
+            cell["by_speed_band"][band_label(r["family.speed_mps"], bands)] += 1
+    return dict(sorted(out.items()))
+
+
 def band_label(speed: float, bands) -> str:
     """The speed band of ``speed`` [m/s]: ``"<0.5"``, ``"0.5-1"``, ..., ``">=1.5"``."""
     edges = list(bands)
@@ -133,6 +157,8 @@ def summarize(spec, rows: list[dict]) -> dict[str, Any]:
         out["by_speed_band"] = {k: got[k] for k in order if k in got}
     if any(r.get("family.link") is not None for r in rows):
         out["by_link"] = dict(sorted(_by(rows, names, lambda r: r.get("family.link")).items()))
+    if any(r.get("closest_link") is not None for r in rows):
+        out["by_closest_link"] = _contacts_by_closest_link(rows, names, spec)
     if spec.grid:
         keys = list(spec.grid)
         out["by_grid_cell"] = _by(rows, names, lambda r: ", ".join(
@@ -199,6 +225,18 @@ def markdown(summary: dict[str, Any]) -> str:
         for k, per in summary[key].items():
             lines.append(f"| {k} | " + " | ".join(
                 f"{per[n]['contacts']} / {per[n]['runs']}" for n in names) + " |")
+    links = summary.get("by_closest_link")
+    if links:
+        bands = next((c["by_speed_band"] for per in links.values() for c in per.values()
+                      if "by_speed_band" in c), None)
+        what = (" (per approach speed band " + " / ".join(bands) + " m/s)") if bands else ""
+        lines += ["", f"| contacts by link in contact{what} | "
+                  + " | ".join(f"`{n}`" for n in names) + " |", "|---|" + "---:|" * len(names)]
+        for link, per in links.items():
+            lines.append(f"| {link} | " + " | ".join(
+                " / ".join(str(v) for v in per[n]["by_speed_band"].values())
+                if "by_speed_band" in per[n] else str(per[n]["contacts"]) for n in names)
+                + " |")
     rej = summary.get("rejected_draws")
     if rej:
         lines += ["", "Rejected draws: " + ", ".join(f"{k} {v}" for k, v in rej.items())]

@@ -15,6 +15,8 @@ import time
 import traceback
 from typing import Any
 
+import numpy as np
+
 from kssf_qp.errors import KssfError
 
 #: How a sweep measures: exact minima only, convex robot meshes as their hulls (the rows
@@ -69,7 +71,8 @@ def warm_up(spec) -> float:
 
 def run_scenario(spec, index: int) -> list[dict]:
     """The rows of scenario ``index``: one per controller of the sweep, each with the
-    scenario's parameters, every metric, the first protective stop (``first_stop``, None
+    scenario's parameters, every metric, the link nearest a source at the clearance minimum
+    (``closest_link``, :func:`closest_link`), the first protective stop (``first_stop``, None
     without), the wall time of the run (``sim_wall_s``), the worker's process id and
     ``error`` (None, or the one-line error that stopped this scenario)."""
     from kssf_qp.scenario.build import build_simulation
@@ -90,8 +93,10 @@ def run_scenario(spec, index: int) -> list[dict]:
                **sc.params}
         try:
             t0 = time.perf_counter()
-            result = build_simulation(task, name, robot=robot, **GROUND_TRUTH).run()
+            sim = build_simulation(task, name, robot=robot, **GROUND_TRUTH)
+            result = sim.run()
             row.update(result.metrics)
+            row["closest_link"] = closest_link(sim, result)
             row["first_stop"] = (f"t={result.stop_log[0][0]:.3f} s: {result.stop_log[0][1]}"
                                  if result.stop_log else None)
             row["sim_wall_s"] = time.perf_counter() - t0
@@ -104,6 +109,18 @@ def run_scenario(spec, index: int) -> list[dict]:
         row["worker_pid"] = os.getpid()
         rows.append(row)
     return rows
+
+
+def closest_link(sim, result) -> str | None:
+    """The robot link nearest a danger source at the run's clearance minimum (the link in
+    contact for a contact; None without a measured source): coal on every link's geometry
+    at the tick and source of the minimum."""
+    d = result.arrays["d_source"]
+    if sim.ground_truth is None or not np.isfinite(d).any():
+        return None
+    k, s = np.unravel_index(np.nanargmin(d), d.shape)
+    return sim.ground_truth.checker.closest_link(
+        result.arrays["q"][k], result.arrays["source_T"][k], int(s))[1]
 
 
 def run_batch(spec, indices: list[int]) -> list[dict]:

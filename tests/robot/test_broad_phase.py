@@ -119,3 +119,30 @@ def test_capsule_bounds_series_from_the_kinematics_equal_the_placed_bounds(check
     E[3, 2, 0, 1] = np.nan
     with pytest.raises(StateError, match="finite"):
         checker.capsule_bounds_series(E, T)
+
+
+def test_closest_link_is_the_link_of_the_smallest_coal_distance(checker, panda):
+    """Boxes on random points of the arm: closest_link's distance is external_distances'
+    exact value, and the link it names has the smallest coal distance of all links."""
+    import coal
+
+    rng = np.random.default_rng(8)
+    req, res = coal.DistanceRequest(), coal.DistanceResult()
+    for _ in range(20):
+        q = pin.randomConfiguration(panda.pin_model)
+        c = panda.kinematics(q).capsule_endpoints[rng.integers(panda.capsules.C)]
+        T0 = _random_pose(rng)
+        T0[:3, 3] = c[0] + rng.uniform() * (c[1] - c[0]) + rng.normal(scale=0.1, size=3)
+        T = [T0, _random_pose(rng)]
+        d, link = checker.closest_link(q, T, 0)
+        assert d == checker.external_distances(q, T)[0]
+        per_link: dict[str, float] = {}
+        M = pin.SE3(T0[:3, :3], T0[:3, 3])
+        for g, name in enumerate(checker._link):
+            res.clear()
+            dg = coal.distance(checker._geoms[g], checker._M[g], checker.external[0], M, req,
+                               res)
+            per_link[name] = min(per_link.get(name, np.inf), dg)
+        assert per_link[link] == d == min(per_link.values())
+    with pytest.raises(Exception, match="no external object 2"):
+        checker.closest_link(q, T, 2)

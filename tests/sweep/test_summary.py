@@ -1,0 +1,50 @@
+"""The sweep summary's counts from hand-made rows: contacts per controller, per speed band,
+per aimed link and per link in contact, and the Markdown tables that show them."""
+
+from types import SimpleNamespace
+
+from kssf_qp.sweep.summary import markdown, summarize
+
+SPEC = SimpleNamespace(name="toy", path="toy.yaml", seed=3, total=4, grid={},
+                       controllers=["none", "hqp"], speed_bands=[0.5, 1.0, 1.5])
+
+
+def _row(i, controller, clearance, speed, aimed, closest):
+    return {"index": i, "controller": controller, "error": None,
+            "min_distance_human_m": clearance, "min_distance_obstacle_m": None,
+            "family.speed_mps": speed, "family.link": aimed, "closest_link": closest,
+            "ee_position_error_max_m": 0.1, "joint_position_violations": 0,
+            "joint_velocity_violations": 0, "protective_stops": 0, "nonfinite_commands": 0,
+            "deadline_misses": 0, "tick_us_median": 50.0, "tick_us_p99": 80.0}
+
+
+ROWS = [
+    _row(0, "none", -0.02, 0.3, "link5", "link5"), _row(0, "hqp", 0.04, 0.3, "link5", "link5"),
+    _row(1, "none", -0.05, 0.8, "link7", "link7"), _row(1, "hqp", -0.01, 0.8, "link7", "link1"),
+    _row(2, "none", -0.01, 1.7, "link2", "link2"), _row(2, "hqp", -0.03, 1.7, "link2", "link2"),
+    _row(3, "none", 0.02, 1.2, "link5", "link6"), _row(3, "hqp", 0.05, 1.2, "link5", "link6"),
+]
+
+
+def test_contacts_by_link_in_contact_and_speed_band():
+    s = summarize(SPEC, ROWS)
+    assert s["controllers"]["none"]["contacts"] == 3 and s["controllers"]["hqp"]["contacts"] == 2
+    by = s["by_closest_link"]
+    assert set(by) == {"link1", "link2", "link5", "link7"}  # contacts only: no link6
+    assert by["link1"]["hqp"] == {"contacts": 1, "by_speed_band": {
+        "<0.5": 0, "0.5-1": 1, "1-1.5": 0, ">=1.5": 0}}
+    assert by["link1"]["none"]["contacts"] == 0
+    assert by["link7"]["none"]["by_speed_band"]["0.5-1"] == 1
+    assert by["link2"]["hqp"]["by_speed_band"][">=1.5"] == 1
+    assert s["by_link"]["link7"]["hqp"]["contacts"] == 1  # by the aimed link: link7
+    md = markdown(s)
+    assert "contacts by link in contact (per approach speed band <0.5 / 0.5-1 / 1-1.5 / >=1.5" in md
+    assert "| link1 | 0 / 0 / 0 / 0 | 0 / 1 / 0 / 0 |" in md
+    assert "| contacts | 3 / 4 | 2 / 4 |" in md
+
+
+def test_rows_without_a_closest_link_have_no_table():
+    rows = [{**r, "closest_link": None} for r in ROWS]
+    s = summarize(SPEC, rows)
+    assert "by_closest_link" not in s
+    assert "link in contact" not in markdown(s)
