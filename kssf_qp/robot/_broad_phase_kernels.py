@@ -27,9 +27,13 @@ ends in the joint frame, placed by the rows of ``data.oMi``). Per (capsule, box)
   distance itself is ``-`` the depth of the deepest point, which can be smaller than
   the penetration depth: no bound.)
 
-The object's bound is the smallest over the capsules. :func:`capsule_box_min_series`
-gives it at many instants at once from the capsules' world segments (as the robot's
-kinematics computes them each tick), with no placement at all.
+The object's bound is the smallest over the capsules. :func:`capsule_pairs_min_series`
+bounds the arm-arm distance the same way: per capsule pair of different arms the
+capsules' distance where they are apart; where two overlap, no bound (``-inf``: the
+capsules' signed distance is not a lower bound of their contents' then).
+:func:`capsule_box_min_series` and it give the bounds at many instants at once from the
+capsules' world segments (as the robot's kinematics computes them each tick), with no
+placement at all.
 """
 
 from __future__ import annotations
@@ -39,7 +43,7 @@ import math
 import numpy as np
 
 from kssf_qp._jit import njit
-from kssf_qp.robot._distance_kernels import N_FLOAT_COLS, capsule_box
+from kssf_qp.robot._distance_kernels import N_FLOAT_COLS, capsule_box, segment_segment
 
 
 @njit
@@ -152,3 +156,28 @@ def _depth_bound(E, c, r, T, b, H):  # pragma: no cover - compiled
         if depth < best:
             best = depth
     return max(best, 0.0)
+
+
+@njit
+def capsule_pairs_min_series(E, radius, pairs, out):  # pragma: no cover - compiled
+    """``out[i]`` = the smallest capsule distance over ``pairs`` (K, 2) at instant i from the
+    capsules' world segments ``E`` (n, C, 2, 3); ``-inf`` when a pair overlaps (or an entry
+    of ``E`` is not finite: the caller measures such instants)."""
+    for i in range(E.shape[0]):
+        best = np.inf
+        for k in range(pairs.shape[0]):
+            a, b = pairs[k, 0], pairs[k, 1]
+            A0, A1, B0, B1 = E[i, a, 0], E[i, a, 1], E[i, b, 0], E[i, b, 1]
+            s, t = segment_segment(A0[0], A0[1], A0[2], A1[0], A1[1], A1[2],
+                                   B0[0], B0[1], B0[2], B1[0], B1[1], B1[2])
+            d2 = 0.0
+            for j in range(3):
+                x = (A0[j] + s * (A1[j] - A0[j])) - (B0[j] + t * (B1[j] - B0[j]))
+                d2 += x * x
+            d = math.sqrt(d2) - radius[a] - radius[b]
+            if not d >= 0.0:  # overlapping, or not finite
+                best = -np.inf
+                break
+            if d < best:
+                best = d
+        out[i] = best

@@ -170,7 +170,6 @@ class CollisionChecker:
         self._arm = [joint_arm.get(gm.geometryObjects[i].parentJoint) for i in ids]
 
         self.external = [make_geometry(g) for g in geometries]
-        self._setup_capsules()
         ext_spheres = [_bounding_sphere(g) for g in self.external]
         self._ext_c = np.array([s[0] for s in ext_spheres]).reshape(-1, 3)
         self._ext_r = np.array([s[1] for s in ext_spheres])
@@ -178,28 +177,61 @@ class CollisionChecker:
         self._res = coal.DistanceResult()
 
         self._build_self_pairs()
+        self._setup_capsules()
 
     def _setup_capsules(self) -> None:
-        """The capsule bound of box objects (:meth:`capsule_bounds`): on when numba is on,
-        some objects are boxes, the robot's capsules cover every measured geometry's joint
-        and ``data.oMi`` has the bulk layout."""
+        """The box objects' half sides; the capsule tables come on first use
+        (:meth:`_capsule_tables`: fitting the capsules builds a checker of its own)."""
         self._boxes = np.array([s for s, g in enumerate(self.external)
                                 if isinstance(g, coal.Box)], dtype=np.int64)
         self._H = np.zeros((len(self.external), 3))
         for s in self._boxes:
             self._H[s] = np.asarray(self.external[s].halfSide, dtype=float)
-        self._caps = None
-        if _sk is None or not len(self._boxes) or not self._ids:
-            return
+        self._cap_tables: tuple | None = None
+
+    def _capsule_tables(self) -> tuple:
+        """``(caps, self_caps)``: the capsule arrays of the compiled bounds (joint ids, ends
+        in the joint frame, radii; None when numba is off, there is no robot geometry, a
+        measured geometry's joint has no capsule or ``data.oMi`` has another layout) and
+        the arm-arm capsule pairs (:meth:`_self_capsule_pairs`; None without)."""
+        if self._cap_tables is not None:
+            return self._cap_tables
+        self._cap_tables = (None, None)
+        if _sk is None or not self._ids:
+            return self._cap_tables
         caps = self.robot.capsules
         joints = {self.geometry_model.geometryObjects[i].parentJoint for i in self._ids}
         oMi = se3_block(self.data.oMi, self.model.njoints)
         if oMi is None or not joints <= {int(j) for j in caps.joint_id}:
-            return  # pragma: no cover - another layout, or geometry the capsules miss
+            return self._cap_tables  # pragma: no cover - another layout, or missed geometry
         self._oMi = oMi
-        self._caps = (np.ascontiguousarray(caps.joint_id, dtype=np.int64),
-                      np.ascontiguousarray(caps.p0_l), np.ascontiguousarray(caps.p1_l),
-                      np.ascontiguousarray(caps.radius))
+        self._cap_tables = (
+            (np.ascontiguousarray(caps.joint_id, dtype=np.int64),
+             np.ascontiguousarray(caps.p0_l), np.ascontiguousarray(caps.p1_l),
+             np.ascontiguousarray(caps.radius)),
+            self._self_capsule_pairs(caps))
+        return self._cap_tables
+
+    def _self_capsule_pairs(self, caps) -> np.ndarray | None:
+        """(K, 2) the capsule pairs that contain the measured arm-arm geometry pairs: per
+        pair, every capsule of each geometry's joint that lists its link (None without
+        self pairs or when a geometry is in no capsule)."""
+        if not self.self_pairs:
+            return None
+        gm = self.geometry_model
+
+        def capsules_of(g: int) -> list[int]:
+            go = gm.geometryObjects[self._ids[g]]
+            return [c for c in range(caps.C) if int(caps.joint_id[c]) == go.parentJoint
+                    and self._link[g] in caps.links[c]]
+
+        out = set()
+        for a, b in self.self_pairs:
+            ca, cb = capsules_of(a), capsules_of(b)
+            if not ca or not cb:
+                return None  # pragma: no cover - the capsules contain every link's geometry
+            out.update((min(x, y), max(x, y)) for x in ca for y in cb)
+        return np.array(sorted(out), dtype=np.int64).reshape(-1, 2)
 
     # ------------------------------------------------------------------------------------
     def _joint_of_q(self, qi: int) -> int:
@@ -387,13 +419,14 @@ class CollisionChecker:
         :mod:`kssf_qp.robot._broad_phase_kernels`); ``-inf`` for other objects or when the
         bound is off."""
         out = np.full(len(self.external), -np.inf)
-        if self._caps is None:
+        caps = self._capsule_tables()[0]
+        if caps is None or not len(self._boxes):
             return out
         T = self._poses(poses)
         if not np.all(np.isfinite(T)):
             raise StateError("object poses must be finite (4,4) transforms")
         self._place(q)  # also places data.oMi
-        _sk.capsule_box_min(self._oMi, *self._caps, T, self._H, self._boxes, out)
+        _sk.capsule_box_min(self._oMi, *caps, T, self._H, self._boxes, out)
         return out
 
     def capsule_bounds_series(self, E, poses) -> np.ndarray | None:
@@ -401,17 +434,35 @@ class CollisionChecker:
         ``E`` (n, C, 2, 3) (``Kinematics.capsule_endpoints`` of each instant: the robot is
         not placed) and the objects' poses (n, S, 4, 4); ``-inf`` for objects that are not
         boxes. None when the bound is off (see :meth:`capsule_bounds`)."""
-        if self._caps is None:
+        caps = self._capsule_tables()[0]
+        if caps is None or not len(self._boxes):
             return None
         E = np.ascontiguousarray(E, dtype=float)
         T = np.ascontiguousarray(poses, dtype=float)
-        n, S, C = len(E), len(self.external), len(self._caps[0])
+        n, S, C = len(E), len(self.external), len(caps[0])
         if E.shape != (n, C, 2, 3) or T.shape != (n, S, 4, 4):
             raise StateError(f"need capsule segments ({n}, {C}, 2, 3) and object poses "
                              f"({n}, {S}, 4, 4), got {E.shape} and {T.shape}")
         out = np.full((n, S), -np.inf)
-        if not _sk.capsule_box_min_series(E, self._caps[3], T, self._H, self._boxes, out):
+        if not _sk.capsule_box_min_series(E, caps[3], T, self._H, self._boxes, out):
             raise StateError("capsule segments and object poses must be finite")
+        return out
+
+    def self_bounds_series(self, E) -> np.ndarray | None:
+        """(n,) lower bounds [m] of the arm-arm distance at n instants from the capsules'
+        world segments ``E`` (n, C, 2, 3) (``Kinematics.capsule_endpoints``: the robot is
+        not placed): the smallest distance of the capsule pairs that contain the measured
+        pairs, ``-inf`` where two of them overlap. None without self pairs or when the
+        bound is off."""
+        caps, pairs = self._capsule_tables()
+        if pairs is None:
+            return None
+        E = np.ascontiguousarray(E, dtype=float)
+        C = len(caps[3])
+        if E.ndim != 4 or E.shape[1:] != (C, 2, 3):
+            raise StateError(f"need capsule segments (n, {C}, 2, 3), got {E.shape}")
+        out = np.empty(len(E))
+        _sk.capsule_pairs_min_series(E, caps[3], pairs, out)
         return out
 
     def _self_bounds(self) -> np.ndarray:

@@ -95,8 +95,9 @@ class MinimumGroundTruth(GroundTruth):
     every object is a box and every call brought the robot's capsule segments, the capsule
     bounds of all calls come from one compiled pass over the segments
     (:meth:`CollisionChecker.capsule_bounds_series`) and replace the spheres: the robot is
-    placed only at the calls that are measured (and, with the arm-arm distance, at every
-    call for its sphere bounds). The
+    placed only at the calls that are measured; the arm-arm distance is bounded the same
+    way from the capsule pairs that contain its measured pairs
+    (:meth:`CollisionChecker.self_bounds_series`). The
     refined series hold the measured calls (exact below the best, else a lower bound at
     least the series' minimum) and NaN elsewhere, so the minimum of each series is exactly
     the minimum over the calls, as if every call had been measured; the series are not
@@ -145,15 +146,22 @@ class MinimumGroundTruth(GroundTruth):
                 cap = None
         value = np.empty((n, S))
         value_self = np.full(n, np.nan)
+        own_caps = None  # the arm-arm capsule bounds of every call at once
+        if self.self_distance and self._E is not None:
+            own_caps = self.checker.self_bounds_series(np.array(self._E))
         if cap is not None:
             value[:] = cap
-            if self.self_distance:
+            if own_caps is not None:
+                value_self[:] = own_caps
+            elif self.self_distance:
                 for i in range(n):
                     value_self[i] = self.checker.lower_bounds(self._q[i], self._T[i])[1]
         else:
             for i in range(n):
                 value[i], value_self[i] = self.checker.lower_bounds(
                     self._q[i], self._T[i], self_pairs=self.self_distance)
+            if own_caps is not None:  # two lower bounds: the larger
+                value_self = np.maximum(value_self, own_caps)
         ext = np.zeros(n, dtype=bool)  # calls measured with coal, objects / arm-arm
         own = np.zeros(n, dtype=bool)
         exact = np.zeros((n, S), dtype=bool)

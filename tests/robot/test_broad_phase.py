@@ -81,7 +81,7 @@ def test_capsule_bounds_are_lower_bounds_of_coal_also_when_penetrating(checker, 
     """Boxes placed at random points of the arm (many overlap it): the capsule bound never
     exceeds coal's signed distance (its -depth when overlapping), and it is tighter than
     the spheres on most draws."""
-    assert checker._caps is not None
+    assert checker._capsule_tables()[0] is not None
     rng = np.random.default_rng(3)
     tighter = overlapping = 0
     for _ in range(300):
@@ -146,3 +146,22 @@ def test_closest_link_is_the_link_of_the_smallest_coal_distance(checker, panda):
         assert per_link[link] == d == min(per_link.values())
     with pytest.raises(Exception, match="no external object 2"):
         checker.closest_link(q, T, 2)
+
+
+def test_self_bounds_series_bound_the_arm_arm_distance(baxter):
+    """Random Baxter postures: the capsule bound of the arm-arm distance never exceeds
+    coal's measure of the checker's pairs and is
+    tight enough to be of use (within 5 cm on most postures)."""
+    checker = CollisionChecker(baxter, convex_meshes=True)
+    rng = np.random.default_rng(9)
+    qs = [pin.randomConfiguration(baxter.pin_model) for _ in range(150)]
+    qs += [baxter.q_neutral + rng.normal(scale=0.3, size=baxter.n) for _ in range(150)]
+    qs = [np.clip(q, baxter.q_min, baxter.q_max) for q in qs]
+    E = np.array([baxter.kinematics(q).capsule_endpoints for q in qs])
+    lb = checker.self_bounds_series(E)
+    exact = np.array([checker.self_distance(q) for q in qs])
+    assert np.all(lb <= exact + 1e-9), np.max(lb - exact)
+    finite = np.isfinite(lb)
+    assert finite.sum() > 200 and np.median(exact[finite] - lb[finite]) < 0.05
+    with pytest.raises(StateError, match="capsule segments"):
+        checker.self_bounds_series(E[:, :3])
