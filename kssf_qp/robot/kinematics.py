@@ -34,6 +34,8 @@ per state (``KSSF_QP_NO_NUMBA=1`` or a missing numba: the same formulas in numpy
 :func:`_derive_numpy`). The buffer is made read-only once and every array of
 :class:`Kinematics` is a view of it (through a 0-d structured array,
 :attr:`KinematicsPlan.layout`), so a state costs one allocation and no per-array flags.
+The buffer's sections and the plan's two packed tables the kernel reads are declared once,
+in :mod:`kssf_qp.robot._kinematics_layout`; the numpy path reads views of the same tables.
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+import kssf_qp.robot._kinematics_layout as KL
 from kssf_qp._jit import enabled, njit
 from kssf_qp.errors import KssfError, StateError
 from kssf_qp.robot.se3_block import se3_block
@@ -66,7 +69,8 @@ def _ro(a: np.ndarray) -> np.ndarray:
 
 class _Derived(NamedTuple):
     """Everything one state gives, world frame (shapes: U joints used, P control points, L
-    link sources, A arms, n joints)."""
+    link sources, A arms, n joints); the fields after T_u are named as the sections of
+    ``_kinematics_layout.OUT`` they fill."""
 
     T_u: np.ndarray  # (U,4,4) T_wj of the joints used
     cp_p: np.ndarray  # (P,3) [m]
@@ -153,47 +157,36 @@ if enabled():
     @njit
     def _derive_kernel(raw, J, q, qdot, itab, ftab, out):  # pragma: no cover - compiled
         """The module docstring's formulas, written into ``out``, the flat buffer of
-        :attr:`KinematicsPlan.layout` (q, qdot, cp_p, cp_J, cp_v, ls_T, ls_v, ls_w, ee_T,
-        ee_J, cap_E, cap_o, cap_J, each C-ordered, one after the other). ``raw``
-        (njoints,12) rows [R column-major, t] of data.oMi, ``J`` (6,n) data.J. ``itab`` =
-        [U, P, L, A, joints (U), cp_u (P), ls_u (L), ee_u (A), cap_u (C)], ``ftab`` =
-        [cp_off (P,3), ls_M (L,4,4), ee_M (A,4,4), cp_mask (P,n), ls_mask (L,n), ee_mask
-        (A,n), cap_ends (C,2,3), cap_mask (C,n)] flattened
-        (:meth:`KinematicsPlan._tables`). Returns False, with ``out`` only partly
-        written, when q or qdot has a non-finite entry."""
+        :attr:`KinematicsPlan.layout`. ``raw`` (njoints,12) rows [R column-major, t] of
+        data.oMi, ``J`` (6,n) data.J; ``itab``, ``ftab`` the plan's tables
+        (:mod:`kssf_qp.robot._kinematics_layout`: the dimensions and every section's start
+        are read from the head of ``itab``; within a section, entries follow its declared
+        C-ordered shape). Returns False, with ``out`` only partly written, when q or qdot
+        has a non-finite entry."""
         n = J.shape[1]
+        o_q, o_qd = itab[KL.H_OUT + KL.O_Q], itab[KL.H_OUT + KL.O_QDOT]
         for k in range(n):
             if not (np.isfinite(q[k]) and np.isfinite(qdot[k])):
                 return False
-            out[k] = q[k]
-            out[n + k] = qdot[k]
-        U, P, L, A = itab[0], itab[1], itab[2], itab[3]
-        i_cp = 4 + U  # itab offsets (joint row of table entry x: itab[4 + itab[i_x + x]])
-        i_ls = i_cp + P
-        i_ee = i_ls + L
-        i_cap = i_ee + A
-        C = itab.shape[0] - i_cap
-        f_lsM = 3 * P  # ftab offsets (cp_off at 0)
-        f_eeM = f_lsM + 16 * L
-        f_cpm = f_eeM + 16 * A
-        f_lsm = f_cpm + P * n
-        f_eem = f_lsm + L * n
-        f_cape = f_eem + A * n
-        f_capm = f_cape + 6 * C
-        o_cpp = 2 * n  # out offsets
-        o_cpJ = o_cpp + 3 * P
-        o_cpv = o_cpJ + 3 * P * n
-        o_lsT = o_cpv + 3 * P
-        o_lsv = o_lsT + 16 * L
-        o_lsw = o_lsv + 3 * L
-        o_eeT = o_lsw + 3 * L
-        o_eeJ = o_eeT + 16 * A
-        o_capE = o_eeJ + 6 * n * A
-        o_capo = o_capE + 6 * C
-        o_capJ = o_capo + 3 * C
+            out[o_q + k] = q[k]
+            out[o_qd + k] = qdot[k]
+        dims = itab[KL.H_DIMS:KL.H_ITAB]  # written by the plan (KL.Layout.header)
+        P, L, A, C = dims[KL.D_P], dims[KL.D_L], dims[KL.D_A], dims[KL.D_C]
+        ti = itab[KL.H_ITAB:KL.H_FTAB]  # section starts in itab, ftab, out
+        tf = itab[KL.H_FTAB:KL.H_OUT]
+        to = itab[KL.H_OUT:KL.HEADER]
+        i_j = ti[KL.I_JOINTS]  # joint row of item x: itab[i_j + itab[i_x + x]]
+        i_cp, i_ls, i_ee, i_cap = ti[KL.I_CP_U], ti[KL.I_LS_U], ti[KL.I_EE_U], ti[KL.I_CAP_U]
+        f_cpo, f_lsM, f_eeM = tf[KL.F_CP_OFF], tf[KL.F_LS_M], tf[KL.F_EE_M]
+        f_cpm, f_lsm, f_eem = tf[KL.F_CP_MASK], tf[KL.F_LS_MASK], tf[KL.F_EE_MASK]
+        f_cape, f_capm = tf[KL.F_CAP_ENDS], tf[KL.F_CAP_MASK]
+        o_cpp, o_cpJ, o_cpv = to[KL.O_CP_P], to[KL.O_CP_J], to[KL.O_CP_V]
+        o_lsT, o_lsv, o_lsw = to[KL.O_LS_T], to[KL.O_LS_V], to[KL.O_LS_W]
+        o_eeT, o_eeJ = to[KL.O_EE_T], to[KL.O_EE_J]
+        o_capE, o_capo, o_capJ = to[KL.O_CAP_E], to[KL.O_CAP_O], to[KL.O_CAP_J]
         for c in range(P):  # p = R off + t; J_p; v = J_p qdot
-            j = itab[4 + itab[i_cp + c]]
-            x, y, z = ftab[3 * c], ftab[3 * c + 1], ftab[3 * c + 2]
+            j = itab[i_j + itab[i_cp + c]]
+            x, y, z = ftab[f_cpo + 3 * c], ftab[f_cpo + 3 * c + 1], ftab[f_cpo + 3 * c + 2]
             p0 = raw[j, 0] * x + raw[j, 3] * y + raw[j, 6] * z + raw[j, 9]
             p1 = raw[j, 1] * x + raw[j, 4] * y + raw[j, 7] * z + raw[j, 10]
             p2 = raw[j, 2] * x + raw[j, 5] * y + raw[j, 8] * z + raw[j, 11]
@@ -203,7 +196,7 @@ if enabled():
                             o_cpJ + 3 * n * c, o_cpv + 3 * c)  # fmt: skip
         for li in range(L):  # T_wl = T_wj M; [v0; w] = S_j J qdot; v_o = v0 + w x o
             o = o_lsT + 16 * li
-            _pose(raw, itab[4 + itab[i_ls + li]], ftab, f_lsM + 16 * li, out, o)
+            _pose(raw, itab[i_j + itab[i_ls + li]], ftab, f_lsM + 16 * li, out, o)
             m = f_lsm + n * li
             V0 = V1 = V2 = V3 = V4 = V5 = 0.0
             for k in range(n):
@@ -225,7 +218,7 @@ if enabled():
             out[v + 2] = V2 + (V3 * y - V4 * x)
         for a in range(A):  # T_we = T_wj M; [J_p at the EE origin; S_j Jw]
             o = o_eeT + 16 * a
-            _pose(raw, itab[4 + itab[i_ee + a]], ftab, f_eeM + 16 * a, out, o)
+            _pose(raw, itab[i_j + itab[i_ee + a]], ftab, f_eeM + 16 * a, out, o)
             m = f_eem + n * a
             e = o_eeJ + 6 * n * a
             _point_jacobian(J, out[o + 3], out[o + 7], out[o + 11], ftab, m, qdot, out, e, -1)
@@ -233,7 +226,7 @@ if enabled():
                 for k in range(n):
                     out[e + r3 * n + k] = ftab[m + k] * J[r3, k]
         for c in range(C):  # capsule ends R p + t, origin t, [J_p at t; S_j Jw]
-            j = itab[4 + itab[i_cap + c]]
+            j = itab[i_j + itab[i_cap + c]]
             for e2 in range(2):
                 f = f_cape + 6 * c + 3 * e2
                 x, y, z = ftab[f], ftab[f + 1], ftab[f + 2]
@@ -297,23 +290,33 @@ class KinematicsPlan:
             for k in model.supports[j]:
                 if k > 0:
                     mask[i, model.joints[k].idx_v] = 1.0
-        self.cp_u = _ro(np.array([pos[j] for j in cp_joint], dtype=np.int64))
-        self.cp_off = _ro(np.array(cp_off, dtype=float).reshape(-1, 3))
-        self.ls_u = _ro(np.array([pos[j] for j in ls_joint], dtype=np.int64))
-        self.ls_M = _ro(np.array(ls_M, dtype=float).reshape(-1, 4, 4))
+        cp_u = np.array([pos[j] for j in cp_joint], dtype=np.int64)
+        ls_u = np.array([pos[j] for j in ls_joint], dtype=np.int64)
+        ee_u = np.array([pos[j] for j in ee_joint], dtype=np.int64)
+        cap_u = np.array([pos[j] for j in cap_joint], dtype=np.int64)
+        self.P, self.L = len(cp_joint), len(ls_joint)
+        self._lay = KL.layout(self.n, self.P, self.L, len(ee_joint), len(cap_joint), len(uniq))
+        self._itab, self._ftab = self._lay.pack(
+            {"joints": uniq, "cp_u": cp_u, "ls_u": ls_u, "ee_u": ee_u, "cap_u": cap_u},
+            {"cp_off": np.array(cp_off, dtype=float).reshape(-1, 3),
+             "ls_M": np.array(ls_M, dtype=float).reshape(-1, 4, 4),
+             "ee_M": np.array(ee_M, dtype=float).reshape(-1, 4, 4),
+             "cp_mask": mask[cp_u], "ls_mask": mask[ls_u], "ee_mask": mask[ee_u],
+             "cap_ends": np.stack([caps.p0_l, caps.p1_l], axis=1).reshape(-1, 2, 3),
+             "cap_mask": mask[cap_u].reshape(-1, self.n)})
+        # the numpy reference reads the very tables the kernel reads (read-only views)
+        t = self._lay.table_views(self._itab, self._ftab)
+        self._joints_arr = t["joints"]
+        self.cp_u, self.ls_u, self.ee_u, self.cap_u = t["cp_u"], t["ls_u"], t["ee_u"], t["cap_u"]
+        self.cp_off, self.ls_M, self.ee_M = t["cp_off"], t["ls_M"], t["ee_M"]
+        self.cp_mask, self.ls_mask, self.ee_mask = t["cp_mask"], t["ls_mask"], t["ee_mask"]
+        self.cap_ends, self.cap_mask = t["cap_ends"], t["cap_mask"]
         #: link frames that coincide with their joint frames (the URDF norm) skip a product
         self.ls_identity = bool(np.allclose(self.ls_M, np.eye(4), rtol=0.0, atol=0.0))
-        self.ee_u = _ro(np.array([pos[j] for j in ee_joint], dtype=np.int64))
-        self.ee_M = _ro(np.array(ee_M, dtype=float).reshape(-1, 4, 4))
-        self.cp_mask = _ro(mask[self.cp_u])  # (P, n)
-        self.ls_mask = _ro(mask[self.ls_u])  # (L, n)
-        self.ee_mask = _ro(mask[self.ee_u])  # (A, n)
-        self.cap_u = _ro(np.array([pos[j] for j in cap_joint], dtype=np.int64))
-        self.cap_ends = _ro(np.stack([caps.p0_l, caps.p1_l], axis=1).reshape(-1, 2, 3))
-        self.cap_mask = _ro(mask[self.cap_u].reshape(-1, self.n))  # (C, n)
-        self.P, self.L = len(cp_joint), len(ls_joint)
-        self._joints_arr = _ro(np.array(uniq, dtype=np.int64))
         self._zero = _ro(np.zeros(self.n))
+        #: structured dtype of one state's buffer (the sections of ``_kinematics_layout.OUT``)
+        self.layout = self._lay.out_dtype()
+        self._size = self._lay.out_size
 
         # bulk views of Pinocchio's outputs (the buffers live as long as self.data)
         self._oMi_items = self.data.oMi.tolist()  # live references into data.oMi
@@ -324,45 +327,12 @@ class KinematicsPlan:
             if not np.array_equal(_joint_poses(self._oMi[self._joints_arr]), ref):
                 self._oMi = None  # pragma: no cover - layout differs: read joint by joint
         self._kernel = _derive_kernel if use_numba else None
-        self._itab, self._ftab = self._tables()
-        self.layout = self._layout()
-        self._size = self.layout.itemsize // 8
         # data.J's storage never moves (fixed (6,n)): keep one view instead of asking
         # eigenpy for a new one each call (checked here; else read data.J each call)
         J = self.data.J
         pin.computeJointJacobians(model, self.data, pin.randomConfiguration(model))
         same = J.__array_interface__["data"][0] == self.data.J.__array_interface__["data"][0]
         self._J = J if same and np.array_equal(J, self.data.J) else None
-
-    def _tables(self) -> tuple[np.ndarray, np.ndarray]:
-        """The index and float tables of :func:`_derive_kernel`, packed into two flat
-        arrays (one argument each: every array argument costs the numba dispatch ~60 ns)."""
-        U, P, L, A = len(self.joints), self.P, self.L, len(self.arm_names)
-        itab = np.concatenate(
-            [[U, P, L, A], self._joints_arr, self.cp_u, self.ls_u, self.ee_u, self.cap_u]
-        ).astype(np.int64)
-        parts = [self.cp_off, self.ls_M, self.ee_M, self.cp_mask, self.ls_mask, self.ee_mask,
-                 self.cap_ends, self.cap_mask]  # fmt: skip
-        ftab = np.concatenate([np.ravel(a) for a in parts]).astype(float)
-        return _ro(itab), _ro(ftab)
-
-    def _layout(self) -> np.dtype:
-        """Structured dtype of one state's float64 buffer: the fields named in
-        :data:`_FIELDS`, C-ordered, one after the other (the kernel's ``out``). A 0-d array
-        of it over the buffer hands out each field as an ndarray view."""
-        n, P, L, A, C = self.n, self.P, self.L, len(self.arm_names), len(self.cap_u)
-        shapes = {
-            "q": (n,), "qdot": (n,), "cp_p": (P, 3), "cp_J": (P, 3, n), "cp_v": (P, 3),
-            "ls_T": (L, 4, 4), "ls_v": (L, 3), "ls_w": (L, 3), "ee_T": (A, 4, 4),
-            "ee_J": (A, 6, n), "cap_E": (C, 2, 3), "cap_o": (C, 3), "cap_J": (C, 6, n),
-        }  # fmt: skip
-        names, formats, offsets, off = [], [], [], 0
-        for name in _FIELDS:
-            names.append(name)
-            formats.append((np.float64, shapes[name]))
-            offsets.append(off)
-            off += 8 * int(np.prod(shapes[name]))
-        return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": off})
 
     def _arm_index(self, arm) -> int:
         """Position in ``robot.arms`` of ``arm`` (a name or an ``Arm``)."""
@@ -407,8 +377,8 @@ class KinematicsPlan:
             d = _derive_numpy(self, _joint_poses(raw[self._joints_arr]), np.array(J), qdot)
             w = np.ndarray((), self.layout, flat)
             w["q"], w["qdot"] = q, qdot
-            for name, a in zip(_FIELDS[2:], d[1:], strict=True):
-                w[name] = a
+            for name, _ in KL.OUT[2:]:
+                w[name] = getattr(d, name)
         flat.setflags(write=False)
         # a structured 0-d view made after setflags: read-only, and its fields are ~60 ns
         # views (np.empty((), layout) itself would cost ~80 ns per field)
@@ -422,11 +392,6 @@ class KinematicsPlan:
             raw[j, :9] = M.rotation.T.reshape(9)
             raw[j, 9:] = M.translation
         return raw
-
-
-#: fields of a state's buffer, in memory order (``_Derived`` without T_u, after q, qdot)
-_FIELDS = ("q", "qdot", "cp_p", "cp_J", "cp_v", "ls_T", "ls_v", "ls_w", "ee_T", "ee_J",
-           "cap_E", "cap_o", "cap_J")  # fmt: skip
 
 
 def _finite_np(q: np.ndarray, qdot: np.ndarray) -> bool:

@@ -275,3 +275,74 @@ def test_any_array_like_state_is_accepted(panda):
         for i, (a, b) in enumerate(zip(_all_outputs(panda.kinematics(*args), panda), ref,
                                        strict=True)):  # fmt: skip
             np.testing.assert_array_equal(a, b, err_msg=f"output {i}, {type(args[0])}")
+
+
+def _pinocchio_sections(robot, q, qdot) -> dict[str, np.ndarray]:
+    """Every section of a state's buffer (``_kinematics_layout.OUT``) computed directly
+    with Pinocchio's frame and joint API (frame placements, LOCAL_WORLD_ALIGNED frame and
+    joint Jacobians, frame velocities), independent of the plan's tables and formulas."""
+    model = robot.pin_model
+    data = model.createData()
+    pin.forwardKinematics(model, data, q, qdot)
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    lwa = pin.LOCAL_WORLD_ALIGNED
+
+    def frame(name):
+        fid = model.getFrameId(name)
+        return (data.oMf[fid], pin.getFrameJacobian(model, data, fid, lwa),
+                pin.getFrameVelocity(model, data, fid, lwa))
+
+    cp_p, cp_J, cp_v = [], [], []
+    for cp in robot.control_points:  # a point rigid with the frame: v_p = v_f + w x (p - o_f)
+        M, J, V = frame(cp.frame_name)
+        p = M.act(np.asarray(cp.offset_l, dtype=float))
+        cp_p.append(p)
+        cp_J.append(J[:3] - pin.skew(p - M.translation) @ J[3:])
+        cp_v.append(V.linear + np.cross(V.angular, p - M.translation))
+    ls = [frame(s.frame_name) for s in robot.link_sources]
+    ee = [frame(a.ee_frame) for a in robot.arms]
+    caps = robot.capsules
+    oMc = [data.oMi[int(j)] for j in caps.joint_id]
+    n = robot.n
+    return {
+        "q": q, "qdot": qdot,
+        "cp_p": np.reshape(cp_p, (-1, 3)), "cp_J": np.reshape(cp_J, (-1, 3, n)),
+        "cp_v": np.reshape(cp_v, (-1, 3)),
+        "ls_T": np.reshape([M.homogeneous for M, _, _ in ls], (-1, 4, 4)),
+        "ls_v": np.reshape([V.linear for _, _, V in ls], (-1, 3)),
+        "ls_w": np.reshape([V.angular for _, _, V in ls], (-1, 3)),
+        "ee_T": np.reshape([M.homogeneous for M, _, _ in ee], (-1, 4, 4)),
+        "ee_J": np.reshape([J for _, J, _ in ee], (-1, 6, n)),
+        "cap_E": np.reshape([[M.act(a), M.act(b)] for M, a, b in zip(oMc, caps.p0_l, caps.p1_l,
+                                                                     strict=True)], (-1, 2, 3)),
+        "cap_o": np.reshape([M.translation for M in oMc], (-1, 3)),
+        "cap_J": np.reshape([pin.getJointJacobian(model, data, int(j), lwa)
+                             for j in caps.joint_id], (-1, 6, n)),
+    }  # fmt: skip
+
+
+def test_every_buffer_section_matches_pinocchio_on_both_paths(robot):
+    """The kernel's buffer and the numpy path's, section by section (by the names of the
+    layout table), against Pinocchio's own frame and joint API."""
+    from kssf_qp import _jit
+    from kssf_qp.robot import _kinematics_layout as KL
+    from kssf_qp.robot.kinematics import KinematicsPlan
+
+    plans = {"numpy": KinematicsPlan(robot, use_numba=False)}
+    if _jit.enabled():
+        plans["kernel"] = KinematicsPlan(robot)
+        assert plans["kernel"]._kernel is not None
+    names = [name for name, _ in KL.OUT]
+    assert set(names) == set(plans["numpy"].layout.names)
+    for q, qdot in _states(robot, 12, k=4):
+        ref = _pinocchio_sections(robot, q, qdot)
+        bufs = {path: plan.compute(q, qdot)._buf for path, plan in plans.items()}
+        for name in names:
+            for path, buf in bufs.items():
+                assert buf[name].shape == ref[name].shape, (path, name)
+                err = np.abs(buf[name] - ref[name]).max(initial=0.0)
+                assert err < 1e-12, f"{path} {name}: {err:g} (q={q.tolist()})"
+            if len(bufs) == 2:
+                err = np.abs(bufs["kernel"][name] - bufs["numpy"][name]).max(initial=0.0)
+                assert err < 1e-12, f"kernel vs numpy {name}: {err:g}"
