@@ -24,6 +24,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from kssf_qp._sections import indices, tile
+
 #: the dimensions of a program, in the order of the header
 DIMS = ("n", "K", "T", "R", "M", "V")
 
@@ -43,19 +45,11 @@ WORK = (("H", ("n", "n")), ("g", ("n",)), ("Hz", ("nn",)), ("gz", ("n",)), ("N",
         ("lo", ("n",)), ("hi", ("n",)), ("x", ("n",)))
 
 
-def _indices(table, *names: str) -> range:
-    """The positions of ``names`` in ``table``, checked against its order."""
-    got = tuple(name for name, _ in table)
-    if got != names:  # pragma: no cover - a table edited without its constants
-        raise AssertionError(f"section constants {names} do not match the table {got}")
-    return range(len(names))
-
-
-I_TINT, I_LEVINT, I_INFO = _indices(INTS, "tint", "levint", "info")
-F_PAR, F_TFLT, F_TVEC = _indices(FLTS, "par", "tflt", "tvec")
-B_A, B_B, B_W, B_IB, B_IW, B_WORK, B_NPREV, B_XS, B_Z = _indices(
+I_TINT, I_LEVINT, I_INFO = indices(INTS, "tint", "levint", "info")
+F_PAR, F_TFLT, F_TVEC = indices(FLTS, "par", "tflt", "tvec")
+B_A, B_B, B_W, B_IB, B_IW, B_WORK, B_NPREV, B_XS, B_Z = indices(
     BUF, "A", "b", "w", "Ib", "Iw", "work", "Nprev", "xs", "z")
-W_H, W_G, W_HZ, W_GZ, W_N, W_LO, W_HI, W_X = _indices(
+W_H, W_G, W_HZ, W_GZ, W_N, W_LO, W_HI, W_X = indices(
     WORK, "H", "g", "Hz", "gz", "N", "lo", "hi", "x")
 
 #: where the header of ``ints`` keeps the dimensions and each table's boundaries
@@ -65,10 +59,6 @@ H_FLTS = H_INTS + len(INTS) + 1
 H_BUF = H_FLTS + len(FLTS) + 1
 H_WORK = H_BUF + len(BUF) + 1
 HEADER = H_WORK + len(WORK) + 1
-
-
-def _size(shape, dims: dict[str, int]) -> tuple[int, ...]:
-    return tuple(dims[s] if isinstance(s, str) else s for s in shape)
 
 
 class Layout(NamedTuple):
@@ -115,12 +105,9 @@ def layout(n: int, K: int, T: int, R: int, M: int, V: int) -> Layout:
     shapes = {}
     bounds = []
     for table in (WORK, INTS, FLTS, BUF):  # WORK first: BUF's "work" is its size
-        b = [0]
-        for name, shape in table:
-            s = _size(shape, dims)
-            shapes[name] = s
-            b.append(b[-1] + int(np.prod(s)))
-        bounds.append(tuple(b))
+        s, b = tile(table, dims)
+        shapes.update(s)
+        bounds.append(b)
         if table is WORK:
             dims["work"] = b[-1]
     return Layout(dims, shapes, (bounds[1], bounds[2], bounds[3], bounds[0]))

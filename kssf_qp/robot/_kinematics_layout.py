@@ -26,6 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from kssf_qp._sections import indices, tile
 from kssf_qp.errors import KssfError
 
 #: the dimensions of a plan, in the order of the header
@@ -51,21 +52,13 @@ OUT = (("q", ("n",)), ("qdot", ("n",)),  # the state
        ("cap_E", ("C", 2, 3)), ("cap_o", ("C", 3)), ("cap_J", ("C", 6, "n")))  # capsules
 
 
-def _indices(table, *names: str) -> range:
-    """The positions of ``names`` in ``table``, checked against its order."""
-    got = tuple(name for name, _ in table)
-    if got != names:  # pragma: no cover - a table edited without its constants
-        raise AssertionError(f"section constants {names} do not match the table {got}")
-    return range(len(names))
-
-
-D_N, D_P, D_L, D_A, D_C, D_U = _indices(tuple((d, ()) for d in DIMS), *DIMS)
-I_JOINTS, I_CP_U, I_LS_U, I_EE_U, I_CAP_U = _indices(
+D_N, D_P, D_L, D_A, D_C, D_U = indices(tuple((d, ()) for d in DIMS), *DIMS)
+I_JOINTS, I_CP_U, I_LS_U, I_EE_U, I_CAP_U = indices(
     ITAB, "joints", "cp_u", "ls_u", "ee_u", "cap_u")
-F_CP_OFF, F_LS_M, F_EE_M, F_CP_MASK, F_LS_MASK, F_EE_MASK, F_CAP_ENDS, F_CAP_MASK = _indices(
+F_CP_OFF, F_LS_M, F_EE_M, F_CP_MASK, F_LS_MASK, F_EE_MASK, F_CAP_ENDS, F_CAP_MASK = indices(
     FTAB, "cp_off", "ls_M", "ee_M", "cp_mask", "ls_mask", "ee_mask", "cap_ends", "cap_mask")
 (O_Q, O_QDOT, O_CP_P, O_CP_J, O_CP_V, O_LS_T, O_LS_V, O_LS_W, O_EE_T, O_EE_J, O_CAP_E,
- O_CAP_O, O_CAP_J) = _indices(OUT, "q", "qdot", "cp_p", "cp_J", "cp_v", "ls_T", "ls_v",
+ O_CAP_O, O_CAP_J) = indices(OUT, "q", "qdot", "cp_p", "cp_J", "cp_v", "ls_T", "ls_v",
                                "ls_w", "ee_T", "ee_J", "cap_E", "cap_o", "cap_J")
 
 #: where the header of ``itab`` keeps the dimensions and each table's section starts
@@ -142,13 +135,9 @@ class Layout(NamedTuple):
 def layout(n: int, P: int, L: int, A: int, C: int, U: int) -> Layout:
     """The :class:`Layout` of a plan of these dimensions (see the module docstring)."""
     dims = {"n": n, "P": P, "L": L, "A": A, "C": C, "U": U}
-    shapes = {}
-    bounds = []
+    shapes, bounds = {}, []
     for table in (ITAB, FTAB, OUT):
-        b = [0]
-        for name, shape in table:
-            s = tuple(dims[d] if isinstance(d, str) else d for d in shape)
-            shapes[name] = s
-            b.append(b[-1] + int(np.prod(s)))
-        bounds.append(tuple(b))
+        s, b = tile(table, dims)
+        shapes.update(s)
+        bounds.append(b)
     return Layout(dims, shapes, tuple(bounds))
