@@ -396,6 +396,24 @@ class CollisionChecker:
         _sk.capsule_box_min(self._oMi, *self._caps, T, self._H, self._boxes, out)
         return out
 
+    def capsule_bounds_series(self, E, poses) -> np.ndarray | None:
+        """(n, S) :meth:`capsule_bounds` at n instants, from the capsules' world segments
+        ``E`` (n, C, 2, 3) (``Kinematics.capsule_endpoints`` of each instant: the robot is
+        not placed) and the objects' poses (n, S, 4, 4); ``-inf`` for objects that are not
+        boxes. None when the bound is off (see :meth:`capsule_bounds`)."""
+        if self._caps is None:
+            return None
+        E = np.ascontiguousarray(E, dtype=float)
+        T = np.ascontiguousarray(poses, dtype=float)
+        n, S, C = len(E), len(self.external), len(self._caps[0])
+        if E.shape != (n, C, 2, 3) or T.shape != (n, S, 4, 4):
+            raise StateError(f"need capsule segments ({n}, {C}, 2, 3) and object poses "
+                             f"({n}, {S}, 4, 4), got {E.shape} and {T.shape}")
+        out = np.full((n, S), -np.inf)
+        if not _sk.capsule_box_min_series(E, self._caps[3], T, self._H, self._boxes, out):
+            raise StateError("capsule segments and object poses must be finite")
+        return out
+
     def _self_bounds(self) -> np.ndarray:
         """(pairs,) bounding-sphere lower bounds of the measured arm-arm pairs."""
         cw, r = self._c_world, self._r
@@ -416,6 +434,24 @@ class CollisionChecker:
             if d < best:
                 best, pair = d, (self._link[a], self._link[b])
         return float(best), pair
+
+    def closest_link(self, q, poses: Sequence, s: int) -> tuple[float, str | None]:
+        """The distance [m] between the robot at ``q`` and external object ``s`` (poses as
+        for :meth:`external_distances`) and the link whose collision geometry achieves it
+        (the link in contact when the distance is negative; None without robot geometry).
+        Every geometry is measured: for one instant, not for a loop."""
+        T = self._poses(poses)
+        if not 0 <= s < len(self.external):
+            raise KssfError(f"no external object {s}; there are {len(self.external)}")
+        self._place(q)
+        M, geom = _pose(T[s]), self.external[s]
+        best, link = np.inf, None
+        for g in range(len(self._ids)):
+            self._res.clear()
+            d = float(coal.distance(self._geoms[g], self._M[g], geom, M, self._req, self._res))
+            if d < best:
+                best, link = d, self._link[g]
+        return best, link
 
     def distances(self, q, poses: Sequence = ()) -> DistanceReport:
         """External distances and the self distance at ``q`` in one record."""

@@ -100,3 +100,49 @@ def test_capsule_bounds_are_lower_bounds_of_coal_also_when_penetrating(checker, 
         tighter += int(np.sum(caps > spheres))
         overlapping += int(np.sum(exact < 0))
     assert overlapping > 50 and tighter > 300
+
+
+def test_capsule_bounds_series_from_the_kinematics_equal_the_placed_bounds(checker, panda):
+    """The bounds from the kinematics' capsule segments of many instants, in one call,
+    equal the bounds of placing the robot at each instant; bad shapes and non-finite input
+    are state errors."""
+    rng = np.random.default_rng(4)
+    qs = [pin.randomConfiguration(panda.pin_model) for _ in range(40)]
+    E = np.array([panda.kinematics(q).capsule_endpoints for q in qs])
+    T = np.array([[_random_pose(rng) for _ in checker.external] for _ in qs])
+    got = checker.capsule_bounds_series(E, T)
+    want = np.array([checker.capsule_bounds(q, T_i) for q, T_i in zip(qs, T, strict=True)])
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert np.all(np.isfinite(got))
+    with pytest.raises(StateError, match="capsule segments"):
+        checker.capsule_bounds_series(E[:, 1:], T)
+    E[3, 2, 0, 1] = np.nan
+    with pytest.raises(StateError, match="finite"):
+        checker.capsule_bounds_series(E, T)
+
+
+def test_closest_link_is_the_link_of_the_smallest_coal_distance(checker, panda):
+    """Boxes on random points of the arm: closest_link's distance is external_distances'
+    exact value, and the link it names has the smallest coal distance of all links."""
+    import coal
+
+    rng = np.random.default_rng(8)
+    req, res = coal.DistanceRequest(), coal.DistanceResult()
+    for _ in range(20):
+        q = pin.randomConfiguration(panda.pin_model)
+        c = panda.kinematics(q).capsule_endpoints[rng.integers(panda.capsules.C)]
+        T0 = _random_pose(rng)
+        T0[:3, 3] = c[0] + rng.uniform() * (c[1] - c[0]) + rng.normal(scale=0.1, size=3)
+        T = [T0, _random_pose(rng)]
+        d, link = checker.closest_link(q, T, 0)
+        assert d == checker.external_distances(q, T)[0]
+        per_link: dict[str, float] = {}
+        M = pin.SE3(T0[:3, :3], T0[:3, 3])
+        for g, name in enumerate(checker._link):
+            res.clear()
+            dg = coal.distance(checker._geoms[g], checker._M[g], checker.external[0], M, req,
+                               res)
+            per_link[name] = min(per_link.get(name, np.inf), dg)
+        assert per_link[link] == d == min(per_link.values())
+    with pytest.raises(Exception, match="no external object 2"):
+        checker.closest_link(q, T, 2)
