@@ -114,13 +114,17 @@ def run_scenario(spec, index: int) -> list[dict]:
 def closest_link(sim, result) -> str | None:
     """The robot link nearest a danger source at the run's clearance minimum (the link in
     contact for a contact; None without a measured source): coal on every link's geometry
-    at the tick and source of the minimum."""
+    at the ticks and sources that hold the minimum, the nearest of them. (A sweep's
+    distance series may hold the minimum at ticks where it is only a lower bound, the
+    measure's cutoff: each is measured, and the exact one is the smallest.)"""
     d = result.arrays["d_source"]
     if sim.ground_truth is None or not np.isfinite(d).any():
         return None
-    k, s = np.unravel_index(np.nanargmin(d), d.shape)
-    return sim.ground_truth.checker.closest_link(
-        result.arrays["q"][k], result.arrays["source_T"][k], int(s))[1]
+    q, T = result.arrays["q"], result.arrays["source_T"]
+    checker = sim.ground_truth.checker
+    found = [checker.closest_link(q[k], T[k], int(s))
+             for k, s in np.argwhere(d == np.nanmin(d))]
+    return min(found, key=lambda x: x[0])[1]
 
 
 def run_batch(spec, indices: list[int]) -> list[dict]:
