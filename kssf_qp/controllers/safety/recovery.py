@@ -97,12 +97,13 @@ class ArmRecovery:
         samples the trajectory it already has instead of planning it again from a state
         on it (the same trajectory; a new plan costs tens of us)."""
         inp, out = self._in, self._out
+        T_d, twist_d = np.asarray(T_d, dtype=float), np.asarray(twist_d, dtype=float)
         new_target = not _rk.same_target(T_d, twist_d, self._last)
         if self._p is None:  # first tick: approach the target from where the arm is
             self.recovering = True
             p, R = T_actual[:3, 3].copy(), T_actual[:3, :3].copy()
-            _rk.ruckig_input(p, R, twist_actual, self._zero6, True, T_d, twist_d, self._lim,
-                             self._buf)
+            _rk.ruckig_input(p, R, np.asarray(twist_actual, dtype=float), self._zero6, True,
+                             T_d, twist_d, self._lim, self._buf)
         elif not relaxed and not self.recovering:
             return self._follow(T_d, twist_d)
         elif relaxed:
