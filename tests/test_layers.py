@@ -11,7 +11,7 @@ import kssf_qp
 PKG = Path(kssf_qp.__file__).resolve().parent
 
 #: imported by every layer; they import only each other
-UTILITIES = {"errors", "config_reader", "schema", "_jit", "yaml_file", "data"}
+UTILITIES = {"errors", "config_reader", "schema", "_jit", "_sections", "yaml_file", "data"}
 #: layer -> the layers it may import besides the utilities (top layers are not listed)
 ALLOWED = {
     "field": set(),
