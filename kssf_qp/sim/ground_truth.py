@@ -139,16 +139,17 @@ class MinimumGroundTruth(GroundTruth):
         if n == 0:
             return {}
         measured = self._human + self._obstacle
+        E = None if self._E is None else np.array(self._E)  # (n, C, 2, 3) per call
         cap = None  # the capsule bounds of every call at once, when every object is a box
-        if self._E is not None and measured:
-            cap = self.checker.capsule_bounds_series(np.array(self._E), np.array(self._T))
+        if E is not None and measured:
+            cap = self.checker.capsule_bounds_series(E, np.array(self._T))
             if cap is not None and not np.all(cap[:, measured] > -np.inf):
                 cap = None
         value = np.empty((n, S))
         value_self = np.full(n, np.nan)
         own_caps = None  # the arm-arm capsule bounds of every call at once
-        if self.self_distance and self._E is not None:
-            own_caps = self.checker.self_bounds_series(np.array(self._E))
+        if self.self_distance and E is not None:
+            own_caps = self.checker.self_bounds_series(E)
         if cap is not None:
             value[:] = cap
             if own_caps is not None:

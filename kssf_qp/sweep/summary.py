@@ -101,8 +101,7 @@ def _by(rows: list[dict], controllers, key_of) -> dict[str, dict]:
 def _contacts_by_closest_link(rows: list[dict], names, spec) -> dict[str, dict]:
     """Per robot link in contact (``closest_link`` of the contact runs) and controller: the
     contacts, and with approach speeds, the contacts per speed band."""
-    bands = spec.speed_bands
-    order = [band_label(b - 1e-9, bands) for b in bands] + [band_label(bands[-1], bands)]
+    order = band_order(spec.speed_bands)
     speeds = any(r.get("family.speed_mps") is not None for r in rows)
 
     def empty() -> dict:
@@ -117,8 +116,13 @@ def _contacts_by_closest_link(rows: list[dict], names, spec) -> dict[str, dict]:
         cell = out.setdefault(link, {n: empty() for n in names})[r["controller"]]
         cell["contacts"] += 1
         if r.get("family.speed_mps") is not None:
-            cell["by_speed_band"][band_label(r["family.speed_mps"], bands)] += 1
+            cell["by_speed_band"][band_label(r["family.speed_mps"], spec.speed_bands)] += 1
     return dict(sorted(out.items()))
+
+
+def band_order(bands) -> list[str]:
+    """The labels of the speed bands of ``bands`` (edges [m/s]), slowest first."""
+    return [band_label(b - 1e-9, bands) for b in bands] + [band_label(bands[-1], bands)]
 
 
 def band_label(speed: float, bands) -> str:
@@ -151,7 +155,7 @@ def summarize(spec, rows: list[dict]) -> dict[str, Any]:
         out["controllers"][n]["metrics"] = stats
     if any(r.get("family.speed_mps") is not None for r in rows):
         bands = spec.speed_bands
-        order = [band_label(b - 1e-9, bands) for b in bands] + [band_label(bands[-1], bands)]
+        order = band_order(bands)
         got = _by(rows, names, lambda r: None if r.get("family.speed_mps") is None
                   else band_label(r["family.speed_mps"], bands))
         out["by_speed_band"] = {k: got[k] for k in order if k in got}

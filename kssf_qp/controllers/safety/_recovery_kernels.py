@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from kssf_qp._jit import enabled, jitable, njit
 
 
@@ -105,7 +107,7 @@ def ruckig_input(p, R, v, a, clip, T_d, twist_d, lim, buf):  # pragma: no cover 
     ``[p_d; 0]`` and target velocity ``[clip(v_d); 0]``. ``v``, ``a`` are clipped to
     ``lim[0]``, ``lim[1]`` (the velocity, acceleration limits) when ``clip``; the target's
     linear velocity always to ``lim[0]``."""
-    M = buf[:3, :3].copy()  # scratch (3,3): R R_d^T
+    M = np.empty((3, 3))  # R R_d^T
     for i in range(3):
         for j in range(3):
             M[i, j] = R[i, 0] * T_d[j, 0] + R[i, 1] * T_d[j, 1] + R[i, 2] * T_d[j, 2]
@@ -130,7 +132,7 @@ def ruckig_input(p, R, v, a, clip, T_d, twist_d, lim, buf):  # pragma: no cover 
 def reference_from_output(pos, vel, T_d, twist_d, R, v):  # pragma: no cover - compiled
     """The reference from ruckig's new position ``pos`` (6,) and velocity ``vel`` (6,):
     ``R`` (3,3) = ``exp3(pos[3:]) R_d``, ``v`` (6,) = ``[vel_lin; vel_ang + omega_d]``."""
-    E = R.copy()
+    E = np.empty((3, 3))
     exp3(pos, 3, E)
     for i in range(3):
         for j in range(3):

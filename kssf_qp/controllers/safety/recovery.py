@@ -99,24 +99,19 @@ class ArmRecovery:
         inp, out = self._in, self._out
         T_d, twist_d = np.asarray(T_d, dtype=float), np.asarray(twist_d, dtype=float)
         new_target = not _rk.same_target(T_d, twist_d, self._last)
-        if self._p is None:  # first tick: approach the target from where the arm is
-            self.recovering = True
-            p, R = T_actual[:3, 3].copy(), T_actual[:3, :3].copy()
-            _rk.ruckig_input(p, R, np.asarray(twist_actual, dtype=float), self._zero6, True,
-                             T_d, twist_d, self._lim, self._buf)
-        elif not relaxed and not self.recovering:
+        if not relaxed and not self.recovering and self._p is not None:
             return self._follow(T_d, twist_d)
-        elif relaxed:
+        if self._p is None or relaxed:  # first tick / relaxed: from the actual pose
             self.recovering = True
             p, R = T_actual[:3, 3].copy(), T_actual[:3, :3].copy()
-            _rk.ruckig_input(p, R, self._v, self._a, True, T_d, twist_d, self._lim,
-                             self._buf)
-        else:
-            p, R = self._p, self._R
-            if new_target or not self._planned:
-                _rk.ruckig_input(p, R, self._v, self._a, False, T_d, twist_d, self._lim,
-                                 self._buf)
-        if self._p is None or relaxed or new_target or not self._planned:
+            v = np.asarray(twist_actual, dtype=float) if self._p is None else self._v
+            a = self._zero6 if self._p is None else self._a
+            plan, clip = True, True
+        else:  # recovering: from the generator's own state, planned anew only if needed
+            p, R, v, a = self._p, self._R, self._v, self._a
+            plan, clip = new_target or not self._planned, False
+        if plan:
+            _rk.ruckig_input(p, R, v, a, clip, T_d, twist_d, self._lim, self._buf)
             b = self._buf.tolist()
             inp.current_position, inp.current_velocity, inp.current_acceleration = b[:3]
             inp.target_position, inp.target_velocity = b[3], b[4]
