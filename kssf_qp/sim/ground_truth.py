@@ -91,7 +91,9 @@ class MinimumGroundTruth(GroundTruth):
     (:meth:`CollisionChecker.external_distances`, the best distance found so far as the
     cutoff) until the next lower bound is at least the best distance found: no call left
     unmeasured can be closer. A call whose capsule bound
-    (:meth:`CollisionChecker.capsule_bounds`) already says so is not measured either. When
+    (:meth:`CollisionChecker.capsule_bounds`) already says so is not measured either, nor
+    a call whose state (``q`` and the object's pose) an earlier call measured had (a pair
+    at rest repeats one state over many ticks). When
     every object is a box and every call brought the robot's capsule segments, the capsule
     bounds of all calls come from one compiled pass over the segments
     (:meth:`CollisionChecker.capsule_bounds_series`) and replace the spheres: the robot is
@@ -114,6 +116,9 @@ class MinimumGroundTruth(GroundTruth):
         self._E: list[np.ndarray] | None = []  # capsule segments, None once a call had none
         nan = float("nan")
         self._nan = Distances(nan, nan, nan, np.full(len(self.sources), nan))
+        #: per object, the call (index since :meth:`reset`) whose measured, exact distance
+        #: is the minimum :meth:`refine` found (-1: not measured, or no call)
+        self.argmin = np.full(len(self.sources), -1)
 
     def distances(self, q: np.ndarray, t: float, poses: np.ndarray | None = None,
                   capsules: np.ndarray | None = None) -> Distances:
@@ -167,12 +172,17 @@ class MinimumGroundTruth(GroundTruth):
         own = np.zeros(n, dtype=bool)
         exact = np.zeros((n, S), dtype=bool)
         best = np.full(S, np.inf)
+        self.argmin = np.full(S, -1)
         tight = np.full(n, cap is not None)  # the capsule bound is in value[i]
         for s in measured:
             v0 = value[:, s].copy()  # the order, and the stop, by the values at this point
+            seen = set()  # states (q, pose of s) measured for s in this pass
             for i in np.argsort(v0, kind="stable"):
                 if v0[i] >= best[s]:
                     break
+                key = (self._q[i].tobytes(), self._T[i][s].tobytes())
+                if key in seen:  # the same state again (a resting pair): its distance is
+                    continue     # exact and >= best[s], or >= the cutoff it was measured at
                 if not tight[i]:  # the capsule bound first: most calls end here
                     tight[i] = True
                     value[i] = np.maximum(value[i], self.checker.capsule_bounds(
@@ -184,14 +194,21 @@ class MinimumGroundTruth(GroundTruth):
                 hit = d < cut  # exact below the cutoff, else a lower bound >= it
                 exact[i] |= hit
                 best = np.where(hit, d, best)
+                self.argmin[hit] = i
                 value[i] = np.maximum(value[i], d)
                 value[i, hit] = d[hit]
                 ext[i] = True
+                seen.add(key)
         if self.self_distance:
             best_self = np.inf
+            seen_q = set()
             for i in np.argsort(value_self, kind="stable"):
                 if value_self[i] >= best_self:
                     break
+                key = self._q[i].tobytes()
+                if key in seen_q:  # the same q again: nothing below best_self to find
+                    continue
+                seen_q.add(key)
                 d = float(self.checker.self_distance(self._q[i], cutoff=best_self))
                 value_self[i] = max(value_self[i], d) if d >= best_self else d
                 best_self = min(best_self, d)

@@ -24,6 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from kssf_qp.controllers._finite import all_finite
 from kssf_qp.controllers.base import ControlInput, Controller
 from kssf_qp.sim.ground_truth import GroundTruth
 from kssf_qp.sim.metrics import compute_metrics
@@ -180,49 +181,58 @@ class Simulation:
         # sources whose true pose differs from their state (a tracked human), else None
         truth = [s if getattr(s, "true_pose", None) is not None else None
                  for s in self.sources]
+        # the record's arrays bound once (the loop body runs every tick)
+        r_t, r_q, r_qdot, r_us = rec["t"], rec["q"], rec["qdot"], rec["tick_us"]
+        r_stop, r_nf, r_slack = rec["stopped"], rec["nonfinite"], rec["slack"]
+        r_fb, r_rows, r_m, r_sf = rec["fallback"], rec["constraint_rows"], rec["m"], rec["sf"]
+        r_dp0, r_cp, r_T = rec["dp0"], rec["cp_pos"], rec["source_T"]
+        arm_rows = list(enumerate(arms))
+        targets = list(self.targets.items())
+        measure_every = self.distance_every if gt is not None else 0
+        step, on_tick = self.controller.step, self.on_tick
         for k in range(T):
             t = k * dt
             t0 = clock()
             kin = robot.kinematics(q, qdot)
             states = [s.state(t) for s in self.sources]
-            desired = {arm: traj(t) for arm, traj in self.targets.items()}
-            out = self.controller.step(ControlInput(
-                t=t, kin=kin, targets=desired, sources=states,
-                tick_elapsed_s=clock() - t0, q=q))
+            desired = {arm: traj(t) for arm, traj in targets}
+            out = step(ControlInput(t=t, kin=kin, targets=desired, sources=states,
+                                    tick_elapsed_s=clock() - t0, q=q))
             tick_us = (clock() - t0) * 1e6
             cmd = np.asarray(out.qdot, dtype=float)
-            nonfinite = not np.all(np.isfinite(cmd))
+            nonfinite = not all_finite(cmd)
             if nonfinite:  # a controller must never do this; the harness still stops safely
                 cmd = np.zeros(n)
-            if out.stopped or nonfinite:
+            stopped = bool(out.stopped) or nonfinite
+            if stopped:
                 stop_log.append((t, out.reason or "non-finite command"))
             # record the state the command was computed from, then integrate
-            rec["t"][k] = t
-            rec["q"][k] = q
-            rec["qdot"][k] = cmd
-            rec["tick_us"][k] = tick_us
-            rec["stopped"][k] = bool(out.stopped) or nonfinite
-            rec["nonfinite"][k] = nonfinite
-            rec["slack"][k] = out.constraint_slack
-            rec["fallback"][k] = out.fallback
-            rec["constraint_rows"][k] = out.constraint_rows
+            r_t[k] = t
+            r_q[k] = q
+            r_qdot[k] = cmd
+            r_us[k] = tick_us
+            r_stop[k] = stopped
+            r_nf[k] = nonfinite
+            r_slack[k] = out.constraint_slack
+            r_fb[k] = out.fallback
+            r_rows[k] = out.constraint_rows
             ee_T[k] = kin.ee_poses
-            for i, arm in enumerate(arms):
-                rec["m"][k, i] = out.m.get(arm, 1.0)
-                rec["sf"][k, i] = out.sf.get(arm, 0.0)
+            m_out, sf_out = out.m, out.sf
+            for i, arm in arm_rows:
+                r_m[k, i] = m_out.get(arm, 1.0)
+                r_sf[k, i] = sf_out.get(arm, 0.0)
                 if arm in desired:
                     des_T[k, i] = desired[arm].pose
             if out.dp0 is not None and P:
-                rec["dp0"][k] = out.dp0
-            rec["cp_pos"][k] = kin.cp_positions
+                r_dp0[k] = out.dp0
+            r_cp[k] = kin.cp_positions
+            T_k = r_T[k]
             for j, src in enumerate(truth):  # the truth, or the state the controller saw
-                rec["source_T"][k, j] = states[j].T_wl if src is None else src.true_pose(t)
-            if gt is not None and k % self.distance_every == 0:
-                _record_distances(rec, k, gt.distances(q, t, rec["source_T"][k],
-                                                     kin.capsule_endpoints))
-            if self.on_tick is not None:
-                self.on_tick(TickFrame(t, q.copy(), rec["source_T"][k], rec["cp_pos"][k],
-                                       rec["dp0"][k], rec["m"][k]))
+                T_k[j] = states[j].T_wl if src is None else src.true_pose(t)
+            if measure_every and k % measure_every == 0:
+                _record_distances(rec, k, gt.distances(q, t, T_k, kin.capsule_endpoints))
+            if on_tick is not None:
+                on_tick(TickFrame(t, q.copy(), T_k, r_cp[k], r_dp0[k], r_m[k]))
             q = q + cmd * dt
             qdot = cmd
             if progress is not None:

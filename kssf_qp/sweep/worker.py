@@ -114,16 +114,29 @@ def run_scenario(spec, index: int) -> list[dict]:
 def closest_link(sim, result) -> str | None:
     """The robot link nearest a danger source at the run's clearance minimum (the link in
     contact for a contact; None without a measured source): coal on every link's geometry
-    at the ticks and sources that hold the minimum, the nearest of them. (A sweep's
-    distance series may hold the minimum at ticks where it is only a lower bound, the
-    measure's cutoff: each is measured, and the exact one is the smallest.)"""
+    at the tick and source that hold the minimum. A sweep's distance series may hold the
+    minimum also at ticks where it is only a lower bound (the measure's cutoff); its ground
+    truth knows the tick it measured exactly (``MinimumGroundTruth.argmin``), otherwise
+    every tick holding the minimum is measured and the nearest wins."""
     d = result.arrays["d_source"]
     if sim.ground_truth is None or not np.isfinite(d).any():
         return None
     q, T = result.arrays["q"], result.arrays["source_T"]
-    checker = sim.ground_truth.checker
-    found = [checker.closest_link(q[k], T[k], int(s))
-             for k, s in np.argwhere(d == np.nanmin(d))]
+    gt = sim.ground_truth
+    checker = gt.checker
+    ties = np.argwhere(d == np.nanmin(d))
+    exact = getattr(gt, "argmin", None)  # MinimumGroundTruth: the call holding each minimum
+    if exact is not None:
+        ticks = [(int(exact[s]) * sim.distance_every, int(s)) for s in sorted(set(ties[:, 1].tolist()))
+                 if exact[s] >= 0]
+        if ticks:
+            ties = ticks
+    found, seen = [], set()
+    for k, s in ties:
+        key = (q[k].tobytes(), T[k, s].tobytes(), int(s))  # a resting pair ties many ticks
+        if key not in seen:
+            seen.add(key)
+            found.append(checker.closest_link(q[k], T[k], int(s)))
     return min(found, key=lambda x: x[0])[1]
 
 

@@ -22,12 +22,12 @@ KEYS = ("min_distance_human_m", "min_distance_obstacle_m", "min_distance_self_m"
     ("exp3_human_coexistence.yaml", "hqp", 1.0),
 ])
 def test_minima_equal_the_every_tick_measure(task, controller, duration):
-    runs = {}
+    runs, sims = {}, {}
     for mode in (True, "minimum"):
         sim = build_simulation(TASKS / task, controller, duration_s=duration,
                                ground_truth=mode, convex_meshes=True,
                                tick_budget_s=1e6)  # an overrun stop would change one run
-        runs[mode] = sim.run()
+        runs[mode], sims[mode] = sim.run(), sim
     full, low = runs[True], runs["minimum"]
     measured = 0
     for key in KEYS:
@@ -45,6 +45,12 @@ def test_minima_equal_the_every_tick_measure(task, controller, duration):
             assert np.nanmin(m) == np.nanmin(f), name
     d_f, d_m = full.arrays["d_source"], low.arrays["d_source"]
     np.testing.assert_array_equal(np.nanmin(d_f, axis=0), np.nanmin(d_m, axis=0))
+    # the call it names as holding each minimum holds it in the every-tick measure too
+    every, argmin = sims["minimum"].distance_every, sims["minimum"].ground_truth.argmin
+    for s in range(d_f.shape[1]):
+        if np.isfinite(d_f[:, s]).any():
+            assert argmin[s] >= 0
+            assert d_f[argmin[s] * every, s] == np.nanmin(d_f[:, s]), s
 
 
 def test_capsule_segments_or_spheres_give_the_same_minima():

@@ -9,7 +9,8 @@ call builds its work space). ``iter_limit`` bounds the work of one solve; an exh
 limit is a failed solve (the caller falls back, see ``hqp.py``).
 
 The box is passed as DAQP's simple bounds (the first ``n`` entries of the bound
-vectors); infinite bounds are sent as +-1e30, DAQP's infinity. The level Hessians are
+vectors); infinite bounds are sent as +-1e30, DAQP's infinity (checked and packed in one
+compiled pass, ``_daqp_kernels.py``). The level Hessians are
 only positive semidefinite up to the cascade's 1e-9 regularisation (a 6-D task on 7
 joints, cond(H) ~ 4e9): DAQP's proximal-point mode (``eps_prox`` 1e-6) solves the
 original problem on them, where its plain mode reported false infeasibility (exp3's
@@ -23,14 +24,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from kssf_qp.controllers._finite import all_finite
+from kssf_qp.controllers.backends._daqp_kernels import pack_bounds
 from kssf_qp.controllers.backends.base import QPResult, SolverSettings
 
 NAME = "daqp"
-_INF = 1e30
-
-
-def _finite_bounds(v: np.ndarray) -> np.ndarray:
-    return np.clip(v, -_INF, _INF)
 
 
 class DaqpLevelSolver:
@@ -43,42 +41,45 @@ class DaqpLevelSolver:
         self.n, self.n_in, self.box = int(n), int(n_in), bool(box)
         self.settings = settings
         self.iter_limit = int(max(settings.max_iter, 1))
+        self.primal_tol = max(settings.eps_abs, 1e-6)
         self.last_iterations = 0
+        self._no_rows = np.zeros((0, self.n))
+        self._bu = self._bl = np.zeros(0)
 
     def reset(self) -> None:  # stateless between calls
         self.last_iterations = 0
 
     def solve(self, H, g, C, l, u, lb, ub) -> QPResult:
+        H = np.ascontiguousarray(H, dtype=float)
+        g = np.ascontiguousarray(g, dtype=float)
         n = H.shape[0]
-        parts_A, parts_u, parts_l = [], [], []
-        if self.box and lb is not None:
-            parts_u.append(ub)
-            parts_l.append(lb)
-        if C is not None and C.shape[0]:
-            parts_A.append(C)
-            parts_u.append(u)
-            parts_l.append(l)
-        A = parts_A[0] if parts_A else np.zeros((0, n))
-        bu = np.concatenate(parts_u) if parts_u else np.zeros(0)
-        bl = np.concatenate(parts_l) if parts_l else np.zeros(0)
-        if not (np.isfinite(H).all() and np.isfinite(g).all() and np.isfinite(A).all()
-                and not np.isnan(bu).any() and not np.isnan(bl).any()):
+        if C is None or C.shape[0] == 0:
+            A, l, u = (self._no_rows if n == self.n else np.zeros((0, n))), g, g
+        else:
+            A = np.ascontiguousarray(C, dtype=float)
+        use_box = self.box and lb is not None
+        if not use_box:
+            lb = ub = g
+        size = n + A.shape[0]
+        if len(self._bu) < size:
+            self._bu, self._bl = np.empty(size), np.empty(size)
+        m = pack_bounds(H, g, A, l, u, lb, ub, use_box, self._bu, self._bl)
+        if m < 0:
             return QPResult(None, False, "non-finite QP data", 0)
-        if bu.shape[0] == 0:  # no constraint at all: the unconstrained minimiser
+        if m == 0:  # no constraint at all: the unconstrained minimiser
             try:
                 return QPResult(np.linalg.solve(H, -g), True, "solved", 0)
             except np.linalg.LinAlgError:
                 return QPResult(None, False, "singular Hessian", 0)
         try:
             x, _f, flag, info = self._daqp.solve(
-                np.ascontiguousarray(H, dtype=float), np.ascontiguousarray(g, dtype=float),
-                np.ascontiguousarray(A, dtype=float), _finite_bounds(bu), _finite_bounds(bl),
-                iter_limit=self.iter_limit, primal_tol=max(self.settings.eps_abs, 1e-6),
-                eps_prox=1e-6)
+                H, g, A, self._bu[:m], self._bl[:m], iter_limit=self.iter_limit,
+                primal_tol=self.primal_tol, eps_prox=1e-6)
         except (ValueError, RuntimeError, TypeError) as exc:
             return QPResult(None, False, f"daqp raised {exc}", -1)
         it = int(info.get("iterations", -1))
         self.last_iterations = it
-        if flag < 1 or not np.isfinite(x).all():
+        x = np.asarray(x, dtype=float)
+        if flag < 1 or not all_finite(x):
             return QPResult(None, False, f"daqp exit flag {flag}", it)
-        return QPResult(np.asarray(x, dtype=float).copy(), True, "solved", it)
+        return QPResult(x.copy(), True, "solved", it)
