@@ -302,10 +302,7 @@ class DistanceConstraintConfig:
     softening a row no command can meet (source faster than the arm can escape).
     ``lookahead_s`` [s]: a tracked human is seen late (tracker latency plus up to one
     frame: 0.05 + 0.033 s in the shipped files), so its distance is taken as the one
-    after approaching that long at its tracked velocity. ``sweep_s`` [s]: a moving source
-    stands for the box it sweeps over that horizon at its current velocity, so that a link
-    in its path moves aside instead of running ahead of it (null: the damper's time
-    constant ``(d_i - d_s) / xi``; 0: off)."""
+    after approaching that long at its tracked velocity."""
 
     enabled: bool = key(True, "false: no distance rows")
     d_s: float = key(0.05, "safety distance: a pair this close may not come closer", unit="m",
@@ -322,18 +319,11 @@ class DistanceConstraintConfig:
     lookahead_s: float = key(0.1, "a tracked human's distance is taken as the one after "
                              "approaching this long at its tracked velocity (tracker latency "
                              "plus one frame)", unit="s", ge=0)
-    sweep_s: float | None = key(
-        None, "a moving source stands for the box it sweeps over this horizon at its current "
-        "velocity, so a link in its path moves aside instead of running ahead of it (0: off)",
-        unit="s", ge=0, default_doc="null: (d_i - d_s) / xi, the damper's time constant")
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "distance") -> DistanceConstraintConfig:
         d = _mapping(d, path, ("enabled", "d_s", "d_i", "xi", "sources", "slack_weight",
-                               "lookahead_s", "sweep_s"))
-        sw = d.get("sweep_s")
-        if sw is not None:
-            sw = _R.number(sw, cr.join(path, "sweep_s"), ge=0.0)
+                               "lookahead_s"))
         d_s = _R.get_float(d, "d_s", path, cls.d_s, ge=0.0)
         d_i = _R.get_float(d, "d_i", path, cls.d_i, gt=0.0)
         if not d_i > d_s:
@@ -345,7 +335,6 @@ class DistanceConstraintConfig:
             sources=_kinds(d, "sources", path, SOURCE_KINDS),
             slack_weight=_R.get_float(d, "slack_weight", path, cls.slack_weight, gt=0.0),
             lookahead_s=_R.get_float(d, "lookahead_s", path, cls.lookahead_s, ge=0.0),
-            sweep_s=sw,
         )
 
 

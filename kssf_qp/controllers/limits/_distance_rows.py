@@ -5,9 +5,7 @@
 and writes one velocity-damper row per pair; :func:`damper_rows_np` is the numpy
 reference (the formulas of ``distance.py``'s docstring written out with explicit
 witness-point Jacobians). A box source's row uses the distance ``d - tau max(n^T v_s,
-0)`` with its lookahead time ``tau`` (column 28; ``distance.py``). A source with a sweep
-horizon ``T`` > 0 (column 29) stands for the box that contains it over the next ``T``
-seconds (:func:`swept_box_np`, the same arithmetic in both paths).
+0)`` with its lookahead time ``tau`` (column 28; ``distance.py``).
 """
 
 from __future__ import annotations
@@ -18,48 +16,17 @@ from kssf_qp._jit import njit
 from kssf_qp.robot import _distance_kernels as dk
 
 #: floats per source in the packed source array: T_wl (16), v_o (3), omega (3), box
-#: centre in frame l (3), half extents (3), lookahead time [s] (1), sweep horizon [s] (1)
-SRC_COLS = 30
-
-
-def swept_box_np(R: np.ndarray, v_o: np.ndarray, omega: np.ndarray, c_l: np.ndarray,
-                 half: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
-    """(centre in l, half extents) of the box, axes those of frame l, that contains the box
-    ``[c_l, half]`` of a source with orientation ``R`` (rows: world = R l) over the next
-    ``T`` [s] at its current twist (``v_o`` at the frame origin, ``omega``, world axes).
-
-    The box centre starts at ``v_c = v_o + omega x (R c_l)``; in frame l that is ``u =
-    R^T v_c``. Its path bends away from the line ``c_l + t u`` by at most ``|omega| t^2 /
-    2`` times ``|v_c|`` (a twist constant in the body: the centre's velocity turns at
-    ``|omega|``) or ``|omega| |c_l|`` (the frame origin moving at a constant ``v_o`` and
-    turning about itself, as ``ConstantTwist``); the sum covers both. Turning by ``|omega|
-    t`` moves a point at ``r`` from the centre by at most ``|omega| t |r|``, ``|r| <=
-    |half|``. So a box of half extents ``half + T |u| / 2`` (per axis: every straight
-    translate) plus ``|omega| T (|half| + T (|v_c| + |omega| |c_l|) / 2)`` around ``c_l + T
-    u / 2`` holds the moving box for all t in [0, T]. ``T = 0`` returns the box itself."""
-    if T <= 0.0:
-        return np.asarray(c_l, dtype=float).copy(), np.asarray(half, dtype=float).copy()
-    R = np.asarray(R, dtype=float)
-    v_c = np.asarray(v_o, dtype=float) + np.cross(omega, R @ c_l)
-    u = R.T @ v_c
-    w = float(np.linalg.norm(omega))
-    bend = 0.5 * T * (np.linalg.norm(v_c) + w * np.linalg.norm(c_l))
-    rot = T * w * (np.linalg.norm(half) + bend)
-    return c_l + 0.5 * T * u, half + 0.5 * T * np.abs(u) + rot
+#: centre in frame l (3), half extents (3), lookahead time [s] (1)
+SRC_COLS = 29
 
 
 def unpack_sources_np(S: np.ndarray):
-    """(box_T (B,4,4), box_h (B,3), p_wl, v_o, omega (B,3)) from the packed sources (the
-    swept box, :func:`swept_box_np`, of a source with a sweep horizon)."""
+    """(box_T (B,4,4), box_h (B,3), p_wl, v_o, omega (B,3)) from the packed sources."""
     S = np.asarray(S, dtype=float).reshape(-1, SRC_COLS)
     T = S[:, :16].reshape(-1, 4, 4)
     box_T = T.copy()
-    box_h = S[:, 25:28].copy()
-    for b in range(len(S)):
-        c, box_h[b] = swept_box_np(T[b, :3, :3], S[b, 16:19], S[b, 19:22], S[b, 22:25],
-                                   S[b, 25:28], S[b, 29])
-        box_T[b, :3, 3] = T[b, :3, 3] + T[b, :3, :3] @ c
-    return box_T, box_h, T[:, :3, 3].copy(), S[:, 16:19].copy(), S[:, 19:22].copy()
+    box_T[:, :3, 3] = T[:, :3, 3] + np.einsum("bij,bj->bi", T[:, :3, :3], S[:, 22:25])
+    return box_T, S[:, 25:28].copy(), T[:, :3, 3].copy(), S[:, 16:19].copy(), S[:, 19:22].copy()
 
 
 def witness_row_np(J6: np.ndarray, o: np.ndarray, w: np.ndarray, n: np.ndarray) -> np.ndarray:
@@ -116,35 +83,14 @@ def damper_rows(E, radius, cap_o, cap_J, S, pairs, d_i, d_s, xi, slack_weight, o
     B = S.shape[0]
     T = np.empty((B, 4, 4))
     H = np.empty((B, 3))
-    c = np.empty(3)
     for b in range(B):
         for i in range(4):
             for j in range(4):
                 T[b, i, j] = S[b, 4 * i + j]
-        for i in range(3):
-            c[i] = S[b, 22 + i]
-            H[b, i] = S[b, 25 + i]
-        Th = S[b, 29]
-        if Th > 0.0:  # the swept box (swept_box_np): u = R^T (v_o + omega x R c)
-            ox, oy, oz = S[b, 19], S[b, 20], S[b, 21]
-            rx = S[b, 0] * c[0] + S[b, 1] * c[1] + S[b, 2] * c[2]
-            ry = S[b, 4] * c[0] + S[b, 5] * c[1] + S[b, 6] * c[2]
-            rz = S[b, 8] * c[0] + S[b, 9] * c[1] + S[b, 10] * c[2]
-            vx = S[b, 16] + (oy * rz - oz * ry)
-            vy = S[b, 17] + (oz * rx - ox * rz)
-            vz = S[b, 18] + (ox * ry - oy * rx)
-            wn = np.sqrt(ox * ox + oy * oy + oz * oz)
-            bend = 0.5 * Th * (np.sqrt(vx * vx + vy * vy + vz * vz)
-                               + wn * np.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]))
-            rot = Th * wn * (np.sqrt(H[b, 0] * H[b, 0] + H[b, 1] * H[b, 1] + H[b, 2] * H[b, 2])
-                             + bend)
-            for i in range(3):
-                u = S[b, i] * vx + S[b, 4 + i] * vy + S[b, 8 + i] * vz
-                c[i] += 0.5 * Th * u
-                H[b, i] += 0.5 * Th * abs(u) + rot
         for i in range(3):  # box centre = p_wl + R_wl c_l
             r = 4 * i
-            T[b, i, 3] += S[b, r] * c[0] + S[b, r + 1] * c[1] + S[b, r + 2] * c[2]
+            T[b, i, 3] += S[b, r] * S[b, 22] + S[b, r + 1] * S[b, 23] + S[b, r + 2] * S[b, 24]
+            H[b, i] = S[b, 25 + i]
     m = dk.distance_pairs(E, radius, T, H, pairs, d_i, oi, of)
     scale = xi / (d_i - d_s)
     d_min = np.inf

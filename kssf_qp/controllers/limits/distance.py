@@ -34,21 +34,6 @@ means). Slack: a row gets ``slack_weight`` only when ``qdot = 0`` already violat
 ``d_s``); every other row is hard, which keeps the QP small and always feasible
 (``qdot = 0`` satisfies the hard rows).
 
-Swept sources: a moving box is not met where it is but along its path. A row built on
-the box's present position sees only the normal between the witness points; for a link
-just beside the box's path, ahead of it, that normal points along the box's travel, so
-the least-violating command (when the source is faster than the arm) runs the link
-ahead of the box, in its path, until the box catches up -- where the arm held still,
-the box would have passed by. With ``sweep_s`` = ``T`` > 0 every moving box source is
-replaced by the box that contains it over the next ``T`` seconds at its current twist
-(``_distance_rows.swept_box_np``): a link in the path ahead is then near (or inside)
-the swept box's side, whose normal points out of the path, and the row moves it aside.
-The default ``T`` is the damper's own time constant ``(d_i - d_s) / xi`` (a pair
-closing at the allowed rate comes ``1/e`` of the way from ``d_s`` in that time): the
-rows look ahead as far as they let a pair close. A swept human also covers the
-lookahead (``T`` is at least ``lookahead_s`` and the linear lookahead is then not
-added). ``sweep_s: 0`` gives the rows on the present boxes.
-
 Margins: the tracked human arrives late (latency ``tau``) and the tick holds a command for
 one period ``T``; a source moving at speed ``v`` covers ``v (tau + T)`` meanwhile, so
 ``d_s`` should be at least the wanted clearance plus that distance (0.05 m of latency
@@ -111,16 +96,13 @@ class DistanceLimit:
     ``lookahead_s`` >= 0 [s]: a tracked (human) source is seen late, so its rows use the
     distance ``d - lookahead_s max(n^T v_s, 0)`` it reaches by approaching that long at
     its tracked velocity (a receding source is not credited; obstacles get none).
-    ``sweep_s`` >= 0 [s] or None (``(d_i - d_s) / xi``): moving sources stand for the box
-    they sweep over that horizon (module docstring; 0: off).
     ``path`` prefixes the key paths of configuration errors."""
 
     name = "distance"
 
     def __init__(self, robot, d_s: float, d_i: float, xi: float,
                  sources: Iterable[str] = KINDS, slack_weight: float = 1e4, *,
-                 lookahead_s: float = 0.0, sweep_s: float | None = None,
-                 path: str = "distance"):  # fmt: skip
+                 lookahead_s: float = 0.0, path: str = "distance"):  # fmt: skip
         key = (lambda k: f"{path}.{k}") if path else (lambda k: k)
         self.d_s = _number(d_s, key("d_s"), minimum=0.0)
         self.d_i = _number(d_i, key("d_i"), minimum=0.0, strict=True)
@@ -129,8 +111,6 @@ class DistanceLimit:
         self.xi = _number(xi, key("xi"), minimum=0.0, strict=True)
         self.slack_weight = _number(slack_weight, key("slack_weight"), minimum=0.0)
         self.lookahead_s = _number(lookahead_s, key("lookahead_s"), minimum=0.0)
-        self.sweep_s = ((self.d_i - self.d_s) / self.xi if sweep_s is None
-                        else _number(sweep_s, key("sweep_s"), minimum=0.0))
         if isinstance(sources, str):
             raise ConfigError(key("sources"), f"must be a list of kinds, got {sources!r}")
         kinds = tuple(sources)
@@ -172,13 +152,14 @@ class DistanceLimit:
         self._S = S
         self._ST = S[:, :16].reshape(-1, 4, 4)  # views of the packed array
         self._SV, self._SW, self._SG = S[:, 16:19], S[:, 19:22], S[:, 22:28]
-        self._SL, self._SH = S[:, 28], S[:, 29]
+        self._SL = S[:, 28]
         self._slot_field += [None] * (len(S) - len(self._slot_field))
 
     def pack_sources(self, sources) -> np.ndarray:
         """(B, SRC_COLS) rows ``[T_wl (16), v_o, omega, box centre in l, half extents,
-        lookahead, sweep horizon]`` of the valid sources whose kind counts (not "self"), in
-        the order given. The rows are a view of a buffer that the next call overwrites."""
+        lookahead]`` of
+        the valid sources whose kind counts (not "self"), in the order given. The rows are
+        a view of a buffer that the next call overwrites."""
         kinds = self._box_kinds
         ST, SV, SW, slot = self._ST, self._SV, self._SW, self._slot_field
         b = 0
@@ -191,11 +172,7 @@ class DistanceLimit:
             ST[b] = s.T_wl
             SV[b] = s.v_o
             SW[b] = s.omega
-            tau = self.lookahead_s if s.kind == "human" else 0.0
-            if self.sweep_s > 0.0:  # the swept box covers the lookahead
-                self._SL[b], self._SH[b] = 0.0, max(self.sweep_s, tau)
-            else:
-                self._SL[b], self._SH[b] = tau, 0.0
+            self._SL[b] = self.lookahead_s if s.kind == "human" else 0.0
             if slot[b] is not s.field:  # box geometry: rewritten only when the field changes
                 self._SG[b] = self._box(s.field)
                 slot[b] = s.field

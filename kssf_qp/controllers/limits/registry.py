@@ -21,7 +21,7 @@ def _distance(robot: Any, cfg: Any):
                              "distance constraints (constraints.distance.enabled: false to "
                              "run without them)")
     return DistanceLimit(robot, cfg.d_s, cfg.d_i, cfg.xi, cfg.sources, cfg.slack_weight,
-                         lookahead_s=cfg.lookahead_s, sweep_s=cfg.sweep_s)
+                         lookahead_s=cfg.lookahead_s)
 
 
 def _field_barrier(robot: Any, cfg: Any):
