@@ -125,10 +125,10 @@ def closest_link(sim, result) -> str | None:
     gt = sim.ground_truth
     checker = gt.checker
     ties = np.argwhere(d == np.nanmin(d))
-    exact = getattr(gt, "argmin", None)  # MinimumGroundTruth: the call holding each minimum
+    exact = getattr(gt, "argmin", None)  # MinimumGroundTruth: the call of each minimum
     if exact is not None:
-        ticks = [(int(exact[s]) * sim.distance_every, int(s)) for s in sorted(set(ties[:, 1].tolist()))
-                 if exact[s] >= 0]
+        held = sorted(set(ties[:, 1].tolist()))  # the sources holding the minimum
+        ticks = [(int(exact[s]) * sim.distance_every, s) for s in held if exact[s] >= 0]
         if ticks:
             ties = ticks
     found, seen = [], set()

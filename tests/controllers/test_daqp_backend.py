@@ -5,11 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-pytest.importorskip("daqp")
-
-from kssf_qp.controllers.backends import SolverSettings  # noqa: E402
-from kssf_qp.controllers.backends._daqp_kernels import INF, _pack_bounds, pack_bounds  # noqa: E402
-from kssf_qp.controllers.backends.daqp_backend import DaqpLevelSolver  # noqa: E402
+from kssf_qp.controllers.backends import SolverSettings
+from kssf_qp.controllers.backends._daqp_kernels import INF, _pack_bounds, pack_bounds
+from kssf_qp.controllers.backends.daqp_backend import DaqpLevelSolver
 
 
 def _problem(rng, n=7, m=6):
