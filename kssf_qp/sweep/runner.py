@@ -3,7 +3,8 @@
 ``run_sweep`` executes the scenarios not yet in the output directory on
 
 * an embedded ``LocalCluster`` (default): ``workers`` processes (default: one per core),
-  one thread each, listening on 127.0.0.1 only, no dashboard;
+  one thread each, listening on 127.0.0.1 only (the scheduler's HTTP endpoints on a
+  free port), no dashboard;
 * a running cluster: ``scheduler="tcp://HOST:PORT"`` (``dask scheduler`` and
   ``dask worker`` started elsewhere; the workers must import the same kssf_qp);
 * in this process: ``workers=0`` (serial; what ``--only`` and the tests compare with).
@@ -109,8 +110,12 @@ def _run_dask(spec, todo, log, workers, scheduler, progress):
         n = default_workers() if workers is None else int(workers)
         if n < 1:
             raise KssfError(f"--workers must be >= 0, got {workers}")
+        # no dashboard; the scheduler's HTTP endpoints (health, metrics) on a free port of
+        # 127.0.0.1, so that two sweeps at once do not compete for dask's default 8787
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address=None,
+                               scheduler_kwargs={"dashboard": False,
+                                                 "dashboard_address": "127.0.0.1:0"},
                                silence_logs=40)  # logging.ERROR
         client = Client(cluster)
     futures = []

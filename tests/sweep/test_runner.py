@@ -3,9 +3,11 @@
 
 import json
 import os
+import socket
 import subprocess
 import sys
 import time
+import warnings
 
 import pytest
 
@@ -38,7 +40,18 @@ def test_serial_rows_and_files(serial):
 
 def test_local_cluster_equals_serial(serial, tmp_path):
     spec, rows = serial
-    t = run_sweep(spec, tmp_path / "out", workers=2)
+    # dask's default HTTP port taken (another sweep, a dashboard): no competition for it
+    taken = socket.socket()
+    try:
+        taken.bind(("127.0.0.1", 8787))
+        taken.listen()
+    except OSError:  # already taken by someone else: the same situation
+        pass
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        t = run_sweep(spec, tmp_path / "out", workers=2)
+    taken.close()
+    assert not [w for w in caught if "already in use" in str(w.message)]
     assert t["workers"] == 2 and t["scenarios"] == 3
     got = results.read_table(tmp_path / "out")
     assert_same_rows(got, rows)
