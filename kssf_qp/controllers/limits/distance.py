@@ -182,13 +182,13 @@ class DistanceLimit:
     def compute_qp_inequalities(self, tick: ConstraintTick) -> Constraint:
         """One row per pair within ``d_i`` at the tick's state (module docstring)."""
         kin = tick.kin
-        J = kin.capsule_jacobians
-        n = J.shape[2]
         S = self.pack_sources(tick.sources)
         size = len(self._radius) * len(S) + len(self._pairs)
         if size == 0:
             self.n_pairs, self.min_distance, self._m = 0, math.inf, 0
-            return Constraint.empty(n)
+            return Constraint.empty(len(tick.q))
+        J = kin.capsule_jacobians
+        n = J.shape[2]
         if len(self._oi) < size:
             self._oi = np.empty((size, 3), dtype=np.int64)
             self._of = np.empty((size, 10))
