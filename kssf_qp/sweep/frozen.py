@@ -57,6 +57,29 @@ class FrozenRobot:
         self.links: tuple[str, ...] = tuple(dict.fromkeys(g.link for g in self.moving))
         self.floor_z = float(min(low)) if low else 0.0
         self._req, self._res = coal.DistanceRequest(), coal.DistanceResult()
+        # for escape_speed: the joint Jacobians at q0 and each link group's joint
+        pin.computeJointJacobians(model, data, np.asarray(q0, dtype=float))
+        self._model, self._data = model, data
+        self._joint_of = {name: j for j, name in group_name.items()}
+        self._qdot_max = np.asarray(robot.qdot_max, dtype=float)
+
+    # ------------------------------------------------------------------ capability
+    def escape_speed(self, link: str, point, direction) -> float:
+        """The fastest [m/s] that ``point`` (world [m], rigid with ``link``) can move along
+        the line of ``direction`` (world, any length) at the frozen posture with every
+        joint inside its speed limit: ``max sum_j c_j qdot_j`` over ``|qdot_j| <=
+        qdot_max_j`` is ``sum_j |c_j| qdot_max_j`` with ``c = u^T J_p`` (``u`` the unit
+        direction, ``J_p = J_v - skew(p - o) J_omega`` the point's translational Jacobian
+        from the LOCAL_WORLD_ALIGNED Jacobian of the link's joint at ``o``). Position
+        limits are not counted. A box flying along ``u`` at a higher peak speed cannot be
+        outrun along its path by that point (it may still be dodged sideways)."""
+        u = np.asarray(direction, dtype=float)
+        u = u / np.linalg.norm(u)
+        j = self._joint_of[link]
+        J = pin.getJointJacobian(self._model, self._data, j, pin.LOCAL_WORLD_ALIGNED)
+        r = np.asarray(point, dtype=float) - self._data.oMi[j].translation
+        c = u @ J[:3] + np.cross(r, u) @ J[3:]
+        return float(np.abs(c) @ self._qdot_max)
 
     # ------------------------------------------------------------------ aiming
     def surface_point(self, link: str, rng: np.random.Generator) -> np.ndarray:

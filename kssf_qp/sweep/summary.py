@@ -1,5 +1,6 @@
-"""A sweep's statistics: per controller, per approach-speed band, per aimed link, per robot
-link in contact, per grid cell.
+"""A sweep's statistics: per controller, per approach-speed band, per aimed link, per
+escape class of the aimed point (can it outrun the source along its path?) and speed band,
+per robot link in contact, per grid cell.
 
 The clearance of a run is its smallest ground-truth distance to any danger source (human
 boxes and obstacles, :mod:`kssf_qp.sim.metrics`); a *contact* is a run whose clearance is
@@ -120,6 +121,21 @@ def _contacts_by_closest_link(rows: list[dict], names, spec) -> dict[str, dict]:
     return dict(sorted(out.items()))
 
 
+#: the two classes of :func:`escape_label`
+OUTRUN = ("aimed point can outrun the box", "aimed point cannot outrun it")
+
+
+def escape_label(row: dict, bands) -> str | None:
+    """``"<class>, <speed band>"``: whether the aimed point can move along the source's
+    path faster than its peak speed (``family.escape_mps >= family.speed_mps``, at the
+    initial posture within the joint speed limits), and the speed band; None without
+    those columns."""
+    e, v = row.get("family.escape_mps"), row.get("family.speed_mps")
+    if e is None or v is None:
+        return None
+    return f"{OUTRUN[0] if e >= v else OUTRUN[1]}, {band_label(v, bands)}"
+
+
 def band_order(bands) -> list[str]:
     """The labels of the speed bands of ``bands`` (edges [m/s]), slowest first."""
     return [band_label(b - 1e-9, bands) for b in bands] + [band_label(bands[-1], bands)]
@@ -161,6 +177,11 @@ def summarize(spec, rows: list[dict]) -> dict[str, Any]:
         out["by_speed_band"] = {k: got[k] for k in order if k in got}
     if any(r.get("family.link") is not None for r in rows):
         out["by_link"] = dict(sorted(_by(rows, names, lambda r: r.get("family.link")).items()))
+    if any(r.get("family.escape_mps") is not None and r.get("family.speed_mps") is not None
+           for r in rows):
+        got = _by(rows, names, lambda r: escape_label(r, spec.speed_bands))
+        order = [f"{w}, {b}" for w in OUTRUN for b in band_order(spec.speed_bands)]
+        out["by_escape"] = {k: got[k] for k in order if k in got}
     if any(r.get("closest_link") is not None for r in rows):
         out["by_closest_link"] = _contacts_by_closest_link(rows, names, spec)
     if spec.grid:
@@ -221,7 +242,9 @@ def markdown(summary: dict[str, Any]) -> str:
             s.get("constraint_slack_ticks", {}).get("runs_with", "-")))
     row("tick median [us]", lambda s: _f(s["tick_us"]["median_of_medians"]))
     for title, key in (("approach speed [m/s]", "by_speed_band"),
-                       ("aimed link", "by_link")):
+                       ("aimed link", "by_link"),
+                       ("escape speed of the aimed point along the path, and approach speed "
+                        "[m/s]", "by_escape")):
         if key not in summary:
             continue
         lines += ["", f"| contacts by {title} | " + " | ".join(f"`{n}`" for n in names)

@@ -48,3 +48,23 @@ def test_rows_without_a_closest_link_have_no_table():
     s = summarize(SPEC, rows)
     assert "by_closest_link" not in s
     assert "link in contact" not in markdown(s)
+
+
+def test_contacts_by_escape_class_and_speed_band():
+    """Rows with the aimed point's escape speed: contacts split by whether it could outrun
+    the box along its path (escape >= peak speed), per speed band."""
+    escape = {0: 1.0, 1: 0.5, 2: 3.0, 3: 0.1}  # scenario -> escape speed [m/s]
+    rows = [{**r, "family.escape_mps": escape[r["index"]]} for r in ROWS]
+    s = summarize(SPEC, rows)
+    by = s["by_escape"]
+    can, cannot = "aimed point can outrun the box", "aimed point cannot outrun it"
+    assert by[f"{can}, <0.5"]["hqp"] == {**by[f"{can}, <0.5"]["hqp"], "runs": 1, "contacts": 0}
+    assert by[f"{cannot}, 0.5-1"]["hqp"]["contacts"] == 1   # 0.5 m/s escape, 0.8 m/s box
+    assert by[f"{can}, >=1.5"]["hqp"]["contacts"] == 1      # 3.0 m/s escape, 1.7 m/s box
+    assert by[f"{cannot}, 1-1.5"]["none"]["runs"] == 1
+    assert list(by) == [f"{can}, <0.5", f"{can}, >=1.5", f"{cannot}, 0.5-1",
+                        f"{cannot}, 1-1.5"]  # outrun class first, bands slowest first
+    md = markdown(s)
+    assert "contacts by escape speed of the aimed point along the path" in md
+    assert f"| {cannot}, 0.5-1 | 1 / 1 | 1 / 1 |" in md
+    assert "by_escape" not in summarize(SPEC, ROWS)  # rows without the column: no table

@@ -8,6 +8,9 @@ trapezoid peaking at a speed drawn uniformly from ``speed_mps``; with probabilit
 ``retract`` the box goes back to the start after ``hold_s``. The scenario lasts until
 ``tail_s`` after the motion ends. Draws whose box starts in contact, goes below the floor,
 touches the fixed base or never penetrates the frozen arm are rejected (and counted).
+``family.escape_mps`` is the fastest the aimed point can move along the box's path at the
+initial posture (:meth:`~kssf_qp.sweep.frozen.FrozenRobot.escape_speed`): below the peak
+speed, that point cannot outrun the box.
 """
 
 from __future__ import annotations
@@ -80,5 +83,6 @@ class ApproachFamily(Family):
                   "family.speed_mps": speed, "family.distance_m": dist,
                   "family.retract": retract, "family.aim_x": float(aim[0]),
                   "family.aim_y": float(aim[1]), "family.aim_z": float(aim[2]),
-                  "family.t_arrive_s": t_arrive}
+                  "family.t_arrive_s": t_arrive,
+                  "family.escape_mps": robot.escape_speed(link, aim, u)}
         return Draw([source], end + self.tail_s, params)

@@ -11,7 +11,9 @@ and hand on the shoulder-to-goal line, bone lengths kept at the goal), holds ``h
 and with probability ``retract`` goes back. The person is seen through ``tracker`` (the
 task schema's tracker mapping; its seed is drawn). Rejected: out of reach, any box of the
 person closer than ``start_clearance_m`` to the robot at the start, touching the fixed
-base, never penetrating the frozen arm.
+base, never penetrating the frozen arm. ``family.escape_mps``: the fastest the aimed point
+can move along the hand's path at the initial posture
+(:meth:`~kssf_qp.sweep.frozen.FrozenRobot.escape_speed`).
 """
 
 from __future__ import annotations
@@ -121,7 +123,8 @@ class ReachFamily(Family):
                   "family.speed_mps": speed, "family.reach_fraction": frac,
                   "family.retract": retract, "family.aim_x": float(aim[0]),
                   "family.aim_y": float(aim[1]), "family.aim_z": float(aim[2]),
-                  "family.t_arrive_s": t1}
+                  "family.t_arrive_s": t1,
+                  "family.escape_mps": robot.escape_speed(link, aim, goal_hand - kp0[kh])}
         return Draw([source], end + self.tail_s, params)
 
     def _check(self, robot, body: HumanBody, kp0: np.ndarray, kp1: np.ndarray) -> str | None:
