@@ -24,6 +24,25 @@ ROOT = Path(__file__).resolve().parents[2]
 TASK = ROOT / "tasks" / "panda_reach.yaml"
 
 
+def _terminal_signals() -> None:
+    """In the child before exec: SIGINT and SIGTERM as in a user's terminal (default
+    disposition, not blocked), whatever the test runner's process has set; a disposition
+    or mask inherited from the runner would otherwise survive the exec."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _signal_state(pid: int) -> str:
+    """The blocked / ignored / caught signal masks of a process (for a failure message)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return "gone"
+    return " ".join(ln.replace("\t", "") for ln in status.splitlines()
+                    if ln.startswith(("SigBlk", "SigIgn", "SigCgt", "State")))
+
+
 class _Run:
     """A ``python -m kssf_qp run ...`` child whose output lines are collected."""
 
@@ -32,6 +51,7 @@ class _Run:
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "kssf_qp", "run", str(TASK), "--tick-budget-s", "1", *args],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=ROOT,
+            preexec_fn=_terminal_signals,
         )
         self.lines: list[tuple[float, str]] = []
         threading.Thread(target=self._read, daemon=True).start()
@@ -145,7 +165,12 @@ def test_signal_during_the_run_leaves_nothing_behind(sig):
         time.sleep(2.0)  # inside the paced run
         assert run.proc.poll() is None
         run.proc.send_signal(sig)
-        code = run.proc.wait(60)
+        try:
+            code = run.proc.wait(60)
+        except subprocess.TimeoutExpired:
+            raise AssertionError(f"no exit 60 s after signal {sig!r}; "
+                                 f"{_signal_state(run.proc.pid)}; output: {run.output()}"
+                                 ) from None
         assert code == (1 if sig == signal.SIGINT else -signal.SIGKILL), run.output()
         _assert_cleaned_up(port, server, sender, slot)
     finally:
