@@ -57,7 +57,7 @@ _IMPORT = re.compile(
     re.M,
 )
 
-_NJIT_CALL = re.compile(r"@[ \t]*(?:numba\.)?njit\b|njit\(")
+_NJIT_CALL = re.compile(r"@[ \t]*(?:numba\.)?njit\b|njit\(|@[ \t]*compiled\b|\bcompiled\(")
 
 
 def enabled() -> bool:
@@ -92,6 +92,13 @@ def njit(fn=None, /, **options):
             numba.config.CACHE_DIR = saved
 
     return compile_cached if fn is None else compile_cached(fn)
+
+
+def compiled(fn):
+    """``fn`` compiled by :func:`njit` when the switch is on, else ``fn`` itself: one
+    implementation, written in the subset of Python numba compiles, serves the compiled
+    path and the ``KSSF_QP_NO_NUMBA=1`` path (as a decorator or ``compiled(f)``)."""
+    return njit(fn) if enabled() else fn
 
 
 def jitable(fn):
@@ -152,7 +159,8 @@ def _imports(source: str, root: Path) -> set[str]:
 
 
 def scan_kernel_modules(root: Path = PACKAGE_ROOT) -> list[str]:
-    """Names of the modules under ``root`` (except this one) that call ``njit``."""
+    """Names of the modules under ``root`` (except this one) that call ``njit`` or
+    :func:`compiled`."""
     out = []
     for d, _, files in os.walk(root):
         for f in files:

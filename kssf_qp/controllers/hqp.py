@@ -200,6 +200,4 @@ class HqpController:
     def constraint_rows(self, kin: Any, q: np.ndarray, sources: list) -> Constraint:
         """The tick's hard safety rows ``G qdot <= h``, every enabled type stacked."""
         tick = ConstraintTick(kin, q, sources, self.cfg.period_s)
-        if len(self.constraints) == 1:  # the usual case: nothing to stack
-            return self.constraints[0].compute_qp_inequalities(tick)
         return stack([c.compute_qp_inequalities(tick) for c in self.constraints], self.n)

@@ -16,6 +16,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from kssf_qp.controllers.limits._distance_rows import witness_row_np
 from kssf_qp.robot.collision import make_geometry
 
 
@@ -74,11 +75,9 @@ class FrozenRobot:
         limits are not counted. A box flying along ``u`` at a higher peak speed cannot be
         outrun along its path by that point (it may still be dodged sideways)."""
         u = np.asarray(direction, dtype=float)
-        u = u / np.linalg.norm(u)
         j = self._joint_of[link]
         J = pin.getJointJacobian(self._model, self._data, j, pin.LOCAL_WORLD_ALIGNED)
-        r = np.asarray(point, dtype=float) - self._data.oMi[j].translation
-        c = u @ J[:3] + np.cross(r, u) @ J[3:]
+        c = witness_row_np(J, self._data.oMi[j].translation, point, u / np.linalg.norm(u))
         return float(np.abs(c) @ self._qdot_max)
 
     # ------------------------------------------------------------------ aiming

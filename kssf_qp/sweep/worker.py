@@ -116,28 +116,18 @@ def closest_link(sim, result) -> str | None:
     contact for a contact; None without a measured source): coal on every link's geometry
     at the tick and source that hold the minimum. A sweep's distance series may hold the
     minimum also at ticks where it is only a lower bound (the measure's cutoff); its ground
-    truth knows the tick it measured exactly (``MinimumGroundTruth.argmin``), otherwise
-    every tick holding the minimum is measured and the nearest wins."""
+    truth knows the tick it measured exactly (``MinimumGroundTruth.argmin``). A ground truth
+    that measures every tick holds exact values only, so its first tick at the minimum is
+    one where it is reached."""
     d = result.arrays["d_source"]
     if sim.ground_truth is None or not np.isfinite(d).any():
         return None
-    q, T = result.arrays["q"], result.arrays["source_T"]
     gt = sim.ground_truth
-    checker = gt.checker
-    ties = np.argwhere(d == np.nanmin(d))
+    k, s = (int(x) for x in np.argwhere(d == np.nanmin(d))[0])
     exact = getattr(gt, "argmin", None)  # MinimumGroundTruth: the call of each minimum
-    if exact is not None:
-        held = sorted(set(ties[:, 1].tolist()))  # the sources holding the minimum
-        ticks = [(int(exact[s]) * sim.distance_every, s) for s in held if exact[s] >= 0]
-        if ticks:
-            ties = ticks
-    found, seen = [], set()
-    for k, s in ties:
-        key = (q[k].tobytes(), T[k, s].tobytes(), int(s))  # a resting pair ties many ticks
-        if key not in seen:
-            seen.add(key)
-            found.append(checker.closest_link(q[k], T[k], int(s)))
-    return min(found, key=lambda x: x[0])[1]
+    if exact is not None and exact[s] >= 0:
+        k = int(exact[s]) * sim.distance_every
+    return gt.checker.closest_link(result.arrays["q"][k], result.arrays["source_T"][k], s)[1]
 
 
 def run_batch(spec, indices: list[int]) -> list[dict]:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-from kssf_qp._jit import enabled, njit
+from kssf_qp._jit import compiled
 
 #: DAQP's infinity
 INF = 1e30
@@ -51,4 +51,4 @@ def _pack_bounds(H, g, A, l, u, lb, ub, use_box, bu, bl):
     return m
 
 
-pack_bounds = njit(_pack_bounds) if enabled() else _pack_bounds
+pack_bounds = compiled(_pack_bounds)

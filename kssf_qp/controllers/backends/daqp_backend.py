@@ -53,6 +53,7 @@ class DaqpLevelSolver:
         H = np.ascontiguousarray(H, dtype=float)
         g = np.ascontiguousarray(g, dtype=float)
         n = H.shape[0]
+        # absent rows / box: typed stand-ins (g) that pack_bounds does not read
         if C is None or C.shape[0] == 0:
             A, l, u = (self._no_rows if n == self.n else np.zeros((0, n))), g, g
         else:

@@ -16,11 +16,7 @@ import math
 
 import numpy as np
 
-from kssf_qp._jit import enabled, jitable, njit
-
-
-def _kernel(fn):
-    return njit(fn) if enabled() else fn
+from kssf_qp._jit import compiled, jitable
 
 
 @jitable
@@ -100,7 +96,7 @@ def exp3(phi, o, out):
     out[2, 1] = B * y * z + A * x
 
 
-@_kernel
+@compiled
 def ruckig_input(p, R, v, a, clip, T_d, twist_d, lim, buf):  # pragma: no cover - compiled
     """``buf`` (5,6) rows: ruckig's current position ``[p; log3(R R_d^T)]``, current
     velocity ``[v_lin; v_ang - omega_d]``, current acceleration ``a``, target position
@@ -128,7 +124,7 @@ def ruckig_input(p, R, v, a, clip, T_d, twist_d, lim, buf):  # pragma: no cover 
         buf[4, 3 + i] = 0.0
 
 
-@_kernel
+@compiled
 def reference_from_output(pos, vel, T_d, twist_d, R, v):  # pragma: no cover - compiled
     """The reference from ruckig's new position ``pos`` (6,) and velocity ``vel`` (6,):
     ``R`` (3,3) = ``exp3(pos[3:]) R_d``, ``v`` (6,) = ``[vel_lin; vel_ang + omega_d]``."""
@@ -141,7 +137,7 @@ def reference_from_output(pos, vel, T_d, twist_d, R, v):  # pragma: no cover - c
         v[i] = vel[i] + twist_d[i] if i >= 3 else vel[i]
 
 
-@_kernel
+@compiled
 def same_target(T_d, twist_d, last):  # pragma: no cover - compiled
     """True when ``T_d`` (4,4)'s first three rows and ``twist_d`` (6,) equal ``last``
     (18,), the target of the previous update, entry by entry; then ``last`` is unchanged,
