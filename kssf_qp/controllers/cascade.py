@@ -176,6 +176,24 @@ class _Program:
                 self.A[k, s:s + r], self.b[k, s:s + r], self.w[k, s:s + r] = A, b, w
 
 
+#: How far [row units] a row must lie outside the box's reach for :func:`box_infeasible`
+#: to call it infeasible (well above the solvers' primal tolerance: a row it calls
+#: infeasible, no solver meets either)
+INFEASIBLE_MARGIN = 1e-6
+
+
+def box_infeasible(G: np.ndarray, h: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> bool:
+    """True if some row ``G_i qdot <= h_i`` holds for no ``qdot`` in the box ``lb <= qdot
+    <= ub`` on its own: its least value over the box, ``sum_j min(G_ij lb_j, G_ij ub_j)``,
+    exceeds ``h_i`` by more than :data:`INFEASIBLE_MARGIN`. A sufficient test (rows that
+    are feasible alone may still conflict); False where it cannot tell (non-finite)."""
+    if not G.size:
+        return False
+    with np.errstate(invalid="ignore"):
+        least = np.minimum(G * lb, G * ub).sum(axis=1)
+    return bool(np.any(least > h + INFEASIBLE_MARGIN))
+
+
 class Cascade:
     """A fixed list of task levels with their persistent level solvers (null-space form).
 
@@ -279,12 +297,16 @@ class Cascade:
         G = np.ascontiguousarray(constraint.G, dtype=float)
         h = np.asarray(constraint.h, dtype=float)
         self.last_rows = constraint.m
-        if np.any((constraint.slack_weight > 0.0) & (h < 0.0)):
+        soft = (constraint.slack_weight > 0.0) & (h < 0.0)
+        if soft.any():
             # rows that qdot = 0 violates: try them as they are first (a command in the box
-            # usually meets them); only if level 1 finds none, the slack level is needed
-            res = self._levels(tick, lb, ub, G, h)
-            if res.qdot is not None:
-                return res
+            # usually meets them); only if level 1 finds none, the slack level is needed. A
+            # row that no command in the box meets on its own (its least value over the box
+            # above h) makes level 1 fail for certain: then it is not tried.
+            if not box_infeasible(G[soft], h[soft], lb, ub):
+                res = self._levels(tick, lb, ub, G, h)
+                if res.qdot is not None:
+                    return res
             h = self.slack_stage(constraint, lb, ub)
             if h is None:
                 return CascadeResult(None, [], Stop(StopReason.SOLVER, "slack level failed"))

@@ -4,7 +4,7 @@
 
 * an embedded ``LocalCluster`` (default): ``workers`` processes (default: one per core),
   one thread each, listening on 127.0.0.1 only (the scheduler's HTTP endpoints on a
-  free port), no dashboard;
+  free port), no dashboard and no worker profiler;
 * a running cluster: ``scheduler="tcp://HOST:PORT"`` (``dask scheduler`` and
   ``dask worker`` started elsewhere; the workers must import the same kssf_qp);
 * in this process: ``workers=0`` (serial; what ``--only`` and the tests compare with).
@@ -98,8 +98,26 @@ def run_sweep(spec, out: Path, *, workers: int | None = None, scheduler: str | N
     return throughput
 
 
+def local_cluster(n: int):
+    """The embedded cluster of a sweep: ``n`` worker processes of one thread on 127.0.0.1.
+
+    No dashboard; the scheduler's HTTP endpoints (health, metrics) on a free port of
+    127.0.0.1, so that two sweeps at once do not compete for dask's default 8787. The
+    workers' statistical profiler (a stack sample of the running task every 10 ms, for a
+    dashboard nobody opens here) is off: each sample takes the GIL from the scenario."""
+    import dask
+    from dask.distributed import LocalCluster
+
+    with dask.config.set({"distributed.worker.profile.enabled": False}):
+        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                            host="127.0.0.1", dashboard_address=None,
+                            scheduler_kwargs={"dashboard": False,
+                                              "dashboard_address": "127.0.0.1:0"},
+                            silence_logs=40)  # logging.ERROR
+
+
 def _run_dask(spec, todo, log, workers, scheduler, progress):
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client, as_completed
 
     from kssf_qp.sweep import worker
 
@@ -110,13 +128,7 @@ def _run_dask(spec, todo, log, workers, scheduler, progress):
         n = default_workers() if workers is None else int(workers)
         if n < 1:
             raise KssfError(f"--workers must be >= 0, got {workers}")
-        # no dashboard; the scheduler's HTTP endpoints (health, metrics) on a free port of
-        # 127.0.0.1, so that two sweeps at once do not compete for dask's default 8787
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None,
-                               scheduler_kwargs={"dashboard": False,
-                                                 "dashboard_address": "127.0.0.1:0"},
-                               silence_logs=40)  # logging.ERROR
+        cluster = local_cluster(n)
         client = Client(cluster)
     futures = []
     try:

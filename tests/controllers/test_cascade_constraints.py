@@ -186,3 +186,69 @@ def test_row_solvers_agree_where_both_solve():
         a, b = np.asarray(out["daqp"][0]), np.asarray(out["proxsuite"][0])
         assert np.allclose(a, b, atol=1e-5), f"trial {trial}: {a} vs {b}"
     assert agreed >= 10
+
+
+def test_box_infeasible_is_the_rows_own_least_value_over_the_box():
+    """``box_infeasible`` says True exactly when some row alone has no solution in the box:
+    checked row by row against an LP (scipy's HiGHS: min G_i x over the box), on random
+    rows near the boundary of feasibility; non-finite data is never called infeasible."""
+    from scipy.optimize import linprog
+
+    from kssf_qp.controllers.cascade import INFEASIBLE_MARGIN, box_infeasible
+
+    rng = np.random.default_rng(35)
+    n, seen = 7, {True: 0, False: 0}
+    for trial in range(200):
+        lb, ub = -rng.uniform(0.2, 2.0, n), rng.uniform(0.2, 2.0, n)
+        m = int(rng.integers(1, 6))
+        G = rng.standard_normal((m, n))
+        least = np.array([linprog(G[i], bounds=list(zip(lb, ub)), method="highs").fun
+                          for i in range(m)])
+        h = least + rng.choice([-1.0, 1.0], m) * rng.uniform(10 * INFEASIBLE_MARGIN, 0.3, m)
+        want = bool(np.any(least > h))
+        assert box_infeasible(G, h, lb, ub) is want, f"trial {trial}"
+        seen[want] += 1
+    assert min(seen.values()) > 30  # both answers were exercised
+    G, h = np.ones((1, n)), np.array([-1.0])
+    assert not box_infeasible(G, h, np.full(n, -np.inf), np.full(n, np.inf))
+    assert not box_infeasible(np.full((1, n), np.nan), h, -np.ones(n), np.ones(n))
+    assert not box_infeasible(np.zeros((0, n)), np.zeros(0), -np.ones(n), np.ones(n))
+
+
+@pytest.mark.parametrize("use_numba", [True, False])
+def test_skipping_the_certain_failure_gives_the_same_command(use_numba, monkeypatch):
+    """With a row no command in the box meets, the cascade goes straight to the slack
+    level; the command equals that of the cascade that first tries the rows as they are
+    (its level 1 fails, then the same slack level), on random problems."""
+    import kssf_qp.controllers.cascade as cascade_mod
+
+    rng = np.random.default_rng(36)
+    n, compared = 7, 0
+    for trial in range(30):
+        levels, lb, ub, c = _problem(rng, n)
+        G, h = c.G.copy(), c.h.copy()
+        i = int(rng.integers(len(h)))
+        least = np.minimum(G[i] * lb, G[i] * ub).sum()
+        h[i] = least - rng.uniform(0.01, 0.5)  # row i: out of the box's reach
+        c = Constraint(G, h, np.full(len(h), 1e4))
+        out = []
+        for skip in (True, False):
+            if not skip:
+                monkeypatch.setattr(cascade_mod, "box_infeasible", lambda *a: False)
+            cas = Cascade(levels, n, "proxsuite", SolverSettings(eps_abs=1e-9, max_iter=2000),
+                          1e-9, use_numba=use_numba)
+            calls = []
+            levels_of = cas._levels
+            cas._levels = lambda *a, _f=levels_of: calls.append(1) or _f(*a)
+            res = cas.solve(None, lb, ub, c)
+            # the levels run once on the softened rows; trying first adds the failed run
+            assert len(calls) == (1 if skip else 2), f"trial {trial}: {len(calls)} runs"
+            out.append((None if res.qdot is None else np.asarray(res.qdot), cas.last_slack))
+            monkeypatch.undo()
+        (a, sa), (b, sb) = out
+        assert (a is None) == (b is None), f"trial {trial}"
+        assert sa > 0.0 and sa == sb, f"trial {trial}"
+        if a is not None:
+            np.testing.assert_array_equal(a, b, err_msg=f"trial {trial}")
+            compared += 1
+    assert compared >= 20
