@@ -11,7 +11,7 @@
 
 Every worker first runs :func:`~kssf_qp.sweep.worker.warm_up` (robot model, field
 libraries, numba kernels: once per process, timed as ``startup_s``); scenarios then go out
-in small batches and their rows come back as they finish (a progress bar on stderr) and
+one per task and their rows come back as they finish (a progress bar on stderr) and
 are appended to ``rows.jsonl`` at once, so an interrupted sweep loses only the scenarios in
 flight. A later run with the same sweep skips every scenario whose rows are all there
 (``resume``); an output directory of another sweep is refused. At the end ``rows.parquet``,
@@ -29,9 +29,11 @@ from pathlib import Path
 from kssf_qp.errors import KssfError
 from kssf_qp.sweep import results
 
-#: Scenarios per dask task: enough to hide the scheduler's per-task overhead, few enough
-#: that the two workers finish close together and a progress step stays short.
-BATCH = 2
+#: Scenarios per dask task. One: a scenario takes 0.1-2 s against the scheduler's few ms
+#: per task, and single scenarios let the workers finish close together (with two per
+#: task, the 16-scenario benchmark's speed-up from 1 to 2 workers was 1.60-1.70 in three
+#: rounds; with one, 1.61-1.86).
+BATCH = 1
 
 
 def default_workers() -> int:
@@ -104,11 +106,15 @@ def local_cluster(n: int):
     No dashboard; the scheduler's HTTP endpoints (health, metrics) on a free port of
     127.0.0.1, so that two sweeps at once do not compete for dask's default 8787. The
     workers' statistical profiler (a stack sample of the running task every 10 ms, for a
-    dashboard nobody opens here) is off: each sample takes the GIL from the scenario."""
+    dashboard nobody opens here) is off: each sample takes the GIL from the scenario. The
+    scheduler hands a worker its next task only when it is free (worker saturation 1.0;
+    dask's default 1.1 queues a second task on a one-thread worker, so at the end of a
+    sweep one worker can still hold two while the other has none)."""
     import dask
     from dask.distributed import LocalCluster
 
-    with dask.config.set({"distributed.worker.profile.enabled": False}):
+    with dask.config.set({"distributed.worker.profile.enabled": False,
+                          "distributed.scheduler.worker-saturation": 1.0}):
         return LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                             host="127.0.0.1", dashboard_address=None,
                             scheduler_kwargs={"dashboard": False,

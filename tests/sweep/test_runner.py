@@ -65,19 +65,28 @@ def test_local_cluster_equals_serial(serial, tmp_path):
 
 
 def _worker_state(dask_worker):
-    return sorted(dask_worker.periodic_callbacks), dask_worker.address
+    import dask
+
+    return (sorted(dask_worker.periodic_callbacks), dask_worker.address,
+            dask.config.get("distributed.scheduler.worker-saturation"))
+
+
+def _saturation(dask_scheduler):
+    return dask_scheduler.WORKER_SATURATION
 
 
 def test_local_cluster_workers_run_no_profiler_and_stay_on_localhost():
     """The embedded cluster's workers keep dask's own periodic work (heartbeats, memory)
-    but not its statistical profiler; they and the scheduler listen on 127.0.0.1."""
+    but not its statistical profiler; they and the scheduler listen on 127.0.0.1; the
+    scheduler gives a worker one task at a time."""
     from dask.distributed import Client
 
     from kssf_qp.sweep.runner import local_cluster
 
     with local_cluster(1) as cluster, Client(cluster) as client:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
-        (callbacks, address), = client.run(_worker_state).values()
+        assert client.run_on_scheduler(_saturation) == 1.0
+        (callbacks, address, _), = client.run(_worker_state).values()
     assert "heartbeat" in callbacks
     assert not [c for c in callbacks if "profile" in c], callbacks
     assert address.startswith("tcp://127.0.0.1:")
