@@ -35,14 +35,17 @@ MEDIAN_FIELDS = ("wall_s", "startup_s", "compute_s", "scenarios_per_s", "runs_pe
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--spec", type=Path, default=SWEEPS_DIR / "panda_approach.yaml",
                         help="sweep file (default: the shipped sweeps/panda_approach.yaml)")
-    parser.add_argument("--controllers", default=None,
+    parser.add_argument("--controllers", default=None, metavar="A,B,...",
                         help="comma-separated controllers of the sweep to run (default: all "
                              "of the sweep file's)")
-    parser.add_argument("--n", type=int, default=40, help="scenarios per measurement")
-    parser.add_argument("--workers", default="1,2",
-                        help="comma-separated worker counts (default: 1,2)")
-    parser.add_argument("--repeat", type=int, default=3,
-                        help="rounds over the worker counts (default 3); medians are reported")
+    parser.add_argument("--n", type=int, default=40, metavar="N",
+                        help="scenarios per measurement (default 40)")
+    parser.add_argument("--workers", default="1,2", metavar="W1,W2,...",
+                        help="comma-separated worker counts (default: 1,2); the speed-ups are "
+                             "relative to the first")
+    parser.add_argument("--repeat", type=int, default=3, metavar="R",
+                        help="rounds over the worker counts, alternating within each (default "
+                             "3); medians are reported")
 
 
 def worker_counts(text: str) -> list[int]:

@@ -58,7 +58,7 @@ def register(subparsers) -> None:
     sub.required = True
     for name, (add_args, run, help_text) in discover().items():
         BENCHES[name] = (add_args, run)
-        b = sub.add_parser(name, help=help_text)
+        b = sub.add_parser(name, help=help_text, description=help_text)
         b.add_argument("--json", metavar="PATH", default=None, help="also write the results here")
         add_args(b)
         b.set_defaults(func=_runner(run))

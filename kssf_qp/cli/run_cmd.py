@@ -148,11 +148,13 @@ def print_diagnosis(diag, stream=None) -> None:
     stream = stream or sys.stdout
     stream.write(f"  checked     every controller block: {', '.join(diag.controllers)}\n")
     stream.write("  at t = 0    (initial posture, one tick per controller)\n")
+    width = max([5, *(len(r.controller) for r in diag.at_rest)])  # the longest name
     for r in diag.at_rest:
         delta = ("relaxation off" if r.delta is None else
                  f"delta {r.delta:.3g}{' (auto: 2 x SF at rest, >= 2)' if r.delta_auto else ''}"
                  f", eps {r.eps:g}")
-        stream.write(f"    {r.controller:<5} {r.arm:<8} SF {r.sf:9.4g}   m {r.m:.2f}   {delta}\n")
+        stream.write(f"    {r.controller:<{width}} {r.arm:<8} SF {r.sf:9.4g}   m {r.m:.2f}   "
+                     f"{delta}\n")
     for name, d in diag.distances.items():
         stream.write(f"    distance to {name}: {d:.4g} m\n")
     if diag.warnings:

@@ -16,17 +16,15 @@ from pathlib import Path
 import numpy as np
 
 from kssf_qp.errors import ConfigError, KssfError, KssfWarning
-from kssf_qp.scenario.task import TaskFile, build_trajectory, load_task
+from kssf_qp.scenario.task import TaskFile, build_trajectory, in_task, load_task
 from kssf_qp.sim.ground_truth import true_pose
 from kssf_qp.yaml_file import read_yaml
 
 
 def _prefixed(spec: TaskFile, exc: ConfigError) -> ConfigError:
-    """``exc`` naming the task file, unless it already names it or the robot file."""
-    where = str(spec.path)
-    if exc.path.startswith((where, str(spec.robot_yaml))):
-        return exc
-    return ConfigError(f"{where}: {exc.path}" if exc.path else where, exc.message)
+    """``exc`` naming the task file or the ``--set`` behind it
+    (:func:`~kssf_qp.scenario.task.in_task`), unless it already names a file."""
+    return in_task(exc, spec.path, spec.sets, also=(str(spec.robot_yaml),))
 
 
 @contextmanager

@@ -61,13 +61,19 @@ class TaskController:
     def from_task(cls, task: str | Path, controller: str | None = None, *,
                   tick_budget_s: float | None = None) -> TaskController:
         """The controller ``controller`` (default: the task's ``default_controller``) of the
-        task file ``task``, with ``tick_budget_s`` [s] replacing the task's tick budget."""
+        task file ``task``, with ``tick_budget_s`` [s] replacing the task's tick budget.
+        Before it returns, the controller runs the untimed warm-up ticks of a simulation
+        (:func:`kssf_qp.sim.warm_up.warm_up`): the kernels a relaxed tick, violated safety
+        rows or a recovery reach are compiled before your loop's first tick, not in it."""
         from kssf_qp.scenario.build import build_simulation
         from kssf_qp.scenario.task import load_task
+        from kssf_qp.sim.warm_up import run_times, warm_up
 
         spec = load_task(task)
         sim = build_simulation(spec, controller, duration_s=spec.period_s, ground_truth=False,
                                tick_budget_s=tick_budget_s)
+        warm_up(sim.controller, sim.robot, sim.q0, sim.targets, sim.sources, spec.period_s,
+                run_times(spec.duration_s, spec.period_s))
         name = controller or spec.default_controller
         return cls(spec, name, sim.robot, sim.controller, sim.sources, sim.q0)
 

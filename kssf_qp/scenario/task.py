@@ -235,7 +235,36 @@ def parse_task(raw: Any, path: Path, *, sets: list[tuple[str, Any]] | None = Non
             file_sha256=file_sha256,
         )
     except ConfigError as exc:
-        raise cr.in_file(exc, str(path)) from None
+        raise in_task(exc, path, sets or ()) from None
+
+
+def in_task(exc: ConfigError, path: Path, sets, also: tuple[str, ...] = ()) -> ConfigError:
+    """``exc`` saying where it comes from: the ``--set`` that put the bad key or value
+    there (``--set KEY (on FILE): message``, the file by its name only), else the task file
+    ``path`` (``path: key.path: message``); unchanged when its path already starts with
+    the file or one of ``also`` (the robot file)."""
+    if exc.path.startswith((str(path), *also)):
+        return exc
+    if exc.path.startswith("--set "):
+        return ConfigError(f"{exc.path} (on {path.name})", exc.message)
+    key = _set_behind(exc.path, sets)
+    if key is not None:
+        return ConfigError(f"--set {key} (on {path.name})", exc.message)
+    return cr.in_file(exc, str(path))
+
+
+def _set_behind(path: str, sets) -> str | None:
+    """The ``--set`` key path that an error at key path ``path`` is about: the same path,
+    or one inside the other (a bad value under a key that was set, a set key under a
+    mapping that rejects it); None if no set key is."""
+    if not path:
+        return None
+    for key, _ in sets:
+        key = str(key)
+        if key == path or key.startswith((path + ".", path + "[")) or path.startswith(
+                (key + ".", key + "[")):
+            return key
+    return None
 
 
 def _controllers(raw: Any) -> tuple[dict[str, dict], dict[str, str]]:

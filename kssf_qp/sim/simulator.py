@@ -30,6 +30,7 @@ from kssf_qp.sim.ground_truth import GroundTruth
 from kssf_qp.sim.metrics import compute_metrics
 from kssf_qp.sim.run_file import ARRAY_NAMES, RunData, save_run
 from kssf_qp.sim.targets import TargetTrajectory
+from kssf_qp.sim.warm_up import run_times, warm_up
 
 
 class TickFrame(NamedTuple):
@@ -118,24 +119,25 @@ class Simulation:
         #: Called after every tick as ``on_tick(TickFrame)`` (e.g. a live viewer); it must
         #: not block: the viewer queues frames and draws them from its own thread.
         self.on_tick: Callable[[TickFrame], None] | None = None
+        #: what the last run's warm-up ticks reached (:class:`kssf_qp.sim.warm_up.WarmUp`)
+        self.last_warm_up = None
 
     @property
     def n_ticks(self) -> int:
         return round(self.duration_s / self.period_s)
 
     def _warm_up(self) -> None:
-        """One untimed tick at ``t = 0`` from ``q0`` before the loop: it compiles or loads
-        the numba kernels and builds the controller's caches (pair layouts, QP objects),
-        a one-time start-up cost that would otherwise land on tick 0's ``tick_us`` (and
-        count as a deadline miss). The controller is reset afterwards (caches stay, state and
-        solver warm starts go), so the run starts afresh; sources' ``state(t)`` is a
-        function of t, so the call leaves no trace."""
-        q = self.q0.copy()
-        self.controller.reset(q.copy())
-        kin = self.robot.kinematics(q, np.zeros(self.robot.n))
-        self.controller.step(ControlInput(
-            t=0.0, kin=kin, targets={arm: traj(0.0) for arm, traj in self.targets.items()},
-            sources=[s.state(0.0) for s in self.sources], q=q))
+        """Untimed ticks before the loop (:func:`kssf_qp.sim.warm_up.warm_up`): the scene
+        at ``t = 0``, then probe boxes dropping onto the end effectors and the recovery
+        after them, so that every kernel the run can reach is compiled (or loaded from
+        numba's cache) before the first timed tick, instead of landing on that tick's
+        ``tick_us`` as a deadline miss or a protective stop. The controller is reset
+        afterwards (caches stay, state and solver warm starts go), so the run starts
+        afresh; the sources' states are read at a few instants of the run
+        (:func:`~kssf_qp.sim.warm_up.run_times`), which leaves no trace."""
+        self.last_warm_up = warm_up(self.controller, self.robot, self.q0, self.targets,
+                                    self.sources, self.period_s,
+                                    run_times(self.duration_s, self.period_s))
 
     def run(self, progress: Callable[[int, int], None] | None = None) -> RunResult:
         robot, dt = self.robot, self.period_s

@@ -108,6 +108,9 @@ def load_sweep(path: str | Path, *, n: int | None = None,
     try:
         spec = _parse(raw, path, n, list(sets or []))
     except ConfigError as exc:
+        if controllers is not None and exc.path.startswith("controllers"):
+            # the names came from the command line, not from the file
+            raise ConfigError("--controllers", exc.message) from None
         raise cr.in_file(exc, where) from None
     spec.file_sha256 = hashlib.sha256(data).hexdigest()
     return spec

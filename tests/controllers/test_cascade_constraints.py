@@ -202,7 +202,7 @@ def test_box_infeasible_is_the_rows_own_least_value_over_the_box():
         lb, ub = -rng.uniform(0.2, 2.0, n), rng.uniform(0.2, 2.0, n)
         m = int(rng.integers(1, 6))
         G = rng.standard_normal((m, n))
-        least = np.array([linprog(G[i], bounds=list(zip(lb, ub)), method="highs").fun
+        least = np.array([linprog(G[i], bounds=list(zip(lb, ub, strict=True)), method="highs").fun
                           for i in range(m)])
         h = least + rng.choice([-1.0, 1.0], m) * rng.uniform(10 * INFEASIBLE_MARGIN, 0.3, m)
         want = bool(np.any(least > h))
@@ -239,7 +239,7 @@ def test_skipping_the_certain_failure_gives_the_same_command(use_numba, monkeypa
                           1e-9, use_numba=use_numba)
             calls = []
             levels_of = cas._levels
-            cas._levels = lambda *a, _f=levels_of: calls.append(1) or _f(*a)
+            cas._levels = lambda *a, _f=levels_of, _c=calls: _c.append(1) or _f(*a)
             res = cas.solve(None, lb, ub, c)
             # the levels run once on the softened rows; trying first adds the failed run
             assert len(calls) == (1 if skip else 2), f"trial {trial}: {len(calls)} runs"

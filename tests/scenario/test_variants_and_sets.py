@@ -45,7 +45,37 @@ def test_set_is_validated_like_the_file():
     assert spec.controllers["hqp"]["evasion"]["k_v"] == 0.1
     with pytest.raises(ConfigError) as info:
         load_task(PANDA, sets=[("duration_s", -1.0)])
-    assert str(PANDA) in str(info.value) and "duration_s: must be > 0" in str(info.value)
+    # the error names the --set that caused it (and the file it was applied to)
+    assert str(info.value) == ("--set duration_s (on panda_moving_obstacle.yaml): "
+                               "must be > 0, got -1")
+
+
+@pytest.mark.parametrize("key, value, want", [
+    ("controllers.hqp.evasion.kv", "0.1",                 # unknown key (checked when built)
+     "--set controllers.hqp.evasion.kv (on panda_moving_obstacle.yaml): unknown key; "
+     "did you mean 'k_v'?"),
+    ("controllers.hqp.evasion.k_v", "-1",                 # bad value (checked when built)
+     "--set controllers.hqp.evasion.k_v (on panda_moving_obstacle.yaml): must be > 0"),
+    ("sources[0].motion.vmax", "1.5",                     # unknown key below a list entry
+     "--set sources[0].motion.vmax (on panda_moving_obstacle.yaml): unknown key"),
+    ("sources[3].size", "1",                              # no such entry
+     "--set sources[3].size (on panda_moving_obstacle.yaml): sources has 1 entries, no [3]"),
+])
+def test_a_bad_set_is_reported_as_the_set_not_as_the_file(key, value, want, capsys):
+    assert main(["run", str(PANDA), "--duration", "0.02", "--set", f"{key}={value}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"kssf-qp: error: {want}"), err
+
+
+def test_an_error_of_the_file_itself_still_names_the_file(tmp_path, capsys):
+    raw = yaml.safe_load(PANDA.read_text())
+    raw["controllers"]["hqp"]["evasion"]["kv"] = 0.1      # the typo is in the file
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(raw))
+    assert main(["run", str(bad), "--duration", "0.02",
+                 "--set", "controllers.hqp.evasion.k_v=0.1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"kssf-qp: error: {bad}: controllers.hqp.evasion.kv: unknown key"), err
 
 
 def test_variant_runs_and_compare_names_it(tmp_path, capsys):

@@ -99,5 +99,9 @@ def test_controllers_override_replaces_the_files_and_is_validated(tmp_path):
     spec = load_sweep(path, controllers=["none"])
     assert spec.controllers == ("none",)
     assert spec.identity != load_sweep(path).identity  # another output directory's rows
-    with pytest.raises(ConfigError, match=r"controllers\[0\]"):
-        load_sweep(path, controllers=["nope"])
+    # the names came from the command line: an unknown one is the option's error
+    with pytest.raises(ConfigError) as info:
+        load_sweep(path, controllers=["none", "nope"])
+    assert str(info.value).startswith("--controllers: unknown controller 'nope'; known: ")
+    assert str(path) not in str(info.value)
+
