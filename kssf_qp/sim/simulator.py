@@ -172,8 +172,7 @@ class Simulation:
         stop_log: list[tuple[float, str]] = []
         ee_T = np.zeros((T, A, 4, 4))  # actual and desired EE poses, errors after the loop
         des_T = np.zeros((T, A, 4, 4))
-        self._warm_up()
-        self.controller.reset(self.q0.copy())
+        self._warm_up()  # ends with the controller reset to q0
         gt = self.ground_truth
         if gt is not None:
             gt.reset()

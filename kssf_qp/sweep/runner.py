@@ -29,12 +29,6 @@ from pathlib import Path
 from kssf_qp.errors import KssfError
 from kssf_qp.sweep import results
 
-#: Scenarios per dask task. One: a scenario takes 0.1-2 s against the scheduler's few ms
-#: per task, and single scenarios let the workers finish close together (with two per
-#: task, the 16-scenario benchmark's speed-up from 1 to 2 workers was 1.60-1.70 in three
-#: rounds; with one, 1.61-1.86).
-BATCH = 1
-
 
 def default_workers() -> int:
     """One worker process per core this process may use."""
@@ -149,13 +143,13 @@ def _run_dask(spec, todo, log, workers, scheduler, progress):
         if not todo:
             return n_workers, startup, t_start
         spec_f = client.scatter(spec, broadcast=True)
-        batches = [todo[k:k + BATCH] for k in range(0, len(todo), BATCH)]
-        futures = [client.submit(worker.run_batch, spec_f, b, pure=False) for b in batches]
-        finished = 0
-        for fut in as_completed(futures):
-            rows = fut.result()
-            log.write(rows)
-            finished += len({r["index"] for r in rows})
+        # one scenario per task: a scenario takes 0.1-2 s against the scheduler's few ms
+        # per task, and single scenarios let the workers finish close together (two per
+        # task: the 16-scenario benchmark's speed-up from 1 to 2 workers was 1.60-1.70 in
+        # three rounds; one: 1.61-1.86)
+        futures = [client.submit(worker.run_scenario, spec_f, i, pure=False) for i in todo]
+        for finished, fut in enumerate(as_completed(futures), 1):
+            log.write(fut.result())
             if progress:
                 progress(finished, len(todo))
             fut.release()

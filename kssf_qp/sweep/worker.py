@@ -129,10 +129,3 @@ def closest_link(sim, result) -> str | None:
         k = int(exact[s]) * sim.distance_every
     return gt.checker.closest_link(result.arrays["q"][k], result.arrays["source_T"][k], s)[1]
 
-
-def run_batch(spec, indices: list[int]) -> list[dict]:
-    """The rows of several scenarios (one dask task per batch keeps the overhead low)."""
-    out = []
-    for i in indices:
-        out.extend(run_scenario(spec, i))
-    return out
