@@ -185,6 +185,11 @@ class LiveViewer:
         if self._closed:
             return None
         if self.slot.get(READY) < 0 or self._proc.poll() is not None:
+            # the sender writes its message to stderr before it signals; the thread that
+            # reads stderr may not have it yet: wait for it (or the exit) a moment
+            deadline = time.monotonic() + 2.0
+            while not self.log and self._proc.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.01)
             return "; ".join(self.log) or f"sender exited with code {self._proc.returncode}"
         return None
 
