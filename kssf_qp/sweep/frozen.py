@@ -18,6 +18,7 @@ import pinocchio as pin
 
 from kssf_qp.controllers.limits._distance_rows import witness_row_np
 from kssf_qp.robot.collision import make_geometry
+from kssf_qp.sweep.forced import ForcedContacts
 
 
 class _Geom(NamedTuple):
@@ -63,6 +64,13 @@ class FrozenRobot:
         self._model, self._data = model, data
         self._joint_of = {name: j for j, name in group_name.items()}
         self._qdot_max = np.asarray(robot.qdot_max, dtype=float)
+        self._forced = ForcedContacts(robot, q0)
+
+    def forced_link(self, size, R: np.ndarray, start, end) -> str | None:
+        """The link that a box of ``size`` and orientation ``R`` moving from ``start`` to
+        ``end`` meets in every pose it can take, whatever the controller does, or None
+        (:meth:`~kssf_qp.sweep.forced.ForcedContacts.forced_link`)."""
+        return self._forced.forced_link(size, R, start, end)
 
     # ------------------------------------------------------------------ capability
     def escape_speed(self, link: str, point, direction) -> float:

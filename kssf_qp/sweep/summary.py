@@ -1,6 +1,7 @@
 """A sweep's statistics: per controller, per approach-speed band, per aimed link, per
 escape class of the aimed point (can it outrun the source along its path?) and speed band,
-per robot link in contact, per grid cell.
+forced or not (does the box meet a link in every pose its joint allows? then no
+controller avoids the contact), per robot link in contact, per grid cell.
 
 The clearance of a run is its smallest ground-truth distance to any danger source (human
 boxes and obstacles, :mod:`kssf_qp.sim.metrics`); a *contact* is a run whose clearance is
@@ -136,6 +137,20 @@ def escape_label(row: dict, bands) -> str | None:
     return f"{OUTRUN[0] if e >= v else OUTRUN[1]}, {band_label(v, bands)}"
 
 
+#: the two classes of :func:`forced_label`
+FORCED = ("forced: the box meets a link in every pose its joint allows",
+          "not shown forced")
+
+
+def forced_label(row: dict) -> str | None:
+    """Whether the draw's contact is forced (``family.forced_link`` names a link that the
+    box meets in every pose, :mod:`kssf_qp.sweep.forced`: no controller avoids it) or not
+    shown so; None for rows without the column."""
+    if "family.forced_link" not in row:
+        return None
+    return FORCED[0] if row["family.forced_link"] else FORCED[1]
+
+
 def band_order(bands) -> list[str]:
     """The labels of the speed bands of ``bands`` (edges [m/s]), slowest first."""
     return [band_label(b - 1e-9, bands) for b in bands] + [band_label(bands[-1], bands)]
@@ -182,6 +197,9 @@ def summarize(spec, rows: list[dict]) -> dict[str, Any]:
         got = _by(rows, names, lambda r: escape_label(r, spec.speed_bands))
         order = [f"{w}, {b}" for w in OUTRUN for b in band_order(spec.speed_bands)]
         out["by_escape"] = {k: got[k] for k in order if k in got}
+    if any("family.forced_link" in r for r in rows):
+        got = _by(rows, names, forced_label)
+        out["by_forced"] = {k: got[k] for k in FORCED if k in got}
     if any(r.get("closest_link") is not None for r in rows):
         out["by_closest_link"] = _contacts_by_closest_link(rows, names, spec)
     if spec.grid:
@@ -244,7 +262,8 @@ def markdown(summary: dict[str, Any]) -> str:
     for title, key in (("approach speed [m/s]", "by_speed_band"),
                        ("aimed link", "by_link"),
                        ("escape speed of the aimed point along the path, and approach speed "
-                        "[m/s]", "by_escape")):
+                        "[m/s]", "by_escape"),
+                       ("whether any motion could avoid them", "by_forced")):
         if key not in summary:
             continue
         lines += ["", f"| contacts by {title} | " + " | ".join(f"`{n}`" for n in names)

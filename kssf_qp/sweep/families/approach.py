@@ -84,5 +84,6 @@ class ApproachFamily(Family):
                   "family.retract": retract, "family.aim_x": float(aim[0]),
                   "family.aim_y": float(aim[1]), "family.aim_z": float(aim[2]),
                   "family.t_arrive_s": t_arrive,
-                  "family.escape_mps": robot.escape_speed(link, aim, u)}
+                  "family.escape_mps": robot.escape_speed(link, aim, u),
+                  "family.forced_link": robot.forced_link(size, R, start, goal)}
         return Draw([source], end + self.tail_s, params)

@@ -52,5 +52,6 @@ class ObstacleFamily(Family):
                   "family.distance_m": before, "family.size_x": float(size[0]),
                   "family.size_y": float(size[1]), "family.size_z": float(size[2]),
                   "family.aim_x": float(aim[0]), "family.aim_y": float(aim[1]),
-                  "family.aim_z": float(aim[2])}
+                  "family.aim_z": float(aim[2]),
+                  "family.forced_link": robot.forced_link(size, R, start, end)}
         return Draw([source], c.t_start_s + seg + self.tail_s, params)
