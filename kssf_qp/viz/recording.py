@@ -26,7 +26,7 @@ import umsgpack
 from kssf_qp.errors import ConfigError
 from kssf_qp.sim.run_file import RunData, as_run
 from kssf_qp.viz.player_js import PLAYER_JS
-from kssf_qp.viz.scene import SceneLayout
+from kssf_qp.viz.scene import SceneLayout, spread_evenly
 
 _MAIN_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
 
@@ -113,7 +113,11 @@ def write_recording(
         [[layout.color_of(nc, m_k) for nc in layout.colors] for m_k in m], dtype=float
     ).reshape(len(idx), len(layout.colors), 3)
 
-    cmds = layout.static_commands(run.m[0]) + layout.camera_commands(run.q[idx], run.source_T[idx])
+    # the framing holds the arrows too (at most 60 frames of them, evenly spread)
+    tips = layout.arrow_tips(spread_evenly(mats, 60).reshape(-1, len(layout.node_paths), 4, 4)
+                             .transpose(0, 1, 3, 2))
+    cmds = layout.static_commands(run.m[0]) + layout.camera_commands(
+        run.q[idx], run.source_T[idx], tips)
     scene = [base64.b64encode(umsgpack.packb(c.lower())).decode() for c in cmds]
     data = {
         "fps": float(fps),
@@ -126,8 +130,12 @@ def write_recording(
         "m": _b64(np.nan_to_num(m, nan=-1.0)),
     }
     name = title or f"kssf-qp: {run.meta.get('task', '')} / {run.meta.get('controller', '')}"
+    legend = "".join(
+        f'<div><span class="kssf-key" style="background: {c}"></span>{_html_escape(t)}</div>'
+        for c, t in layout.legend())
     html = _HTML.format(
         title=_html_escape(name),
+        legend=legend,
         main_js=_MAIN_JS.read_text(encoding="utf-8"),
         scene_json=_js_json(scene),
         data_json=_js_json(data),
@@ -168,10 +176,15 @@ _HTML = """<!DOCTYPE html>
   #kssf-slider {{ flex: 1; }}
   #kssf-title {{ position: absolute; left: 12px; top: 8px; color: #fff;
     text-shadow: 0 0 3px #000; font-size: 15px; }}
+  #kssf-legend {{ position: absolute; left: 12px; bottom: 44px; max-width: 380px; color: #fff;
+    background: rgba(0,0,0,0.45); padding: 6px 8px; font-size: 12px; line-height: 1.5; }}
+  .kssf-key {{ display: inline-block; width: 22px; height: 10px; margin-right: 6px;
+    vertical-align: middle; border: 1px solid rgba(255,255,255,0.6); }}
 </style></head>
 <body>
 <div id="meshcat-pane"></div>
 <div id="kssf-title">{title}</div>
+<div id="kssf-legend">{legend}</div>
 <div id="kssf-bar"><button id="kssf-play">play</button>
   <input id="kssf-slider" type="range" min="0" max="0" step="1" value="0">
   <span id="kssf-time"></span><span id="kssf-m"></span></div>

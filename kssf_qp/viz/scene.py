@@ -236,10 +236,43 @@ class SceneLayout:
             cmds.append(SetObject(self.marker_object(path, rgb), path=mc_path(path)))
         return cmds
 
+    def legend(self) -> list[tuple[str, str]]:
+        """What the scene's colours mean: ``(css colour, text)`` per kind of node present."""
+        hexc = lambda rgb: f"#{rgb_to_hex(rgb):06x}"  # noqa: E731
+        items = []
+        if self.tint_robot and any(nc.mode == "danger" for nc in self.colors):
+            items.append((hexc(M_RED), "arm links blend from their own colour to red as the "
+                                       "task is relaxed (m from 1 to 0: the arm only evades; "
+                                       "on a red robot, read m on the spheres)"))
+        if self.m_paths or self.cp_paths:
+            gradient = (f"linear-gradient(90deg, {hexc(m_to_rgb(0.0))}, "
+                        f"{hexc(m_to_rgb(0.5))}, {hexc(m_to_rgb(1.0))})")
+            what = ("large sphere: end effector" if self.m_paths else "")
+            what += ("; small spheres: control points" if self.cp_paths else "")
+            items.append((gradient, f"{what.lstrip('; ')}, coloured by m (red 0, green 1)"))
+        if self.arrow_paths:
+            ref = (f"; {self.arrow_max_len_m:g} m long at |dp0| = {self.arrow_ref:.3g} m, "
+                   "the run's largest") if self.arrow_ref else ""
+            items.append((hexc(ARROW_RGB), "evasive displacement dp0 at the control points "
+                                           f"(eq. 11), length in proportion to |dp0|{ref}"))
+        kinds = {self.sources[i].kind for i in self.source_index}
+        for kind, text in (("human", "human (boxes)"), ("obstacle", "obstacle")):
+            if kind in kinds:
+                items.append((hexc(SOURCE_RGB[kind]), text))
+        return items
+
+    def arrow_tips(self, frames: np.ndarray) -> np.ndarray:
+        """(K,3) the tips [m, world] of the dp0 arrows in per-frame node transforms
+        ``frames`` (F, N, 4, 4) in ``node_paths`` order (hidden arrows give their base)."""
+        k0 = len(self.robot_paths) + len(self.source_paths) + len(self.cp_paths)
+        T = np.asarray(frames, dtype=float)[:, k0:k0 + len(self.arrow_paths)].reshape(-1, 4, 4)
+        tips = T[:, :3, 3] + T[:, :3, 2]
+        return tips[np.all(np.isfinite(tips), axis=1)]
+
     def robot_points(self, q: np.ndarray) -> np.ndarray:
         """(K,3) every robot mesh vertex [m, world] at ``q`` ((nq,) one configuration or
         (F,nq) several; at most :data:`VIEW_MAX_CONFIGS` of them, evenly spread, are used)."""
-        qs = _spread(np.asarray(q, dtype=float).reshape(-1, self.model.nq), VIEW_MAX_CONFIGS)
+        qs = spread_evenly(np.asarray(q, dtype=float).reshape(-1, self.model.nq), VIEW_MAX_CONFIGS)
         pts = []
         for qk in qs:
             T = self.transforms(qk)[: len(self.robot_paths)]
@@ -255,7 +288,7 @@ class SceneLayout:
         pts = []
         if source_T is not None and self.source_index:
             poses = np.asarray(source_T, dtype=float).reshape(-1, len(self.sources), 4, 4)
-            poses = _spread(poses, 60)
+            poses = spread_evenly(poses, 60)
             for si in self.source_index:
                 local = _source_points(self.sources[si])
                 for T_wl in poses[:, si]:
@@ -263,10 +296,12 @@ class SceneLayout:
                         pts.append(local @ T_wl[:3, :3].T + T_wl[:3, 3])
         return np.vstack(pts) if pts else np.zeros((0, 3))
 
-    def camera_commands(self, q: np.ndarray, source_T: np.ndarray | None = None) -> list:
+    def camera_commands(self, q: np.ndarray, source_T: np.ndarray | None = None,
+                        extra_points: np.ndarray | None = None) -> list:
         """Camera and floor commands: the view frames the robot at ``q`` ((nq,) or (F,nq),
-        see :meth:`robot_points`) and the sources at ``source_T`` (see
-        :meth:`source_points`); the floor grid lies under the robot's lowest point.
+        see :meth:`robot_points`), the sources at ``source_T`` (see
+        :meth:`source_points`) and ``extra_points`` (K,3) [m, world] (e.g. the arrows'
+        tips, :meth:`arrow_tips`); the floor grid lies under the robot's lowest point.
 
         meshcat's orbit controls look at the world origin of its three.js scene, so the
         scene root is shifted to put the framed centre there (the ``/meshcat`` subtree and
@@ -277,7 +312,9 @@ class SceneLayout:
         :data:`CAMERA_MIN_ASPECT` or wider, plus :data:`CAMERA_MARGIN`.
         """
         robot_pts = self.robot_points(q)
-        allp = np.vstack([robot_pts, self.source_points(source_T)])
+        extra = np.zeros((0, 3)) if extra_points is None else np.asarray(
+            extra_points, dtype=float).reshape(-1, 3)
+        allp = np.vstack([robot_pts, self.source_points(source_T), extra])
         lo, hi = allp.min(axis=0), allp.max(axis=0)
         centre = 0.5 * (lo + hi)
         rel = CAMERA_DIRECTION / np.linalg.norm(CAMERA_DIRECTION) * _fit_distance(allp - centre)
@@ -381,7 +418,7 @@ def _floor_object(lo_xy: np.ndarray, hi_xy: np.ndarray) -> mg.LineSegments:
     return mg.LineSegments(geom, mg.LineBasicMaterial(vertexColors=True))
 
 
-def _spread(x: np.ndarray, n: int) -> np.ndarray:
+def spread_evenly(x: np.ndarray, n: int) -> np.ndarray:
     """At most ``n`` entries of ``x`` (along axis 0), evenly spread, first and last kept."""
     if len(x) <= n:
         return x

@@ -43,7 +43,7 @@ def _link1_distance(robot, q0, angle, box, M):
 
 
 def test_root_links_are_the_first_joints(panda):
-    robot, q0, fc = panda
+    _, _, fc = panda
     assert [lk.name for lk in fc.links] == ["panda_link1"]
     baxter = RobotModel.from_name("baxter")
     names = [lk.name for lk in ForcedContacts(baxter, baxter.q_neutral).links]
@@ -53,7 +53,7 @@ def test_root_links_are_the_first_joints(panda):
 def test_reach_bounds_every_hull_vertex(panda):
     """The margin rests on ``reach``: no point of the link is farther from the joint's
     origin (so from its axis), at any pose."""
-    robot, q0, fc = panda
+    _, _, fc = panda
     (link,) = fc.links
     for g, M in zip(link.geoms, link.placements[0], strict=True):
         V = np.asarray(g.points()) @ M.rotation.T + M.translation
@@ -64,11 +64,11 @@ def test_reach_bounds_every_hull_vertex(panda):
 def test_a_box_on_the_axis_is_forced_and_one_at_the_hand_is_not(panda):
     robot, q0, fc = panda
     axis = fc.links[0].centre + np.array([0.0, 0.0, -0.15])  # inside link 1's column
-    hit = fc.forced_instant((0.04, 0.04, 0.04), np.eye(3), axis + [0.3, 0.0, 0.0], axis)
+    hit = fc.forced_instant((0.04, 0.04, 0.04), np.eye(3), axis + np.array([0.3, 0.0, 0.0]), axis)
     assert hit is not None and hit[0] == "panda_link1"
     kin = robot.kinematics(q0)
     hand = np.array(kin.ee_pose(robot.arms[0].name))[:3, 3]
-    assert fc.forced_link((0.08, 0.08, 0.25), np.eye(3), hand + [0.4, 0, 0], hand) is None
+    assert fc.forced_link((0.08, 0.08, 0.25), np.eye(3), hand + np.array([0.4, 0, 0]), hand) is None
 
 
 def test_forced_draws_meet_link1_at_every_angle_off_the_grid(panda):

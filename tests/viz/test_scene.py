@@ -159,3 +159,27 @@ def test_frame_slot_round_trip_and_torn_reads():
     finally:
         slot.unlink()
     assert not slot.path.exists()
+
+
+def test_legend_says_what_each_colour_and_arrow_means(tmp_path, panda_urdf, panda_run):
+    """The recording's legend: the m colours, the arrows' scale (the run's largest |dp0| at
+    the full length) and each kind of source present; written into the HTML."""
+    from kssf_qp.viz.recording import write_recording
+
+    lay = SceneLayout(panda_urdf.model, panda_urdf.visual, panda_run.sources,
+                      panda_run.control_points, panda_run.arms, arrow_ref=0.5)
+    texts = [t for _, t in lay.legend()]
+    assert any("red as the task is relaxed" in t for t in texts)
+    assert any("coloured by m (red 0, green 1)" in t for t in texts)
+    assert any("0.3 m long at |dp0| = 0.5 m" in t for t in texts)
+    assert "obstacle" in texts and "human (boxes)" in texts
+    lay_free = SceneLayout(panda_urdf.model, panda_urdf.visual, (), (), panda_run.arms,
+                           tint_robot=False)
+    assert [t for _, t in lay_free.legend()] == [
+        "large sphere: end effector, coloured by m (red 0, green 1)"]
+    html = tmp_path / "r.html"
+    write_recording(html, panda_urdf.model, panda_urdf.visual, panda_run, fps=2)
+    page = html.read_text()
+    assert '<div id="kssf-legend">' in page and "evasive displacement dp0" in page
+    largest = np.linalg.norm(panda_run.dp0, axis=-1).max()
+    assert f"|dp0| = {largest:.3g} m, the run's largest" in page

@@ -1,5 +1,6 @@
 """What a viewer user sees, measured in a real browser (Debian chromium via Playwright):
-the camera frames every robot vertex and every source at every frame, the floor grid lies
+the camera frames every robot vertex, every source and (in a recording) every evasion
+arrow at every frame, the floor grid lies
 under the robot, a recording opens at ``#t=SECONDS``, and the live view's server binds
 127.0.0.1 only (the printed URL is the bound address)."""
 
@@ -18,9 +19,10 @@ from .browser_helpers import node_matrix, require_playwright
 
 VIEWPORT = {"width": 800, "height": 600}
 
-#: JS: NDC extent of every robot and source vertex (after the current frame is drawn),
-#: their lowest z in the /meshcat frame, and the floor's z range there.
-VIEW_JS = """() => {
+#: JS: NDC extent of every vertex of the node groups given (robot, sources, arrows; after
+#: the current frame is drawn), the robot's lowest z in the /meshcat frame, and the
+#: floor's z range there.
+VIEW_JS = """(groups) => {
   viewer.render();
   viewer.scene.updateMatrixWorld(true);
   const cam = viewer.camera;
@@ -45,7 +47,7 @@ VIEW_JS = """() => {
       out.n++;
     }
   }
-  for (const group of ["robot", "sources"]) {
+  for (const group of groups) {
     const g = kssf.children[group];
     if (!g) continue;
     for (const name of Object.keys(g.children)) {
@@ -121,11 +123,33 @@ def test_recording_frames_robot_and_sources_at_every_time(
     try:
         for t in np.linspace(0.0, float(run.t[-1]), 5):
             page.evaluate("t => kssfPlayer.seek(t)", float(t))
-            view = page.evaluate(VIEW_JS)
+            # the dp0 arrows too: a recording frames their tips (evasion arrows used to run
+            # off the view)
+            _assert_framed(page.evaluate(VIEW_JS, ["robot", "sources", "arrows"]),
+                           f"{robot_name} t={t:.2f} with arrows")
+            view = page.evaluate(VIEW_JS, ["robot", "sources"])
             lo, hi = _assert_framed(view, f"{robot_name} t={t:.2f}")
             lo_all, hi_all = np.minimum(lo_all, lo), np.maximum(hi_all, hi)
             _assert_floor_below(view, f"{robot_name} t={t:.2f}")
         _assert_not_a_speck(lo_all, hi_all, robot_name)
+    finally:
+        page.close()
+
+
+@pytest.mark.parametrize("robot_name", ["panda", "baxter"])
+def test_recording_frames_long_evasion_arrows(request, tmp_path, browser, robot_name):
+    """Arrows drawn 1.5 m long at the run's largest |dp0| reach far outside the robot and
+    the sources (they used to run off the view): the framing holds their tips too."""
+    robot = request.getfixturevalue(f"{robot_name}_urdf")
+    run = request.getfixturevalue(f"{robot_name}_run")
+    html = tmp_path / f"{robot_name}_arrows.html"
+    write_recording(html, robot.model, robot.visual, run, fps=4, arrow_max_len_m=1.5)
+    page = _open(browser, html.resolve().as_uri())
+    try:
+        for t in np.linspace(0.0, float(run.t[-1]), 9):
+            page.evaluate("t => kssfPlayer.seek(t)", float(t))
+            _assert_framed(page.evaluate(VIEW_JS, ["robot", "sources", "arrows"]),
+                           f"{robot_name} t={t:.2f}")
     finally:
         page.close()
 
@@ -198,7 +222,7 @@ def test_live_view_binds_loopback_and_frames_the_robot(browser, panda_urdf):
             viewer.update(pin.neutral(panda_urdf.model), T_box[None])
             assert viewer.wait_shown(10), viewer.error
             page.wait_for_timeout(500)
-            view = page.evaluate(VIEW_JS)
+            view = page.evaluate(VIEW_JS, ["robot", "sources"])
             _assert_not_a_speck(*_assert_framed(view, "live panda"), "live panda")
             _assert_floor_below(view, "live panda")
         finally:
