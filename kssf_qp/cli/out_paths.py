@@ -49,3 +49,15 @@ def check_out_file(path: Path | None, option: str) -> None:
             raise ConfigError(option, f"file {path} is not writable")
         return
     _creatable(path, option)
+
+
+def new_folder(path: Path) -> Path | None:
+    """The folder of the file ``path`` if it does not exist yet (writing the file creates
+    it, with any missing folders above it), else None."""
+    parent = Path(path).parent
+    return None if parent.exists() else parent
+
+
+def wrote(path: Path, created: Path | None) -> str:
+    """The line that reports a written file, naming the folder its writing created."""
+    return f"wrote {path}" + (f" (created the folder {created})" if created else "")

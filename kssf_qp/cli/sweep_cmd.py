@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from kssf_qp.cli.out_paths import check_out_dir, check_out_file, new_folder, wrote
 from kssf_qp.cli.progress import ProgressBar
 from kssf_qp.cli.run_cmd import task_args
 from kssf_qp.config_reader import comma_names
@@ -52,9 +53,13 @@ def cmd_sweep(args) -> int:
     spec = load_sweep(args.spec, n=args.n, sets=[parse_assignment(s) for s in args.sets],
                       controllers=names)
     if args.only is not None:
+        check_out_file(args.record, "--record")
+        check_out_file(args.task_out, "--task-out")
         return _only(spec, args)
     if args.record or args.task_out:
-        raise ConfigError("--record", "needs --only INDEX (one scenario)")
+        raise ConfigError("--record" if args.record else "--task-out",
+                          "needs --only INDEX (one scenario)")
+    check_out_dir(args.out, "--out")
     from kssf_qp.sweep.runner import run_sweep
 
     out = args.out or Path("runs") / "sweeps" / spec.name
@@ -80,15 +85,19 @@ def _only(spec, args) -> int:
                                     f"got {args.only}")
     sc = make_scenario(spec, args.only, worker.frozen_for)
     task = scenario_task(spec, sc)
+    robot = worker.robot_for(task)
+    # every controller is built (its settings checked) before anything is printed
+    sims = {name: build_simulation(task, name, robot=robot, **worker.GROUND_TRUTH)
+            for name in spec.controllers}
     print(f"scenario {sc.index} of {spec.name} (grid cell {sc.cell}, replicate "
           f"{sc.replicate}): " + ", ".join(f"{k}={v}" for k, v in sc.params.items()))
     if args.task_out:
+        created = new_folder(args.task_out)
+        args.task_out.parent.mkdir(parents=True, exist_ok=True)
         args.task_out.write_text(yaml.safe_dump(sc.raw, sort_keys=False))
-        print(f"wrote {args.task_out}")
+        print(wrote(args.task_out, created))
     metrics = {}
-    robot = worker.robot_for(task)
-    for name in spec.controllers:
-        sim = build_simulation(task, name, robot=robot, **worker.GROUND_TRUTH)
+    for name, sim in sims.items():
         result = sim.run(progress=ProgressBar(f"{task.name} [{name}]"))
         metrics[name] = result.metrics
         if args.record:
@@ -96,7 +105,8 @@ def _only(spec, args) -> int:
                 f".{name}.html")
             # the recording shows distances over time: re-run with the full ground truth
             full = build_simulation(task, name, robot=robot)
+            created = new_folder(path)
             write_recording(path, full, full.run())
-            print(f"wrote {path}")
+            print(wrote(path, created))
     print_table(task.name, metrics, sys.stdout)
     return 0

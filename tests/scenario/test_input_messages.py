@@ -248,3 +248,44 @@ def test_warnings_print_as_one_line(tmp_path, capsys):
         assert err.count("kssf-qp: warning: ") == 1
         line = next(ln for ln in err.splitlines() if ln.startswith("kssf-qp: warning: "))
         assert line.startswith(f"kssf-qp: warning: {text} (open: 4 of 17 edges")
+
+
+def test_sweep_only_checks_every_controller_before_printing(capsys):
+    """A bad --set on a controller is one error line with nothing printed before it (the
+    scenario's line used to come first, then the error)."""
+    from kssf_qp.data import SWEEPS_DIR
+
+    code = main(["sweep", str(SWEEPS_DIR / "panda_approach.yaml"), "--only", "3",
+                 "--controllers", "hqp", "--set", "controllers.hqp.evasion.kv=0.1"])
+    out, err = capsys.readouterr()
+    assert code == 2 and out == ""
+    assert err.strip().splitlines() == [
+        "kssf-qp: error: --set controllers.hqp.evasion.kv (on panda_moving_obstacle.yaml): "
+        "unknown key; did you mean 'k_v'? allowed: k_v, self_kinetic, sf_sources, csf_floor, "
+        "gradient_guard, self_range_m"]
+
+
+def test_a_written_file_names_the_folder_its_writing_created(tmp_path, capsys):
+    from kssf_qp.data import TASKS_DIR
+
+    rec, js = tmp_path / "new" / "sub" / "r.html", tmp_path / "new" / "m.json"
+    assert main(["run", str(TASKS_DIR / "panda_reach.yaml"), "--controller", "none",
+                 "--duration", "0.1", "--record", str(rec), "--json", str(js)]) == 0
+    out = capsys.readouterr().out
+    assert f"wrote {rec} (created the folder {rec.parent})" in out
+    assert f"wrote {js}\n" in out and rec.is_file() and js.is_file()  # new/ existed by then
+
+
+def test_sweep_output_paths_fail_before_the_sweep(tmp_path, capsys):
+    from kssf_qp.data import SWEEPS_DIR
+
+    (tmp_path / "afile").write_text("x")
+    spec = str(SWEEPS_DIR / "panda_approach.yaml")
+    assert main(["sweep", spec, "--only", "2", "--record", str(tmp_path / "afile" / "x.html")]
+                ) == 2
+    assert "--record: cannot create" in capsys.readouterr().err
+    assert main(["sweep", spec, "--task-out", str(tmp_path / "t.yaml")]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "kssf-qp: error: --task-out: needs --only INDEX (one scenario)")
+    assert main(["sweep", spec, "--out", str(tmp_path / "afile")]) == 2
+    assert "--out: " in capsys.readouterr().err
