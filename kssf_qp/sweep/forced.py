@@ -1,9 +1,10 @@
 """Forced contacts: encounters that no motion of the robot avoids.
 
 A link moved by one joint only (the first joint of a chain on the fixed base: Panda's
-link 1, Baxter's upper shoulders) can take only the poses of that joint's range (its position limits). If a box
-passing along its path meets such a link at some instant *in every one of those poses*,
-the contact happens whatever the controller does: it is forced. :class:`ForcedContacts`
+link 1, Baxter's upper shoulders) can take only the poses of that joint's range (within
+its position limits). If a box passing along its path meets such a link at some instant
+*in every one of those poses*, the contact happens whatever the controller does: it is
+forced. :class:`ForcedContacts`
 finds them, so that a sweep can tell the contacts a controller could have avoided from
 those nobody could (``family.forced_link`` in the approach and obstacle families).
 

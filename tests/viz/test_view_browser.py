@@ -136,20 +136,19 @@ def test_recording_frames_robot_and_sources_at_every_time(
         page.close()
 
 
-@pytest.mark.parametrize("robot_name", ["panda", "baxter"])
-def test_recording_frames_long_evasion_arrows(request, tmp_path, browser, robot_name):
+def test_recording_frames_long_evasion_arrows(tmp_path, browser, panda_urdf, panda_run):
     """Arrows drawn 1.5 m long at the run's largest |dp0| reach far outside the robot and
-    the sources (they used to run off the view): the framing holds their tips too."""
-    robot = request.getfixturevalue(f"{robot_name}_urdf")
-    run = request.getfixturevalue(f"{robot_name}_run")
-    html = tmp_path / f"{robot_name}_arrows.html"
-    write_recording(html, robot.model, robot.visual, run, fps=4, arrow_max_len_m=1.5)
+    the sources (they used to run off the view; on the old framing this fails at t = 1 s
+    for Panda, as it did for Baxter): the framing holds their tips too."""
+    html = tmp_path / "panda_arrows.html"
+    write_recording(html, panda_urdf.model, panda_urdf.visual, panda_run, fps=4,
+                    arrow_max_len_m=1.5)
     page = _open(browser, html.resolve().as_uri())
     try:
-        for t in np.linspace(0.0, float(run.t[-1]), 9):
+        for t in np.linspace(0.0, float(panda_run.t[-1]), 9):
             page.evaluate("t => kssfPlayer.seek(t)", float(t))
             _assert_framed(page.evaluate(VIEW_JS, ["robot", "sources", "arrows"]),
-                           f"{robot_name} t={t:.2f}")
+                           f"panda t={t:.2f}")
     finally:
         page.close()
 
