@@ -61,3 +61,11 @@ def new_folder(path: Path) -> Path | None:
 def wrote(path: Path, created: Path | None) -> str:
     """The line that reports a written file, naming the folder its writing created."""
     return f"wrote {path}" + (f" (created the folder {created})" if created else "")
+
+
+def write_text(path: Path, text: str) -> None:
+    """Write ``text`` to the file ``path`` (creating its folder) and report it (:func:`wrote`)."""
+    created = new_folder(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    print(wrote(path, created))

@@ -11,7 +11,7 @@ import time
 import warnings
 from pathlib import Path
 
-from kssf_qp.cli.out_paths import check_out_dir, check_out_file, new_folder, wrote
+from kssf_qp.cli.out_paths import check_out_dir, check_out_file, new_folder, write_text, wrote
 from kssf_qp.cli.progress import ProgressBar
 from kssf_qp.config_reader import comma_names
 from kssf_qp.controllers.factory import CONTROLLER_TYPES
@@ -272,11 +272,8 @@ def _report_run(args, spec, name: str, sim, result) -> None:
         write_recording(args.record, sim, result)
         print(wrote(args.record, created))
     if args.json:
-        created = new_folder(args.json)
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"task": spec.name, "controllers": {
+        write_text(args.json, json.dumps({"task": spec.name, "controllers": {
             name: result.metrics}, "provenance": result.meta.get("provenance")}, indent=2))
-        print(wrote(args.json, created))
 
 
 def cmd_compare(args) -> int:
@@ -301,17 +298,11 @@ def cmd_compare(args) -> int:
                         "controllers": _compare_one(spec, names, duration, out, args),
                         "provenance": provenance(spec)})
     if args.json:
-        created = new_folder(args.json)
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"tasks": results} if several else results[0],
-                                        indent=2))
-        print(wrote(args.json, created))
+        write_text(args.json, json.dumps({"tasks": results} if several else results[0],
+                                         indent=2))
     if args.markdown:
-        created = new_folder(args.markdown)
-        args.markdown.parent.mkdir(parents=True, exist_ok=True)
-        args.markdown.write_text("\n".join(markdown_table(r["task"], r["controllers"])
-                                           for r in results))
-        print(wrote(args.markdown, created))
+        write_text(args.markdown, "\n".join(markdown_table(r["task"], r["controllers"])
+                                            for r in results))
     return 0
 
 

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from kssf_qp.cli.out_paths import check_out_dir, check_out_file, new_folder, wrote
+from kssf_qp.cli.out_paths import check_out_dir, check_out_file, new_folder, write_text, wrote
 from kssf_qp.cli.progress import ProgressBar
 from kssf_qp.cli.run_cmd import task_args
 from kssf_qp.config_reader import comma_names
@@ -92,10 +92,7 @@ def _only(spec, args) -> int:
     print(f"scenario {sc.index} of {spec.name} (grid cell {sc.cell}, replicate "
           f"{sc.replicate}): " + ", ".join(f"{k}={v}" for k, v in sc.params.items()))
     if args.task_out:
-        created = new_folder(args.task_out)
-        args.task_out.parent.mkdir(parents=True, exist_ok=True)
-        args.task_out.write_text(yaml.safe_dump(sc.raw, sort_keys=False))
-        print(wrote(args.task_out, created))
+        write_text(args.task_out, yaml.safe_dump(sc.raw, sort_keys=False))
     metrics = {}
     for name, sim in sims.items():
         result = sim.run(progress=ProgressBar(f"{task.name} [{name}]"))

@@ -47,6 +47,12 @@ class _RootLink:
         self.centre = centre  # a point on the joint axis [m, world]
         self.reach = reach  # bound of the geometry's distance from ``centre`` [m]
         self.margin = margin  # [m]
+        # the angles in the order they are tried at the first instant: spread over the
+        # range first (most instants are avoidable and a far angle shows it at once)
+        K = len(placements)
+        spread = list(range(0, K, max(1, K // 16)))
+        taken = set(spread)
+        self.first_order = spread + [k for k in range(K) if k not in taken]
 
 
 class ForcedContacts:
@@ -123,11 +129,7 @@ class ForcedContacts:
         n = max(2, int(np.ceil(np.linalg.norm(end - start) / self.step_m)) + 1)
         Rm = np.asarray(R, dtype=float)
         for link in self.links:
-            K = len(link.placements)
-            # spread first: most instants are avoidable and a far angle shows it at once
-            spread = list(range(0, K, max(1, K // 16)))
-            taken = set(spread)
-            order = spread + [k for k in range(K) if k not in taken]
+            order = list(link.first_order)
             for s in np.linspace(0.0, 1.0, n):
                 p = start + s * (end - start)
                 if np.linalg.norm(p - link.centre) > link.reach + half:

@@ -103,10 +103,9 @@ def write_recording(
     layout.arrow_ref = float(finite.max()) if finite.size and finite.max() > 0 else None
 
     idx = frame_samples(run.t, fps)
-    mats = np.empty((len(idx), len(layout.node_paths), 16), dtype=np.float32)
-    for k, i in enumerate(idx):
-        T = layout.transforms(run.q[i], run.source_T[i], run.cp_pos[i], run.dp0[i])
-        mats[k] = T.transpose(0, 2, 1).reshape(len(layout.node_paths), 16)  # column-major
+    frames = np.array([layout.transforms(run.q[i], run.source_T[i], run.cp_pos[i], run.dp0[i])
+                       for i in idx])  # (F, N, 4, 4)
+    mats = frames.transpose(0, 1, 3, 2).reshape(len(idx), -1, 16).astype(np.float32)  # col-major
     m = run.m[idx]
     # per frame and tinted node: its colour (computed here, so Python and JS agree)
     tint_rgb = np.array(
@@ -114,8 +113,7 @@ def write_recording(
     ).reshape(len(idx), len(layout.colors), 3)
 
     # the framing holds the arrows too (at most 60 frames of them, evenly spread)
-    tips = layout.arrow_tips(spread_evenly(mats, 60).reshape(-1, len(layout.node_paths), 4, 4)
-                             .transpose(0, 1, 3, 2))
+    tips = layout.arrow_tips(spread_evenly(frames, 60))
     cmds = layout.static_commands(run.m[0]) + layout.camera_commands(
         run.q[idx], run.source_T[idx], tips)
     scene = [base64.b64encode(umsgpack.packb(c.lower())).decode() for c in cmds]
