@@ -1,21 +1,29 @@
-"""Forced contacts: encounters that no motion of the robot avoids.
+"""Forced contacts: encounters that no motion of the robot within its limits avoids.
 
-A link moved by one joint only (the first joint of a chain on the fixed base: Panda's
-link 1, Baxter's upper shoulders) can take only the poses of that joint's range (within
-its position limits). If a box passing along its path meets such a link at some instant
-*in every one of those poses*, the contact happens whatever the controller does: it is
-forced. :class:`ForcedContacts`
-finds them, so that a sweep can tell the contacts a controller could have avoided from
-those nobody could (``family.forced_link`` in the approach and obstacle families).
+Some links are moved by the first one or two revolute joints of a chain on the fixed
+base only: Panda's links 1 and 2, Baxter's upper and lower shoulders. Such a link can
+take only the poses of those joints, and by time ``t`` only those its joints can reach
+from the initial posture ``q0`` within their position limits and speed limits
+``qdot_max``: every angle in ``[q0 - qdot_max t, q0 + qdot_max t]`` clipped to the
+limits. If a box passing along its path meets the link at some instant *in every pose
+reachable by then*, the contact happens whatever the controller does (any controller
+that keeps the joint limits: the robot starts at ``q0`` and is commanded in velocity):
+it is forced. :class:`ForcedContacts` finds them, so that a sweep can tell the contacts
+a controller could have avoided from those nobody could (``family.forced_link`` in the
+approach and obstacle families).
 
-The test, for a box of fixed orientation moving on a straight segment: at instants
-``step_m`` apart along the segment, is the signed coal distance between the box and the
-link below ``-margin`` at every angle of a grid of ``step_deg`` over the joint's range?
-The distance changes by at most ``r delta`` when the joint turns by ``delta`` (``r``
-bounds every point of the link's geometry's distance from the joint axis), so with
-``margin = r step/2`` a negative distance on the whole grid proves it negative at every
-angle in between: a *forced* answer is exact; instants between the samples are not
-looked at, so some forced contacts may be missed (the count is a lower bound).
+The test, for a box of fixed orientation moving on a straight segment on its
+rest-to-rest trapezoid: at instants at most ``step_m`` of the box's travel apart, is the
+signed coal distance between the box and the link below ``-margin`` at every point of a
+grid of ``step_deg`` that covers the reachable joint angles? Each reachable angle lies
+within half a step of a grid angle tested, and the distance changes by at most
+``r_1 |da_1| + r_2 |da_2|`` when the joints turn by ``da`` (``r_k`` bounds every point of
+the link's geometry's distance from joint k's axis), so with ``margin = (r_1 + r_2)
+step / 2`` a negative distance on the grid proves it negative at every reachable pose:
+a *forced* answer is exact. Instants between the samples are not looked at, and links
+that three or more joints move are not tested, so some forced contacts are missed (the
+count is a lower bound). The speed limits make this stronger than "in every pose the
+joint allows": a fast box is met before the joints can have turned far.
 
 Only geometry that the ground truth measures with a signed distance is used: convex
 meshes as their hulls (as with ``convex_meshes``, the sweeps' ground truth) and coal's
@@ -25,55 +33,109 @@ reported). Joints without finite limits are sampled over a full turn.
 
 from __future__ import annotations
 
+import itertools
+
 import coal
 import numpy as np
 import pinocchio as pin
 
 from kssf_qp.robot.collision import make_geometry
+from kssf_qp.world.motion import Waypoints
 
-#: Spacing of the tested instants along the path [m] and of the joint-angle grid [deg].
+#: Largest travel of the box between tested instants [m] and the joint-angle grid [deg].
 STEP_M = 0.005
 STEP_DEG = 1.0
 
 
-class _RootLink:
-    """One link moved by one revolute joint: its geometries' placements on the angle grid."""
+def _revolute(model, j: int) -> bool:
+    joint = model.joints[j]
+    return joint.nq == 1 and joint.shortname().startswith("JointModelR")
 
-    def __init__(self, name: str, geoms: list, placements: list[list[pin.SE3]],
-                 centre: np.ndarray, reach: float, margin: float):
+
+def _spread(lo: int, hi: int) -> list[int]:
+    """The indices ``lo..hi`` with a coarse comb over the range first (most instants are
+    avoidable, and a far pose shows it at once)."""
+    comb = list(range(lo, hi + 1, max(1, (hi - lo) // 8)))
+    taken = set(comb)
+    return comb + [k for k in range(lo, hi + 1) if k not in taken]
+
+
+class _Group:
+    """The geometry of one link moved by the joints ``joints`` (one or two, base first):
+    per joint its angle grid and the joint's local placement at each grid angle."""
+
+    def __init__(self, name: str, qidx: list[int], grids: list[np.ndarray],
+                 local: list[list[pin.SE3]], geoms: list, offsets: list[pin.SE3],
+                 centre: np.ndarray, radii: list[float], margin: float):
         self.name = name
+        self.qidx = qidx  # the joints' indices in q
+        self.grids = grids  # per joint: the angles [rad], step <= the grid step
+        self.local = local  # per joint, per grid angle: parent -> joint placement
         self.geoms = geoms  # coal geometries
-        self.placements = placements  # per grid angle, per geometry
-        self.centre = centre  # a point on the joint axis [m, world]
-        self.reach = reach  # bound of the geometry's distance from ``centre`` [m]
+        self.offsets = offsets  # per geometry: its placement in the last joint's frame
+        self.centre = centre  # the first joint's origin [m, world]
+        # per joint: bound of the geometry's distance from that joint's origin [m], any pose
+        self.radii = radii
+        self.reach = radii[0]  # from ``centre``
         self.margin = margin  # [m]
-        # the angles in the order they are tried at the first instant: spread over the
-        # range first (most instants are avoidable and a far angle shows it at once)
-        K = len(placements)
-        spread = list(range(0, K, max(1, K // 16)))
-        taken = set(spread)
-        self.first_order = spread + [k for k in range(K) if k not in taken]
+        self.last_free: tuple[int, ...] | None = None
+
+    def placements(self, ks: tuple[int, ...]) -> list[pin.SE3]:
+        M = self.local[0][ks[0]]
+        for j in range(1, len(ks)):
+            M = M * self.local[j][ks[j]]
+        return [M * off for off in self.offsets]
+
+    def window(self, j: int, lo: float, hi: float) -> tuple[int, int]:
+        """Grid indices whose angles cover ``[lo, hi]`` to within half a step."""
+        g = self.grids[j]
+        return (max(int(np.searchsorted(g, lo, side="right")) - 1, 0),
+                min(int(np.searchsorted(g, hi, side="left")), len(g) - 1))
 
 
 class ForcedContacts:
-    """The root links of ``robot`` (a :class:`~kssf_qp.robot.RobotModel`): links whose
-    geometry only a revolute joint on the fixed base moves. ``q0`` fixes the other joints
-    (they do not move these links). ``step_deg``, ``step_m``: see the module docstring."""
+    """The links of ``robot`` (a :class:`~kssf_qp.robot.RobotModel`) moved by the first one
+    or two revolute joints of a chain on the fixed base, from the initial posture ``q0``
+    with the joint speed limits ``robot.qdot_max``. ``step_deg``, ``step_m``: see the
+    module docstring."""
 
     def __init__(self, robot, q0, step_deg: float = STEP_DEG, step_m: float = STEP_M):
         model, gm = robot.pin_model, robot.collision_model
-        data, gd = model.createData(), pin.GeometryData(gm)
+        data = model.createData()
         hulls = robot.collision_hulls
-        q0 = np.asarray(q0, dtype=float)
+        self.q0 = q0 = np.asarray(q0, dtype=float)
+        qdot_max = np.asarray(robot.qdot_max, dtype=float)
         self.step_m = float(step_m)
-        self.links: list[_RootLink] = []
-        dq = np.radians(step_deg)
-        for j in range(1, model.njoints):
-            joint = model.joints[j]
-            if model.parents[j] != 0 or joint.nq != 1 or not joint.shortname().startswith(
-                    "JointModelR"):
-                continue
-            ids = [i for i, go in enumerate(gm.geometryObjects) if go.parentJoint == j]
+        self.dq = dq = np.radians(step_deg)
+        pin.forwardKinematics(model, data, q0)
+        grids: dict[int, np.ndarray] = {}
+        local: dict[int, list[pin.SE3]] = {}
+
+        def joint_grid(j: int) -> None:
+            qi = model.joints[j].idx_q
+            lo, hi = float(model.lowerPositionLimit[qi]), float(model.upperPositionLimit[qi])
+            if not (np.isfinite(lo) and np.isfinite(hi)) or hi - lo > 2 * np.pi:
+                lo, hi = -np.pi, np.pi
+            grid = np.append(np.arange(lo, hi, dq), hi)
+            d = model.createData()
+            placements = []
+            for a in grid:
+                q = q0.copy()
+                q[qi] = a
+                pin.forwardKinematics(model, d, q)
+                placements.append(pin.SE3(d.liMi[j]))
+            grids[j], local[j] = grid, placements
+
+        self.groups: list[_Group] = []
+        self._vmax: dict[int, float] = {}
+        self._lim: dict[int, tuple[float, float]] = {}
+        joints = [j for j in range(1, model.njoints) if _revolute(model, j)]
+        roots = [j for j in joints if model.parents[j] == 0]
+        chains = [[j] for j in roots] + [[model.parents[j], j] for j in joints
+                                         if model.parents[j] in roots]
+        for chain in chains:
+            last = chain[-1]
+            ids = [i for i, go in enumerate(gm.geometryObjects) if go.parentJoint == last]
             geoms = []
             for i in ids:
                 g = gm.geometryObjects[i].geometry
@@ -83,63 +145,97 @@ class ForcedContacts:
                     geoms.append((i, g))
             if not geoms:
                 continue
-            qi = joint.idx_q
-            lo, hi = float(model.lowerPositionLimit[qi]), float(model.upperPositionLimit[qi])
-            if not (np.isfinite(lo) and np.isfinite(hi)) or hi - lo > 2 * np.pi:
-                lo, hi = -np.pi, np.pi
-            grid = np.append(np.arange(lo, hi, dq), hi)
-            placements = []
-            for a in grid:
-                q = q0.copy()
-                q[qi] = a
-                pin.updateGeometryPlacements(model, data, gm, gd, q)
-                placements.append([pin.SE3(gd.oMg[i]) for i, _ in geoms])
-            centre = np.array(data.oMi[j].translation, dtype=float)
-            reach = 0.0
-            for (_, g), M in zip(geoms, placements[0], strict=True):
+            for j in chain:
+                if j not in grids:
+                    joint_grid(j)
+                qi = model.joints[j].idx_q
+                self._vmax[qi] = float(qdot_max[qi])
+                self._lim[qi] = (float(grids[j][0]), float(grids[j][-1]))
+            centre = np.array(data.oMi[chain[0]].translation, dtype=float)
+            # r_k: distance bound from joint k's origin (the last joint's: rigid with the
+            # geometry; the first's adds the constant distance between the two origins)
+            r_last = 0.0
+            for i, g in geoms:
                 g.computeLocalAABB()
-                c = M.act(np.array(g.aabb_center, dtype=float))
-                reach = max(reach, float(np.linalg.norm(c - centre)) + float(g.aabb_radius))
+                c = gm.geometryObjects[i].placement.act(np.array(g.aabb_center, dtype=float))
+                r_last = max(r_last, float(np.linalg.norm(c)) + float(g.aabb_radius))
+            gap = 0.0 if len(chain) == 1 else float(np.linalg.norm(
+                data.oMi[chain[1]].translation - data.oMi[chain[0]].translation))
+            reach = gap + r_last
+            radii = [reach] if len(chain) == 1 else [reach, r_last]
             name = model.frames[gm.geometryObjects[geoms[0][0]].parentFrame].name
-            self.links.append(_RootLink(name, [g for _, g in geoms], placements, centre,
-                                        reach, reach * dq / 2.0))
+            self.groups.append(_Group(
+                name, [model.joints[j].idx_q for j in chain], [grids[j] for j in chain],
+                [local[j] for j in chain], [g for _, g in geoms],
+                [gm.geometryObjects[i].placement for i, _ in geoms], centre, radii,
+                sum(radii) * dq / 2.0))  # fmt: skip
         self._req, self._res = coal.DistanceRequest(), coal.DistanceResult()
 
-    def _distance(self, link: _RootLink, k: int, box, M: pin.SE3) -> float:
+    def _distance(self, group: _Group, ks: tuple[int, ...], box, M: pin.SE3) -> float:
         d = np.inf
-        for g, Mg in zip(link.geoms, link.placements[k], strict=True):
+        for g, Mg in zip(group.geoms, group.placements(ks), strict=True):
             self._res.clear()
             d = min(d, coal.distance(g, Mg, box, M, self._req, self._res))
         return d
 
-    def forced_link(self, size, R: np.ndarray, start: np.ndarray, end: np.ndarray) -> str | None:
-        """The root link that a box of ``size`` (3,) [m] and orientation ``R`` moving from
-        ``start`` to ``end`` (world [m]) meets at some instant in every pose its joint can
-        give it (the first such link found), or None if none is shown forced."""
-        hit = self.forced_instant(size, R, start, end)
+    def _windows(self, group: _Group, t: float) -> list[tuple[int, int]]:
+        out = []
+        for j, qi in enumerate(group.qidx):
+            lo, hi = self._lim[qi]
+            reach = self._vmax[qi] * t
+            out.append(group.window(j, max(lo, self.q0[qi] - reach) - self.dq / 2,
+                                    min(hi, self.q0[qi] + reach) + self.dq / 2))
+        return out
+
+    def forced_link(self, size, R: np.ndarray, start, end, t_start: float, t_end: float,
+                    accel_fraction: float) -> str | None:
+        """The link that a box of ``size`` (3,) [m] and orientation ``R`` meets at some
+        instant in every pose its joints can reach by then, moving from ``start`` to
+        ``end`` (world [m]) between ``t_start`` and ``t_end`` [s] on a rest-to-rest
+        trapezoid (acceleration phases ``accel_fraction`` of the duration; the robot at
+        ``q0`` at time 0), or None if none is shown forced."""
+        hit = self.forced_instant(size, R, start, end, t_start, t_end, accel_fraction)
         return None if hit is None else hit[0]
 
-    def forced_instant(self, size, R: np.ndarray, start: np.ndarray,
-                       end: np.ndarray) -> tuple[str, np.ndarray] | None:
-        """:meth:`forced_link` with the box's position [m] at the forced instant."""
+    def forced_instant(self, size, R: np.ndarray, start, end, t_start: float, t_end: float,
+                       accel_fraction: float) -> tuple[str, float, np.ndarray] | None:
+        """:meth:`forced_link` with the instant [s] and the box's position [m] then."""
         size = np.asarray(size, dtype=float)
         box = make_geometry(("box", size))
         half = 0.5 * float(np.linalg.norm(size))
-        start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
-        n = max(2, int(np.ceil(np.linalg.norm(end - start) / self.step_m)) + 1)
         Rm = np.asarray(R, dtype=float)
-        for link in self.links:
-            order = list(link.first_order)
-            for s in np.linspace(0.0, 1.0, n):
-                p = start + s * (end - start)
-                if np.linalg.norm(p - link.centre) > link.reach + half:
+        poses = []
+        for p in (start, end):
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = Rm, np.asarray(p, dtype=float)
+            poses.append(T)
+        motion = Waypoints(poses, [t_start, t_end], accel_fraction)
+        length = float(np.linalg.norm(poses[1][:3, 3] - poses[0][:3, 3]))
+        v_peak = length / ((t_end - t_start) * (1.0 - accel_fraction))
+        n = max(2, int(np.ceil((t_end - t_start) * v_peak / self.step_m)) + 1)
+        times = np.linspace(t_start, t_end, n)
+        for group in self.groups:
+            group.last_free = None
+            for t in times:
+                p = motion.sample(float(t)).T_wl[:3, 3]
+                if np.linalg.norm(p - group.centre) > group.reach + half:
                     continue  # the box is out of reach of every pose
-                M = pin.SE3(Rm, p)
-                free = next((k for k in order
-                             if self._distance(link, k, box, M) >= -link.margin), None)
-                if free is None:
-                    return link.name, p
-                # the angle that was free here is likely free at the next instant too
-                order.remove(free)
-                order.insert(0, free)
+                if self._all_overlap(group, box, pin.SE3(Rm, p), self._windows(group, t)):
+                    return group.name, float(t), p
         return None
+
+    def _all_overlap(self, group: _Group, box, M: pin.SE3, windows) -> bool:
+        """True if the box at ``M`` overlaps the link by more than the margin at every grid
+        pose in ``windows``; otherwise remembers the free pose found."""
+        orders = [_spread(lo, hi) for lo, hi in windows]
+        first = group.last_free
+        if first is not None and all(lo <= k <= hi for k, (lo, hi) in
+                                     zip(first, windows, strict=True)):
+            candidates = itertools.chain([first], itertools.product(*orders))
+        else:
+            candidates = itertools.product(*orders)
+        for ks in candidates:
+            if self._distance(group, ks, box, M) >= -group.margin:
+                group.last_free = ks
+                return False
+        return True

@@ -66,11 +66,13 @@ class FrozenRobot:
         self._qdot_max = np.asarray(robot.qdot_max, dtype=float)
         self._forced = ForcedContacts(robot, q0)
 
-    def forced_link(self, size, R: np.ndarray, start, end) -> str | None:
+    def forced_link(self, size, R: np.ndarray, start, end, t_start: float, t_end: float,
+                    accel_fraction: float) -> str | None:
         """The link that a box of ``size`` and orientation ``R`` moving from ``start`` to
-        ``end`` meets in every pose it can take, whatever the controller does, or None
+        ``end`` between ``t_start`` and ``t_end`` meets in every pose its joints can reach
+        by then, whatever the controller does, or None
         (:meth:`~kssf_qp.sweep.forced.ForcedContacts.forced_link`)."""
-        return self._forced.forced_link(size, R, start, end)
+        return self._forced.forced_link(size, R, start, end, t_start, t_end, accel_fraction)
 
     # ------------------------------------------------------------------ capability
     def escape_speed(self, link: str, point, direction) -> float:

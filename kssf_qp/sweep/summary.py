@@ -1,6 +1,6 @@
 """A sweep's statistics: per controller, per approach-speed band, per aimed link, per
 escape class of the aimed point (can it outrun the source along its path?) and speed band,
-forced or not (does the box meet a link in every pose its joint allows? then no
+forced or not (does the box meet a link in every pose its joints can reach by then? then no
 controller avoids the contact), per robot link in contact, per grid cell.
 
 The clearance of a run is its smallest ground-truth distance to any danger source (human
@@ -138,13 +138,14 @@ def escape_label(row: dict, bands) -> str | None:
 
 
 #: the two classes of :func:`forced_label`
-FORCED = ("forced: the box meets a link in every pose its joint allows",
+FORCED = ("forced: the box meets a link in every pose its joints can reach by then",
           "not shown forced")
 
 
 def forced_label(row: dict) -> str | None:
     """Whether the draw's contact is forced (``family.forced_link`` names a link that the
-    box meets in every pose, :mod:`kssf_qp.sweep.forced`: no controller avoids it) or not
+    box meets in every pose its joints can reach by then, :mod:`kssf_qp.sweep.forced`: no
+    controller within the joint limits avoids it) or not
     shown so; None for rows without the column."""
     if "family.forced_link" not in row:
         return None

@@ -1,6 +1,7 @@
-"""Forced contacts (``sweep/forced.py``): a box that meets a root link in every pose its
-joint allows, checked at angles off the search grid, against the simulation (every
-controller ends in contact), the reach bound behind the margin, and the summary's table."""
+"""Forced contacts (``sweep/forced.py``): a box that meets a link of the first two joints
+in every pose they can reach by then, checked at postures off the search grid, against
+faster joints (then the draw is avoidable), against the simulation (every controller ends
+in contact), the reach bounds behind the margin, and the summary's table."""
 
 from pathlib import Path
 
@@ -24,79 +25,142 @@ def panda():
     return robot, q0, ForcedContacts(robot, q0)
 
 
-def _link1_distance(robot, q0, angle, box, M):
-    """Signed coal distance of the box to Panda's link 1 (its hull) at joint-1 ``angle``,
-    placed independently of ForcedContacts."""
+def _link_distance(robot, q, group, box, M):
+    """Signed coal distance of the box to the group's link (its hulls) at posture ``q``,
+    placed from scratch by Pinocchio (independently of ForcedContacts' grids)."""
     model, gm = robot.pin_model, robot.collision_model
     data, gd = model.createData(), pin.GeometryData(gm)
-    q = q0.copy()
-    q[model.joints[1].idx_q] = angle
     pin.updateGeometryPlacements(model, data, gm, gd, q)
+    last = max(j for j in range(1, model.njoints) if model.joints[j].idx_q in group.qidx)
     req, res = coal.DistanceRequest(), coal.DistanceResult()
     d = np.inf
     for i, go in enumerate(gm.geometryObjects):
-        if go.parentJoint == 1:
+        if go.parentJoint == last and robot.collision_hulls[i] is not None:
             res.clear()
             d = min(d, coal.distance(robot.collision_hulls[i], pin.SE3(gd.oMg[i]), box, M,
                                      req, res))
     return d
 
 
-def test_root_links_are_the_first_joints(panda):
+def _motion(src):
+    """(size, R, start, end, t_start, t_end, accel_fraction) of a sweep box's way in."""
+    a, b = (src["motion"]["poses"][k] for k in (0, 1))
+    t0, t1 = src["motion"]["times"][:2]
+    R = pin.rpy.rpyToMatrix(np.asarray(a["rpy"], dtype=float))
+    return (np.asarray(src["size"], dtype=float), R, np.asarray(a["position"]),
+            np.asarray(b["position"]), t0, t1, src["motion"]["accel_fraction"])
+
+
+def test_groups_are_the_links_of_the_first_two_joints(panda):
     _, _, fc = panda
-    assert [lk.name for lk in fc.links] == ["panda_link1"]
+    assert [(g.name, g.qidx) for g in fc.groups] == [("panda_link1", [0]),
+                                                     ("panda_link2", [0, 1])]
     baxter = RobotModel.from_name("baxter")
-    names = [lk.name for lk in ForcedContacts(baxter, baxter.q_neutral).links]
-    assert sorted(names) == ["left_upper_shoulder", "right_upper_shoulder"]
+    names = sorted(g.name for g in ForcedContacts(baxter, baxter.q_neutral).groups)
+    assert names == ["left_lower_shoulder", "left_upper_shoulder", "right_lower_shoulder",
+                     "right_upper_shoulder"]
 
 
-def test_reach_bounds_every_hull_vertex(panda):
-    """The margin rests on ``reach``: no point of the link is farther from the joint's
-    origin (so from its axis), at any pose."""
-    _, _, fc = panda
-    (link,) = fc.links
-    for g, M in zip(link.geoms, link.placements[0], strict=True):
-        V = np.asarray(g.points()) @ M.rotation.T + M.translation
-        assert np.linalg.norm(V - link.centre, axis=1).max() <= link.reach + 1e-12
-    assert link.margin == pytest.approx(link.reach * np.radians(1.0) / 2)
+@pytest.mark.parametrize("name", ["panda", "baxter"])
+def test_reach_bounds_every_hull_vertex_at_random_poses(name, panda):
+    """The margin rests on the reach bounds: at random postures no hull vertex of a group's
+    link is farther than ``reach`` from the first joint's origin, nor (two joints) than
+    ``r_last`` from the second joint's origin."""
+    robot = panda[0] if name == "panda" else RobotModel.from_name("baxter")
+    fc = panda[2] if name == "panda" else ForcedContacts(robot, robot.q_neutral)
+    model, gm = robot.pin_model, robot.collision_model
+    data, gd = model.createData(), pin.GeometryData(gm)
+    rng = np.random.default_rng(5)
+    for g in fc.groups:
+        joints = [j for j in range(1, model.njoints) if model.joints[j].idx_q in g.qidx]
+        r_last = g.radii[-1]
+        for _ in range(20):
+            q = robot.random_q(rng)
+            pin.forwardKinematics(model, data, q)
+            pin.updateGeometryPlacements(model, data, gm, gd, q)
+            for i, go in enumerate(gm.geometryObjects):
+                if go.parentJoint != joints[-1] or robot.collision_hulls[i] is None:
+                    continue
+                Mg = gd.oMg[i]
+                V = np.asarray(robot.collision_hulls[i].points()) @ Mg.rotation.T + Mg.translation
+                assert np.linalg.norm(V - g.centre, axis=1).max() <= g.reach + 1e-9, g.name
+                o2 = data.oMi[joints[-1]].translation
+                assert np.linalg.norm(V - o2, axis=1).max() <= r_last + 1e-9, g.name
+        assert len(g.radii) == len(joints)
+        assert g.margin == pytest.approx(sum(g.radii) * np.radians(1.0) / 2)
 
 
 def test_a_box_on_the_axis_is_forced_and_one_at_the_hand_is_not(panda):
     robot, q0, fc = panda
-    axis = fc.links[0].centre + np.array([0.0, 0.0, -0.15])  # inside link 1's column
-    hit = fc.forced_instant((0.04, 0.04, 0.04), np.eye(3), axis + np.array([0.3, 0.0, 0.0]), axis)
+    axis = fc.groups[0].centre + np.array([0.0, 0.0, -0.15])  # inside link 1's column
+    hit = fc.forced_instant((0.04, 0.04, 0.04), np.eye(3), axis + np.array([0.3, 0.0, 0.0]),
+                            axis, 0.2, 1.2, 0.25)
     assert hit is not None and hit[0] == "panda_link1"
     kin = robot.kinematics(q0)
     hand = np.array(kin.ee_pose(robot.arms[0].name))[:3, 3]
-    assert fc.forced_link((0.08, 0.08, 0.25), np.eye(3), hand + np.array([0.4, 0, 0]), hand) is None
+    assert fc.forced_link((0.08, 0.08, 0.25), np.eye(3), hand + np.array([0.4, 0, 0]), hand,
+                          0.2, 1.2, 0.25) is None
 
 
-def test_forced_draws_meet_link1_at_every_angle_off_the_grid(panda):
-    """For the forced draws among the first scenarios of the shipped Panda sweep: at the
-    reported instant the box overlaps link 1 at 720 random joint-1 angles (not on the
-    1-degree grid the search used), each placed from scratch."""
+#: draws of the shipped Panda sweep: 0-39 (several forced at any speed) and two forced
+#: only because the joints cannot turn far enough in time (link 1 and link 2)
+DRAWS = [*range(40), 123, 151]
+
+
+def test_forced_draws_meet_the_link_at_every_reachable_pose_off_the_grid(panda):
+    """For the forced draws among :data:`DRAWS`: at the reported instant the box overlaps
+    the link at 400 random postures whose joints lie within what their speed and position
+    limits allow by then (uniform, not on the search grid), each placed from scratch."""
     from kssf_qp.sweep import worker
     from kssf_qp.sweep.scenario import make_scenario
     from kssf_qp.sweep.spec import load_sweep
 
     robot, q0, fc = panda
+    model = robot.pin_model
     spec = load_sweep(SWEEPS / "panda_approach.yaml")
     rng = np.random.default_rng(3)
-    lo, hi = robot.pin_model.lowerPositionLimit[0], robot.pin_model.upperPositionLimit[0]
-    checked = 0
-    for i in range(40):
-        src = make_scenario(spec, i, worker.frozen_for).raw["sources"][0]
-        size = np.asarray(src["size"], dtype=float)
-        a, b = (src["motion"]["poses"][k] for k in (0, 1))
-        R = pin.rpy.rpyToMatrix(np.asarray(a["rpy"], dtype=float))
-        hit = fc.forced_instant(size, R, np.asarray(a["position"]), np.asarray(b["position"]))
+    by_name = {g.name: g for g in fc.groups}
+    checked = set()
+    for i in DRAWS:
+        m = _motion(make_scenario(spec, i, worker.frozen_for).raw["sources"][0])
+        hit = fc.forced_instant(*m)
         if hit is None:
             continue
-        box, M = make_geometry(("box", size)), pin.SE3(R, hit[1])
-        d = [_link1_distance(robot, q0, x, box, M) for x in rng.uniform(lo, hi, 720)]
-        assert max(d) < 0.0, (i, max(d))
-        checked += 1
-    assert checked >= 3  # draws 0-39 of seed 1 hold several forced ones
+        name, t, p = hit
+        group = by_name[name]
+        box, M = make_geometry(("box", m[0])), pin.SE3(m[1], p)
+        for _ in range(400):
+            q = q0.copy()
+            for qi in group.qidx:
+                v = robot.qdot_max[qi] * t
+                lo = max(model.lowerPositionLimit[qi], q0[qi] - v)
+                hi = min(model.upperPositionLimit[qi], q0[qi] + v)
+                q[qi] = rng.uniform(lo, hi)
+            assert _link_distance(robot, q, group, box, M) < 0.0, (i, name, q.tolist())
+        checked.add((i, name))
+    assert len(checked) >= 4
+    assert {(123, "panda_link1"), (151, "panda_link2")} <= checked
+
+
+def test_speed_limits_make_a_draw_forced(panda):
+    """Draws 123 and 151 are forced only because the joints cannot turn far in time: with
+    speed limits a thousand times larger the same check finds a free pose."""
+    from types import SimpleNamespace
+
+    from kssf_qp.sweep import worker
+    from kssf_qp.sweep.scenario import make_scenario
+    from kssf_qp.sweep.spec import load_sweep
+
+    robot, q0, fc = panda
+    fast = SimpleNamespace(pin_model=robot.pin_model, collision_model=robot.collision_model,
+                           collision_hulls=robot.collision_hulls,
+                           qdot_max=1e3 * np.asarray(robot.qdot_max))
+    fc_fast = ForcedContacts(fast, q0)
+    spec = load_sweep(SWEEPS / "panda_approach.yaml")
+    for i in (123, 151):
+        m = _motion(make_scenario(spec, i, worker.frozen_for).raw["sources"][0])
+        assert fc.forced_link(*m) is not None
+        assert fc_fast.forced_link(*m) is None
 
 
 def test_a_forced_draw_ends_in_contact_for_every_controller(panda):

@@ -85,5 +85,6 @@ class ApproachFamily(Family):
                   "family.aim_y": float(aim[1]), "family.aim_z": float(aim[2]),
                   "family.t_arrive_s": t_arrive,
                   "family.escape_mps": robot.escape_speed(link, aim, u),
-                  "family.forced_link": robot.forced_link(size, R, start, goal)}
+                  "family.forced_link": robot.forced_link(size, R, start, goal, c.t_start_s,
+                                                          t_arrive, c.accel_fraction)}
         return Draw([source], end + self.tail_s, params)

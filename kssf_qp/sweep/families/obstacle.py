@@ -53,5 +53,6 @@ class ObstacleFamily(Family):
                   "family.size_y": float(size[1]), "family.size_z": float(size[2]),
                   "family.aim_x": float(aim[0]), "family.aim_y": float(aim[1]),
                   "family.aim_z": float(aim[2]),
-                  "family.forced_link": robot.forced_link(size, R, start, end)}
+                  "family.forced_link": robot.forced_link(size, R, start, end, c.t_start_s,
+                                                          c.t_start_s + seg, c.accel_fraction)}
         return Draw([source], c.t_start_s + seg + self.tail_s, params)
