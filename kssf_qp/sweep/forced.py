@@ -171,11 +171,14 @@ class ForcedContacts:
                 sum(radii) * dq / 2.0))  # fmt: skip
         self._req, self._res = coal.DistanceRequest(), coal.DistanceResult()
 
-    def _distance(self, group: _Group, ks: tuple[int, ...], box, M: pin.SE3) -> float:
+    def _distance(self, group: _Group, ks: tuple[int, ...], near) -> float:
+        """Smallest signed distance of the link at grid pose ``ks`` to the boxes ``near``
+        ((coal box, SE3) pairs)."""
         d = np.inf
         for g, Mg in zip(group.geoms, group.placements(ks), strict=True):
-            self._res.clear()
-            d = min(d, coal.distance(g, Mg, box, M, self._req, self._res))
+            for box, M in near:
+                self._res.clear()
+                d = min(d, coal.distance(g, Mg, box, M, self._req, self._res))
         return d
 
     def _windows(self, group: _Group, t: float) -> list[tuple[int, int]]:
@@ -200,9 +203,6 @@ class ForcedContacts:
     def forced_instant(self, size, R: np.ndarray, start, end, t_start: float, t_end: float,
                        accel_fraction: float) -> tuple[str, float, np.ndarray] | None:
         """:meth:`forced_link` with the instant [s] and the box's position [m] then."""
-        size = np.asarray(size, dtype=float)
-        box = make_geometry(("box", size))
-        half = 0.5 * float(np.linalg.norm(size))
         Rm = np.asarray(R, dtype=float)
         poses = []
         for p in (start, end):
@@ -212,21 +212,36 @@ class ForcedContacts:
         motion = Waypoints(poses, [t_start, t_end], accel_fraction)
         length = float(np.linalg.norm(poses[1][:3, 3] - poses[0][:3, 3]))
         v_peak = length / ((t_end - t_start) * (1.0 - accel_fraction))
+        hit = self.forced_on([size], lambda t: [motion.sample(t).T_wl], t_start, t_end, v_peak)
+        return None if hit is None else (hit[0], hit[1], hit[2][0][:3, 3])
+
+    def forced_on(self, sizes, poses_at, t_start: float, t_end: float,
+                  v_peak: float) -> tuple[str, float, list[np.ndarray]] | None:
+        """The general form: boxes of ``sizes`` (B,3) [m] whose world poses at time ``t``
+        are ``poses_at(t)`` (B (4,4)), moving between ``t_start`` and ``t_end`` no faster
+        than ``v_peak`` [m/s] (which sets the instants, ``step_m`` of travel apart). Forced
+        when at some instant every reachable pose of a link overlaps one of the boxes by
+        more than the margin. Returns (link, instant [s], the boxes' poses then) or None."""
+        boxes = [make_geometry(("box", np.asarray(sz, dtype=float))) for sz in sizes]
+        halves = [0.5 * float(np.linalg.norm(sz)) for sz in sizes]
         n = max(2, int(np.ceil((t_end - t_start) * v_peak / self.step_m)) + 1)
         times = np.linspace(t_start, t_end, n)
         for group in self.groups:
             group.last_free = None
             for t in times:
-                p = motion.sample(float(t)).T_wl[:3, 3]
-                if np.linalg.norm(p - group.centre) > group.reach + half:
-                    continue  # the box is out of reach of every pose
-                if self._all_overlap(group, box, pin.SE3(Rm, p), self._windows(group, t)):
-                    return group.name, float(t), p
+                Ts = poses_at(float(t))
+                near = [(box, pin.SE3(T[:3, :3], T[:3, 3])) for box, half, T in
+                        zip(boxes, halves, Ts, strict=True)
+                        if np.linalg.norm(T[:3, 3] - group.centre) <= group.reach + half]
+                if not near:
+                    continue  # every box is out of reach of every pose
+                if self._all_overlap(group, near, self._windows(group, t)):
+                    return group.name, float(t), [np.asarray(T) for T in Ts]
         return None
 
-    def _all_overlap(self, group: _Group, box, M: pin.SE3, windows) -> bool:
-        """True if the box at ``M`` overlaps the link by more than the margin at every grid
-        pose in ``windows``; otherwise remembers the free pose found."""
+    def _all_overlap(self, group: _Group, near, windows) -> bool:
+        """True if one of the boxes ``near`` overlaps the link by more than the margin at
+        every grid pose in ``windows``; otherwise remembers the free pose found."""
         orders = [_spread(lo, hi) for lo, hi in windows]
         first = group.last_free
         if first is not None and all(lo <= k <= hi for k, (lo, hi) in
@@ -235,7 +250,7 @@ class ForcedContacts:
         else:
             candidates = itertools.product(*orders)
         for ks in candidates:
-            if self._distance(group, ks, box, M) >= -group.margin:
+            if self._distance(group, ks, near) >= -group.margin:
                 group.last_free = ks
                 return False
         return True

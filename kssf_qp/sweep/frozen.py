@@ -74,6 +74,13 @@ class FrozenRobot:
         (:meth:`~kssf_qp.sweep.forced.ForcedContacts.forced_link`)."""
         return self._forced.forced_link(size, R, start, end, t_start, t_end, accel_fraction)
 
+    def forced_link_on(self, sizes, poses_at, t_start: float, t_end: float,
+                       v_peak: float) -> str | None:
+        """:meth:`forced_link` for boxes on any path: ``poses_at(t)`` their world poses
+        (:meth:`~kssf_qp.sweep.forced.ForcedContacts.forced_on`)."""
+        hit = self._forced.forced_on(sizes, poses_at, t_start, t_end, v_peak)
+        return None if hit is None else hit[0]
+
     # ------------------------------------------------------------------ capability
     def escape_speed(self, link: str, point, direction) -> float:
         """The fastest [m/s] that ``point`` (world [m], rigid with ``link``) can move along

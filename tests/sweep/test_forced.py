@@ -35,10 +35,14 @@ def _link_distance(robot, q, group, box, M):
     req, res = coal.DistanceRequest(), coal.DistanceResult()
     d = np.inf
     for i, go in enumerate(gm.geometryObjects):
-        if go.parentJoint == last and robot.collision_hulls[i] is not None:
+        if go.parentJoint != last:
+            continue
+        g = robot.collision_hulls[i]  # the ground truth's rule: convex meshes as hulls,
+        if g is None and not isinstance(go.geometry, coal.BVHModelBase):  # primitives
+            g = go.geometry
+        if g is not None:
             res.clear()
-            d = min(d, coal.distance(robot.collision_hulls[i], pin.SE3(gd.oMg[i]), box, M,
-                                     req, res))
+            d = min(d, coal.distance(g, pin.SE3(gd.oMg[i]), box, M, req, res))
     return d
 
 
@@ -205,3 +209,55 @@ def test_summary_counts_contacts_on_forced_and_other_draws():
     assert f"| {FORCED[1]} | 2 / 2 | 1 / 2 |" in md
     assert "by_forced" not in summarize(spec, [{k: v for k, v in r.items()
                                                 if k != "family.forced_link"} for r in rows])
+
+
+def test_a_forced_reach_meets_the_shoulder_at_every_reachable_pose():
+    """The reach family's check (the person's eight boxes on their way in): draw 21 of the
+    shipped Baxter reach sweep is forced. At the reported instant the simulation's own
+    ground-truth boxes (the human source built from the scenario's task) overlap the link
+    at 200 random postures within what the joints can reach by then."""
+    from kssf_qp.scenario.build import build_sources
+    from kssf_qp.sweep import worker
+    from kssf_qp.sweep.families.reach import ReachFamily
+    from kssf_qp.sweep.scenario import make_scenario, scenario_task
+    from kssf_qp.sweep.spec import load_sweep
+
+    spec = load_sweep(SWEEPS / "baxter_reach.yaml")
+    sc = make_scenario(spec, 21, worker.frozen_for)
+    name = sc.params["family.forced_link"]
+    assert name in ("left_upper_shoulder", "right_upper_shoulder")
+    task = scenario_task(spec, sc)
+    robot = worker.robot_for(task)
+    frozen = worker.frozen_for(task)
+    seen = {}
+    real = frozen._forced.forced_on
+
+    def spy(sizes, poses_at, t0, t1, v):  # the instant the family's check reports
+        hit = real(sizes, poses_at, t0, t1, v)
+        seen["hit"] = hit
+        return hit
+
+    frozen._forced.forced_on = spy
+    try:
+        again = make_scenario(spec, 21, worker.frozen_for)
+    finally:
+        del frozen._forced.forced_on
+    assert isinstance(spec.family, ReachFamily) and again.params == sc.params
+    link, t, _ = seen["hit"]
+    assert link == name
+    (human,) = [s for part in build_sources(task) for s in part if hasattr(s, "true_boxes")]
+    boxes = [(make_geometry(("box", np.asarray(b.size, float))), pin.SE3(b.T_wl[:3, :3],
+                                                                          b.T_wl[:3, 3]))
+             for b in human.true_boxes(t)]  # fmt: skip
+    group = next(g for g in frozen._forced.groups if g.name == name)
+    q0 = frozen._forced.q0
+    model = robot.pin_model
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        q = q0.copy()
+        for qi in group.qidx:
+            v = robot.qdot_max[qi] * t
+            q[qi] = rng.uniform(max(model.lowerPositionLimit[qi], q0[qi] - v),
+                                min(model.upperPositionLimit[qi], q0[qi] + v))
+        d = min(_link_distance(robot, q, group, box, M) for box, M in boxes)
+        assert d < 0.0, q.tolist()

@@ -13,7 +13,9 @@ task schema's tracker mapping; its seed is drawn). Rejected: out of reach, any b
 person closer than ``start_clearance_m`` to the robot at the start, touching the fixed
 base, never penetrating the frozen arm. ``family.escape_mps``: the fastest the aimed point
 can move along the hand's path at the initial posture
-(:meth:`~kssf_qp.sweep.frozen.FrozenRobot.escape_speed`).
+(:meth:`~kssf_qp.sweep.frozen.FrozenRobot.escape_speed`). ``family.forced_link``: a link
+that the person's boxes meet on the way in, at some instant, in every pose its joints can
+reach by then (:mod:`kssf_qp.sweep.forced`), or None.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from kssf_qp import config_reader as cr
 from kssf_qp.sweep.families.base import Draw, Family, range2, segment_time
 from kssf_qp.world.human.body import PART_NAMES, HumanBody
 from kssf_qp.world.human.skeleton import KEYPOINT_INDEX
+from kssf_qp.world.trapezoid import WaypointTimeline
 
 DEFAULT_TRACKER = {"rate_hz": 30.0, "latency_s": 0.05, "noise_std_m": 0.005,
                    "tracking_timeout_s": 0.1, "running_before_start": True}
@@ -124,8 +127,22 @@ class ReachFamily(Family):
                   "family.retract": retract, "family.aim_x": float(aim[0]),
                   "family.aim_y": float(aim[1]), "family.aim_z": float(aim[2]),
                   "family.t_arrive_s": t1,
-                  "family.escape_mps": robot.escape_speed(link, aim, goal_hand - kp0[kh])}
+                  "family.escape_mps": robot.escape_speed(link, aim, goal_hand - kp0[kh]),
+                  "family.forced_link": self._forced(robot, body, kp0, kp1, t0, t1, speed)}
         return Draw([source], end + self.tail_s, params)
+
+    def _forced(self, robot, body: HumanBody, kp0, kp1, t0: float, t1: float,
+                speed: float) -> str | None:
+        """The link the person's boxes meet in every pose its joints can reach by then, on
+        the way in (the keypoints share one trapezoid from ``kp0`` to ``kp1``), or None."""
+        timeline = WaypointTimeline(np.array([t0, t1]), self.common.accel_fraction)
+        sizes = [body.size(p) for p in PART_NAMES]
+
+        def poses_at(t: float):
+            s = 0.0 if t <= t0 else (1.0 if t >= t1 else timeline.phase(t)[1])
+            return body.box_poses(kp0 + s * (kp1 - kp0)).T
+
+        return robot.forced_link_on(sizes, poses_at, t0, t1, speed)
 
     def _check(self, robot, body: HumanBody, kp0: np.ndarray, kp1: np.ndarray) -> str | None:
         sizes = [("box", body.size(p)) for p in PART_NAMES]
