@@ -1,29 +1,33 @@
 """Forced contacts: encounters that no motion of the robot within its limits avoids.
 
 Some links are moved by the first one or two revolute joints of a chain on the fixed
-base only: Panda's links 1 and 2, Baxter's upper and lower shoulders. Such a link can
+base only: Panda's links 1 and 2, Baxter's upper and lower shoulders. Such links can
 take only the poses of those joints, and by time ``t`` only those its joints can reach
 from the initial posture ``q0`` within their position limits and speed limits
 ``qdot_max``: every angle in ``[q0 - qdot_max t, q0 + qdot_max t]`` clipped to the
-limits. If a box passing along its path meets the link at some instant *in every pose
-reachable by then*, the contact happens whatever the controller does (any controller
-that keeps the joint limits: the robot starts at ``q0`` and is commanded in velocity):
-it is forced. :class:`ForcedContacts` finds them, so that a sweep can tell the contacts
-a controller could have avoided from those nobody could (``family.forced_link`` in the
-approach and obstacle families).
+limits. If a box passing along its path meets the first joint's link at some instant in
+every pose reachable by then, or meets the first or the second joint's link in every
+pose of the two joints reachable by then (a pose is blocked when either link overlaps
+the box), the contact happens whatever the controller does (any controller that keeps
+the joint limits: the robot starts at ``q0`` and is commanded in velocity): it is
+forced. :class:`ForcedContacts` finds them, so that a sweep can tell the contacts a
+controller could have avoided from those nobody could (``family.forced_link`` in the
+approach, obstacle and reach families: the first joint's link, or both links joined by
+``+``).
 
-The test, for a box of fixed orientation moving on a straight segment on its
-rest-to-rest trapezoid: at instants at most ``step_m`` of the box's travel apart, is the
-signed coal distance between the box and the link below ``-margin`` at every point of a
-grid of ``step_deg`` that covers the reachable joint angles? Each reachable angle lies
-within half a step of a grid angle tested, and the distance changes by at most
-``r_1 |da_1| + r_2 |da_2|`` when the joints turn by ``da`` (``r_k`` bounds every point of
-the link's geometry's distance from joint k's axis), so with ``margin = (r_1 + r_2)
-step / 2`` a negative distance on the grid proves it negative at every reachable pose:
-a *forced* answer is exact. Instants between the samples are not looked at, and links
-that three or more joints move are not tested, so some forced contacts are missed (the
-count is a lower bound). The speed limits make this stronger than "in every pose the
-joint allows": a fast box is met before the joints can have turned far.
+The test, for boxes moving on known paths (a box of fixed orientation on a straight
+segment on its rest-to-rest trapezoid, or the person's boxes): at instants at most
+``step_m`` of travel apart, is the smallest signed coal distance between the boxes and
+the links below ``-margin`` at every point of a grid of ``step_deg`` that covers the
+reachable joint angles? Each reachable angle lies within half a step of a grid angle
+tested, and the distance changes by at most ``r_1 |da_1| + r_2 |da_2|`` when the joints
+turn by ``da`` (``r_k`` bounds the distance from joint k's origin of every point that
+joint moves), so with ``margin = (r_1 + r_2) step / 2`` a negative distance on the grid
+proves it negative at every reachable pose: a *forced* answer is exact. Instants between
+the samples are not looked at, and links that three or more joints move are not tested,
+so some forced contacts are missed (the count is a lower bound). The speed limits make
+this stronger than "in every pose the joints allow": a fast box is met before the joints
+can have turned far.
 
 Only geometry that the ground truth measures with a signed distance is used: convex
 meshes as their hulls (as with ``convex_meshes``, the sweeps' ground truth) and coal's
@@ -32,8 +36,6 @@ reported). Joints without finite limits are sampled over a full turn.
 """
 
 from __future__ import annotations
-
-import itertools
 
 import coal
 import numpy as np
@@ -52,27 +54,21 @@ def _revolute(model, j: int) -> bool:
     return joint.nq == 1 and joint.shortname().startswith("JointModelR")
 
 
-def _spread(lo: int, hi: int) -> list[int]:
-    """The indices ``lo..hi`` with a coarse comb over the range first (most instants are
-    avoidable, and a far pose shows it at once)."""
-    comb = list(range(lo, hi + 1, max(1, (hi - lo) // 8)))
-    taken = set(comb)
-    return comb + [k for k in range(lo, hi + 1) if k not in taken]
-
-
 class _Group:
-    """The geometry of one link moved by the joints ``joints`` (one or two, base first):
-    per joint its angle grid and the joint's local placement at each grid angle."""
+    """The geometry moved by the joints ``qidx`` (one or two, base first; with two, the
+    links of both): per joint its angle grid and the joint's local placement at each grid
+    angle."""
 
     def __init__(self, name: str, qidx: list[int], grids: list[np.ndarray],
                  local: list[list[pin.SE3]], geoms: list, offsets: list[pin.SE3],
-                 centre: np.ndarray, radii: list[float], margin: float):
+                 depth: list[int], centre: np.ndarray, radii: list[float], margin: float):
         self.name = name
         self.qidx = qidx  # the joints' indices in q
         self.grids = grids  # per joint: the angles [rad], step <= the grid step
         self.local = local  # per joint, per grid angle: parent -> joint placement
         self.geoms = geoms  # coal geometries
-        self.offsets = offsets  # per geometry: its placement in the last joint's frame
+        self.offsets = offsets  # per geometry: its placement in its joint's frame
+        self.depth = depth  # per geometry: the index of its joint in ``qidx``
         self.centre = centre  # the first joint's origin [m, world]
         # per joint: bound of the geometry's distance from that joint's origin [m], any pose
         self.radii = radii
@@ -81,10 +77,10 @@ class _Group:
         self.last_free: tuple[int, ...] | None = None
 
     def placements(self, ks: tuple[int, ...]) -> list[pin.SE3]:
-        M = self.local[0][ks[0]]
+        M = [self.local[0][ks[0]]]
         for j in range(1, len(ks)):
-            M = M * self.local[j][ks[j]]
-        return [M * off for off in self.offsets]
+            M.append(M[-1] * self.local[j][ks[j]])
+        return [M[k] * off for k, off in zip(self.depth, self.offsets, strict=True)]
 
     def window(self, j: int, lo: float, hi: float) -> tuple[int, int]:
         """Grid indices whose angles cover ``[lo, hi]`` to within half a step."""
@@ -133,18 +129,31 @@ class ForcedContacts:
         roots = [j for j in joints if model.parents[j] == 0]
         chains = [[j] for j in roots] + [[model.parents[j], j] for j in joints
                                          if model.parents[j] in roots]
-        for chain in chains:
-            last = chain[-1]
-            ids = [i for i, go in enumerate(gm.geometryObjects) if go.parentJoint == last]
-            geoms = []
-            for i in ids:
-                g = gm.geometryObjects[i].geometry
+        def usable(j: int) -> list:
+            out = []
+            for i, go in enumerate(gm.geometryObjects):
+                if go.parentJoint != j:
+                    continue
                 if hulls[i] is not None:
-                    geoms.append((i, hulls[i]))
-                elif not isinstance(g, coal.BVHModelBase):
-                    geoms.append((i, g))
-            if not geoms:
+                    out.append((i, hulls[i]))
+                elif not isinstance(go.geometry, coal.BVHModelBase):
+                    out.append((i, go.geometry))
+            return out
+
+        def radius(geoms) -> float:  # distance bound from the geometries' joint's origin
+            r = 0.0
+            for i, g in geoms:
+                g.computeLocalAABB()
+                c = gm.geometryObjects[i].placement.act(np.array(g.aabb_center, dtype=float))
+                r = max(r, float(np.linalg.norm(c)) + float(g.aabb_radius))
+            return r
+
+        for chain in chains:
+            last = usable(chain[-1])
+            if not last:
                 continue
+            # two joints: the links of both (a pose is blocked if either overlaps the box)
+            first = usable(chain[0]) if len(chain) == 2 else []
             for j in chain:
                 if j not in grids:
                     joint_grid(j)
@@ -152,23 +161,23 @@ class ForcedContacts:
                 self._vmax[qi] = float(qdot_max[qi])
                 self._lim[qi] = (float(grids[j][0]), float(grids[j][-1]))
             centre = np.array(data.oMi[chain[0]].translation, dtype=float)
-            # r_k: distance bound from joint k's origin (the last joint's: rigid with the
-            # geometry; the first's adds the constant distance between the two origins)
-            r_last = 0.0
-            for i, g in geoms:
-                g.computeLocalAABB()
-                c = gm.geometryObjects[i].placement.act(np.array(g.aabb_center, dtype=float))
-                r_last = max(r_last, float(np.linalg.norm(c)) + float(g.aabb_radius))
-            gap = 0.0 if len(chain) == 1 else float(np.linalg.norm(
-                data.oMi[chain[1]].translation - data.oMi[chain[0]].translation))
-            reach = gap + r_last
-            radii = [reach] if len(chain) == 1 else [reach, r_last]
-            name = model.frames[gm.geometryObjects[geoms[0][0]].parentFrame].name
+            # radii[k]: bound of the distance from joint k's origin of what joint k moves
+            # (the first joint's: the second's geometry adds the distance between origins)
+            r_last = radius(last)
+            if len(chain) == 1:
+                radii = [r_last]
+            else:
+                gap = float(np.linalg.norm(data.oMi[chain[1]].translation - centre))
+                radii = [max(gap + r_last, radius(first)), r_last]
+            names = [model.frames[gm.geometryObjects[gs[0][0]].parentFrame].name
+                     for gs in (first, last) if gs]
+            geoms = first + last
             self.groups.append(_Group(
-                name, [model.joints[j].idx_q for j in chain], [grids[j] for j in chain],
-                [local[j] for j in chain], [g for _, g in geoms],
-                [gm.geometryObjects[i].placement for i, _ in geoms], centre, radii,
-                sum(radii) * dq / 2.0))  # fmt: skip
+                "+".join(names), [model.joints[j].idx_q for j in chain],
+                [grids[j] for j in chain], [local[j] for j in chain], [g for _, g in geoms],
+                [gm.geometryObjects[i].placement for i, _ in geoms],
+                [len(chain) - 1 if k >= len(first) else 0 for k in range(len(geoms))],
+                centre, radii, sum(radii) * dq / 2.0))  # fmt: skip
         self._req, self._res = coal.DistanceRequest(), coal.DistanceResult()
 
     def _distance(self, group: _Group, ks: tuple[int, ...], near) -> float:
@@ -240,17 +249,41 @@ class ForcedContacts:
         return None
 
     def _all_overlap(self, group: _Group, near, windows) -> bool:
-        """True if one of the boxes ``near`` overlaps the link by more than the margin at
-        every grid pose in ``windows``; otherwise remembers the free pose found."""
-        orders = [_spread(lo, hi) for lo, hi in windows]
+        """True if one of the boxes ``near`` overlaps the links by more than the margin at
+        every grid pose in ``windows``; otherwise remembers the free pose found. The last
+        free pose is tried first (the next instant is often free there too), then the
+        windows are bisected (:meth:`_blocked`)."""
         first = group.last_free
         if first is not None and all(lo <= k <= hi for k, (lo, hi) in
                                      zip(first, windows, strict=True)):
-            candidates = itertools.chain([first], itertools.product(*orders))
-        else:
-            candidates = itertools.product(*orders)
-        for ks in candidates:
-            if self._distance(group, ks, near) >= -group.margin:
-                group.last_free = ks
+            if self._distance(group, first, near) >= -group.margin:
                 return False
-        return True
+        return self._blocked(group, near, list(windows))
+
+    def _blocked(self, group: _Group, near, cells: list[tuple[int, int]]) -> bool:
+        """True if every grid cell of the index ranges ``cells`` (per joint) is proved in
+        contact. The distance at the centre pose, below ``-sum_k r_k e_k`` (``e_k`` the
+        angular reach of the range's cells from the centre, half a grid step beyond its
+        end poses), proves the whole range in contact at once (the same Lipschitz bound as
+        the margin, which is its value for a single cell); a distance not below
+        ``-margin`` there leaves that pose unproved (free); otherwise the range is split in
+        two along the joint that moves the links most. Equal to testing every grid pose
+        against the margin, with far fewer distances where the overlap is deep."""
+        ks = tuple((lo + hi) // 2 for lo, hi in cells)
+        d = self._distance(group, ks, near)
+        reach = 0.0
+        for j, (lo, hi) in enumerate(cells):
+            g = group.grids[j]
+            reach += group.radii[j] * (max(g[ks[j]] - g[lo], g[hi] - g[ks[j]]) + self.dq / 2)
+        if d < -reach:
+            return True
+        if d >= -group.margin:  # the centre pose's own cell is not proved: free
+            group.last_free = ks
+            return False
+        j = max((j for j, (lo, hi) in enumerate(cells) if hi > lo),
+                key=lambda j: group.radii[j] * (group.grids[j][cells[j][1]]
+                                                - group.grids[j][cells[j][0]]))
+        lo, hi = cells[j]
+        left, right = list(cells), list(cells)
+        left[j], right[j] = (lo, ks[j]), (ks[j] + 1, hi)
+        return self._blocked(group, near, left) and self._blocked(group, near, right)

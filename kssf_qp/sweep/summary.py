@@ -1,6 +1,6 @@
 """A sweep's statistics: per controller, per approach-speed band, per aimed link, per
 escape class of the aimed point (can it outrun the source along its path?) and speed band,
-forced or not (does the box meet a link in every pose its joints can reach by then? then no
+forced or not (is the box in contact in every pose the joints can reach by then? then no
 controller avoids the contact), per robot link in contact, per grid cell.
 
 The clearance of a run is its smallest ground-truth distance to any danger source (human
@@ -138,7 +138,7 @@ def escape_label(row: dict, bands) -> str | None:
 
 
 #: the two classes of :func:`forced_label`
-FORCED = ("forced: the box meets a link in every pose its joints can reach by then",
+FORCED = ("forced: the box is in contact in every pose the joints can reach by then",
           "not shown forced")
 
 

@@ -26,16 +26,17 @@ def panda():
 
 
 def _link_distance(robot, q, group, box, M):
-    """Signed coal distance of the box to the group's link (its hulls) at posture ``q``,
-    placed from scratch by Pinocchio (independently of ForcedContacts' grids)."""
+    """Signed coal distance of the box to the group's links (those of its joints) at
+    posture ``q``, placed from scratch by Pinocchio (independently of ForcedContacts'
+    grids)."""
     model, gm = robot.pin_model, robot.collision_model
     data, gd = model.createData(), pin.GeometryData(gm)
     pin.updateGeometryPlacements(model, data, gm, gd, q)
-    last = max(j for j in range(1, model.njoints) if model.joints[j].idx_q in group.qidx)
+    joints = [j for j in range(1, model.njoints) if model.joints[j].idx_q in group.qidx]
     req, res = coal.DistanceRequest(), coal.DistanceResult()
     d = np.inf
     for i, go in enumerate(gm.geometryObjects):
-        if go.parentJoint != last:
+        if go.parentJoint not in joints:
             continue
         g = robot.collision_hulls[i]  # the ground truth's rule: convex meshes as hulls,
         if g is None and not isinstance(go.geometry, coal.BVHModelBase):  # primitives
@@ -58,11 +59,11 @@ def _motion(src):
 def test_groups_are_the_links_of_the_first_two_joints(panda):
     _, _, fc = panda
     assert [(g.name, g.qidx) for g in fc.groups] == [("panda_link1", [0]),
-                                                     ("panda_link2", [0, 1])]
+                                                     ("panda_link1+panda_link2", [0, 1])]
     baxter = RobotModel.from_name("baxter")
     names = sorted(g.name for g in ForcedContacts(baxter, baxter.q_neutral).groups)
-    assert names == ["left_lower_shoulder", "left_upper_shoulder", "right_lower_shoulder",
-                     "right_upper_shoulder"]
+    assert names == ["left_upper_shoulder", "left_upper_shoulder+left_lower_shoulder",
+                     "right_upper_shoulder", "right_upper_shoulder+right_lower_shoulder"]
 
 
 @pytest.mark.parametrize("name", ["panda", "baxter"])
@@ -83,13 +84,14 @@ def test_reach_bounds_every_hull_vertex_at_random_poses(name, panda):
             pin.forwardKinematics(model, data, q)
             pin.updateGeometryPlacements(model, data, gm, gd, q)
             for i, go in enumerate(gm.geometryObjects):
-                if go.parentJoint != joints[-1] or robot.collision_hulls[i] is None:
+                if go.parentJoint not in joints or robot.collision_hulls[i] is None:
                     continue
                 Mg = gd.oMg[i]
                 V = np.asarray(robot.collision_hulls[i].points()) @ Mg.rotation.T + Mg.translation
                 assert np.linalg.norm(V - g.centre, axis=1).max() <= g.reach + 1e-9, g.name
-                o2 = data.oMi[joints[-1]].translation
-                assert np.linalg.norm(V - o2, axis=1).max() <= r_last + 1e-9, g.name
+                if go.parentJoint == joints[-1]:
+                    o2 = data.oMi[joints[-1]].translation
+                    assert np.linalg.norm(V - o2, axis=1).max() <= r_last + 1e-9, g.name
         assert len(g.radii) == len(joints)
         assert g.margin == pytest.approx(sum(g.radii) * np.radians(1.0) / 2)
 
@@ -106,9 +108,10 @@ def test_a_box_on_the_axis_is_forced_and_one_at_the_hand_is_not(panda):
                           0.2, 1.2, 0.25) is None
 
 
-#: draws of the shipped Panda sweep: 0-39 (several forced at any speed) and two forced
-#: only because the joints cannot turn far enough in time (link 1 and link 2)
-DRAWS = [*range(40), 123, 151]
+#: draws of the shipped Panda sweep: 0-39 (several forced at any speed), two forced only
+#: because the joints cannot turn far enough in time (link 1; links 1-2), and one where
+#: neither link alone blocks every pose but one of the two always does (60)
+DRAWS = [*range(40), 60, 123, 151]
 
 
 def test_forced_draws_meet_the_link_at_every_reachable_pose_off_the_grid(panda):
@@ -142,13 +145,15 @@ def test_forced_draws_meet_the_link_at_every_reachable_pose_off_the_grid(panda):
                 q[qi] = rng.uniform(lo, hi)
             assert _link_distance(robot, q, group, box, M) < 0.0, (i, name, q.tolist())
         checked.add((i, name))
-    assert len(checked) >= 4
-    assert {(123, "panda_link1"), (151, "panda_link2")} <= checked
+    assert len(checked) >= 5
+    assert {(60, "panda_link1+panda_link2"), (123, "panda_link1"),
+            (151, "panda_link1+panda_link2")} <= checked
 
 
 def test_speed_limits_make_a_draw_forced(panda):
-    """Draws 123 and 151 are forced only because the joints cannot turn far in time: with
-    speed limits a thousand times larger the same check finds a free pose."""
+    """Draws 123, 282 and 316 are forced by link 1 alone only because joint 1 cannot turn
+    far in time: with speed limits a thousand times larger link 1 is avoidable (the draws
+    are still forced by links 1-2 together, whatever the speed)."""
     from types import SimpleNamespace
 
     from kssf_qp.sweep import worker
@@ -161,10 +166,10 @@ def test_speed_limits_make_a_draw_forced(panda):
                            qdot_max=1e3 * np.asarray(robot.qdot_max))
     fc_fast = ForcedContacts(fast, q0)
     spec = load_sweep(SWEEPS / "panda_approach.yaml")
-    for i in (123, 151):
+    for i in (123, 282, 316):
         m = _motion(make_scenario(spec, i, worker.frozen_for).raw["sources"][0])
-        assert fc.forced_link(*m) is not None
-        assert fc_fast.forced_link(*m) is None
+        assert fc.forced_link(*m) == "panda_link1"
+        assert fc_fast.forced_link(*m) == "panda_link1+panda_link2"
 
 
 def test_a_forced_draw_ends_in_contact_for_every_controller(panda):
@@ -261,3 +266,35 @@ def test_a_forced_reach_meets_the_shoulder_at_every_reachable_pose():
                                 min(model.upperPositionLimit[qi], q0[qi] + v))
         d = min(_link_distance(robot, q, group, box, M) for box, M in boxes)
         assert d < 0.0, q.tolist()
+
+
+def test_two_links_together_block_what_neither_blocks_alone(panda):
+    """Draw 60: at the reported instant some reachable posture clears link 1 and some
+    clears link 2, yet at every reachable posture one of them overlaps the box."""
+    from types import SimpleNamespace
+
+    from kssf_qp.sweep import worker
+    from kssf_qp.sweep.scenario import make_scenario
+    from kssf_qp.sweep.spec import load_sweep
+
+    robot, q0, fc = panda
+    model = robot.pin_model
+    spec = load_sweep(SWEEPS / "panda_approach.yaml")
+    m = _motion(make_scenario(spec, 60, worker.frozen_for).raw["sources"][0])
+    name, t, p = fc.forced_instant(*m)
+    assert name == "panda_link1+panda_link2"
+    box, M = make_geometry(("box", m[0])), pin.SE3(m[1], p)
+    link1, link2 = SimpleNamespace(qidx=[0]), SimpleNamespace(qidx=[1])  # one link each
+    rng = np.random.default_rng(8)
+    free1 = free2 = False
+    for _ in range(400):
+        q = q0.copy()
+        for qi in (0, 1):
+            v = robot.qdot_max[qi] * t
+            q[qi] = rng.uniform(max(model.lowerPositionLimit[qi], q0[qi] - v),
+                                min(model.upperPositionLimit[qi], q0[qi] + v))
+        d1 = _link_distance(robot, q, link1, box, M)
+        d2 = _link_distance(robot, q, link2, box, M)
+        assert min(d1, d2) < 0.0, q.tolist()
+        free1, free2 = free1 or d1 >= 0.0, free2 or d2 >= 0.0
+    assert free1 and free2
