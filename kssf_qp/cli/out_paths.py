@@ -63,9 +63,19 @@ def wrote(path: Path, created: Path | None) -> str:
     return f"wrote {path}" + (f" (created the folder {created})" if created else "")
 
 
-def write_text(path: Path, text: str) -> None:
-    """Write ``text`` to the file ``path`` (creating its folder) and report it (:func:`wrote`)."""
+def write_reported(path: Path, write, *args) -> None:
+    """Call ``write(path, *args)`` (which writes the file ``path``, creating its folder)
+    and report it, naming the folder it created (:func:`wrote`)."""
     created = new_folder(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
+    write(path, *args)
     print(wrote(path, created))
+
+
+def write_text(path: Path, text: str) -> None:
+    """Write ``text`` to the file ``path`` (creating its folder) and report it."""
+
+    def write(p: Path, t: str) -> None:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(t)
+
+    write_reported(path, write, text)

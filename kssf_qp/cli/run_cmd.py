@@ -11,7 +11,7 @@ import time
 import warnings
 from pathlib import Path
 
-from kssf_qp.cli.out_paths import check_out_dir, check_out_file, new_folder, write_text, wrote
+from kssf_qp.cli.out_paths import check_out_dir, check_out_file, write_reported, write_text
 from kssf_qp.cli.progress import ProgressBar
 from kssf_qp.config_reader import comma_names
 from kssf_qp.controllers.factory import CONTROLLER_TYPES
@@ -268,9 +268,7 @@ def _report_run(args, spec, name: str, sim, result) -> None:
     if args.record:
         from kssf_qp.scenario.build import write_recording
 
-        created = new_folder(args.record)
-        write_recording(args.record, sim, result)
-        print(wrote(args.record, created))
+        write_reported(args.record, write_recording, sim, result)
     if args.json:
         write_text(args.json, json.dumps({"task": spec.name, "controllers": {
             name: result.metrics}, "provenance": result.meta.get("provenance")}, indent=2))

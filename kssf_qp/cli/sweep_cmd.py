@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from kssf_qp.cli.out_paths import check_out_dir, check_out_file, new_folder, write_text, wrote
+from kssf_qp.cli.out_paths import check_out_dir, check_out_file, write_reported, write_text
 from kssf_qp.cli.progress import ProgressBar
 from kssf_qp.cli.run_cmd import task_args
 from kssf_qp.config_reader import comma_names
@@ -102,8 +102,6 @@ def _only(spec, args) -> int:
                 f".{name}.html")
             # the recording shows distances over time: re-run with the full ground truth
             full = build_simulation(task, name, robot=robot)
-            created = new_folder(path)
-            write_recording(path, full, full.run())
-            print(wrote(path, created))
+            write_reported(path, write_recording, full, full.run())
     print_table(task.name, metrics, sys.stdout)
     return 0

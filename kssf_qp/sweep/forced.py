@@ -59,12 +59,14 @@ class _Group:
     links of both): per joint its angle grid and the joint's local placement at each grid
     angle."""
 
-    def __init__(self, name: str, qidx: list[int], grids: list[np.ndarray],
+    def __init__(self, name: str, qidx: list[int], vmax: list[float], grids: list[np.ndarray],
                  local: list[list[pin.SE3]], geoms: list, offsets: list[pin.SE3],
-                 depth: list[int], centre: np.ndarray, radii: list[float], margin: float):
+                 depth: list[int], centre: np.ndarray, radii: list[float], dq: float):
         self.name = name
         self.qidx = qidx  # the joints' indices in q
-        self.grids = grids  # per joint: the angles [rad], step <= the grid step
+        self.vmax = vmax  # per joint: its speed limit [rad/s]
+        # per joint: the angles [rad] from its lower to its upper limit, step <= ``dq``
+        self.grids = grids
         self.local = local  # per joint, per grid angle: parent -> joint placement
         self.geoms = geoms  # coal geometries
         self.offsets = offsets  # per geometry: its placement in its joint's frame
@@ -73,7 +75,7 @@ class _Group:
         # per joint: bound of the geometry's distance from that joint's origin [m], any pose
         self.radii = radii
         self.reach = radii[0]  # from ``centre``
-        self.margin = margin  # [m]
+        self.margin = sum(radii) * dq / 2.0  # [m]: the Lipschitz bound over half a step
         self.last_free: tuple[int, ...] | None = None
 
     def placements(self, ks: tuple[int, ...]) -> list[pin.SE3]:
@@ -83,7 +85,8 @@ class _Group:
         return [M[k] * off for k, off in zip(self.depth, self.offsets, strict=True)]
 
     def window(self, j: int, lo: float, hi: float) -> tuple[int, int]:
-        """Grid indices whose angles cover ``[lo, hi]`` to within half a step."""
+        """Grid indices ``(first, last)`` of every grid angle in ``[lo, hi]`` and the
+        nearest one beyond each end (clipped to the grid)."""
         g = self.grids[j]
         return (max(int(np.searchsorted(g, lo, side="right")) - 1, 0),
                 min(int(np.searchsorted(g, hi, side="left")), len(g) - 1))
@@ -123,8 +126,6 @@ class ForcedContacts:
             grids[j], local[j] = grid, placements
 
         self.groups: list[_Group] = []
-        self._vmax: dict[int, float] = {}
-        self._lim: dict[int, tuple[float, float]] = {}
         joints = [j for j in range(1, model.njoints) if _revolute(model, j)]
         roots = [j for j in joints if model.parents[j] == 0]
         chains = [[j] for j in roots] + [[model.parents[j], j] for j in joints
@@ -157,9 +158,7 @@ class ForcedContacts:
             for j in chain:
                 if j not in grids:
                     joint_grid(j)
-                qi = model.joints[j].idx_q
-                self._vmax[qi] = float(qdot_max[qi])
-                self._lim[qi] = (float(grids[j][0]), float(grids[j][-1]))
+            qidx = [model.joints[j].idx_q for j in chain]
             centre = np.array(data.oMi[chain[0]].translation, dtype=float)
             # radii[k]: bound of the distance from joint k's origin of what joint k moves
             # (the first joint's: the second's geometry adds the distance between origins)
@@ -173,11 +172,10 @@ class ForcedContacts:
                      for gs in (first, last) if gs]
             geoms = first + last
             self.groups.append(_Group(
-                "+".join(names), [model.joints[j].idx_q for j in chain],
+                "+".join(names), qidx, [float(qdot_max[qi]) for qi in qidx],
                 [grids[j] for j in chain], [local[j] for j in chain], [g for _, g in geoms],
                 [gm.geometryObjects[i].placement for i, _ in geoms],
-                [len(chain) - 1 if k >= len(first) else 0 for k in range(len(geoms))],
-                centre, radii, sum(radii) * dq / 2.0))  # fmt: skip
+                [0] * len(first) + [len(chain) - 1] * len(last), centre, radii, dq))
         self._req, self._res = coal.DistanceRequest(), coal.DistanceResult()
 
     def _distance(self, group: _Group, ks: tuple[int, ...], near) -> float:
@@ -191,12 +189,13 @@ class ForcedContacts:
         return d
 
     def _windows(self, group: _Group, t: float) -> list[tuple[int, int]]:
+        """Per joint of ``group``: the grid indices that cover the angles it can reach by
+        ``t`` (each within half a step of one of them)."""
         out = []
         for j, qi in enumerate(group.qidx):
-            lo, hi = self._lim[qi]
-            reach = self._vmax[qi] * t
-            out.append(group.window(j, max(lo, self.q0[qi] - reach) - self.dq / 2,
-                                    min(hi, self.q0[qi] + reach) + self.dq / 2))
+            g, turn = group.grids[j], group.vmax[j] * t
+            out.append(group.window(j, max(g[0], self.q0[qi] - turn) - self.dq / 2,
+                                    min(g[-1], self.q0[qi] + turn) + self.dq / 2))
         return out
 
     def forced_link(self, size, R: np.ndarray, start, end, t_start: float, t_end: float,

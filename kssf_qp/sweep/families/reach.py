@@ -138,9 +138,8 @@ class ReachFamily(Family):
         timeline = WaypointTimeline(np.array([t0, t1]), self.common.accel_fraction)
         sizes = [body.size(p) for p in PART_NAMES]
 
-        def poses_at(t: float):
-            s = 0.0 if t <= t0 else (1.0 if t >= t1 else timeline.phase(t)[1])
-            return body.box_poses(kp0 + s * (kp1 - kp0)).T
+        def poses_at(t: float):  # the phase is 0 before t0 and 1 after t1
+            return body.box_poses(kp0 + timeline.phase(t)[1] * (kp1 - kp0)).T
 
         return robot.forced_link_on(sizes, poses_at, t0, t1, speed)
 
