@@ -15,7 +15,9 @@ the readable reference path (``KSSF_QP_NO_NUMBA=1``, tested against these kernel
   turned toward the last tick's basis (the same subspace as the SVD of the numpy path,
   ``cascade.null_space_svd``);
 * :func:`small_qp` -- exact solve of a level with <= 2 free variables;
-* :func:`run_levels` -- all of it for every level of a tick in one call.
+* :func:`run_levels` -- all of it for every level of a tick in one call;
+* :func:`soft_rows` -- which general rows ``qdot = 0`` violates and may be softened, and
+  whether one of them is out of the box's reach (``cascade.box_infeasible`` on them).
 
 Shapes: ``H`` (d, d), ``g`` (d,), ``A`` (r, d), ``N`` (n, d), ``C`` (m, d) or (0, d).
 Compiled on first call and cached on disk.
@@ -519,3 +521,27 @@ def null_basis(A, N, d_next, prev, out):
 
 #: the exact solve of a level with <= 2 free variables, compiled (``_small_qp.small_qp``)
 small_qp = njit(_sq.small_qp)
+
+
+@njit
+def soft_rows(G, h, w, lb, ub, margin):  # pragma: no cover - compiled
+    """``(k, out)``: ``k`` the number of rows with slack weight ``w > 0`` that ``qdot = 0``
+    violates (``h < 0``); ``out`` True if one of them holds for no ``qdot`` in the box: its
+    least value over the box, ``sum_j min(G_ij lb_j, G_ij ub_j)``, exceeds ``h_i`` by more
+    than ``margin`` (a row whose least value is not a number is not called out of reach,
+    as ``cascade.box_infeasible``)."""
+    k = 0
+    out = False
+    for i in range(G.shape[0]):
+        if not (w[i] > 0.0 and h[i] < 0.0):
+            continue
+        k += 1
+        if out:
+            continue
+        least = 0.0
+        for j in range(G.shape[1]):
+            a, b = G[i, j] * lb[j], G[i, j] * ub[j]
+            least += a if a < b else (b if b <= a else np.nan)
+        if least > h[i] + margin:
+            out = True
+    return k, out

@@ -297,13 +297,13 @@ class Cascade:
         G = np.ascontiguousarray(constraint.G, dtype=float)
         h = np.asarray(constraint.h, dtype=float)
         self.last_rows = constraint.m
-        soft = (constraint.slack_weight > 0.0) & (h < 0.0)
-        if soft.any():
+        n_soft, out_of_reach = self._soft_rows(G, h, constraint.slack_weight, lb, ub)
+        if n_soft:
             # rows that qdot = 0 violates: try them as they are first (a command in the box
             # usually meets them); only if level 1 finds none, the slack level is needed. A
             # row that no command in the box meets on its own (its least value over the box
             # above h) makes level 1 fail for certain: then it is not tried.
-            if not box_infeasible(G[soft], h[soft], lb, ub):
+            if not out_of_reach:
                 res = self._levels(tick, lb, ub, G, h)
                 if res.qdot is not None:
                     return res
@@ -311,6 +311,15 @@ class Cascade:
             if h is None:
                 return CascadeResult(None, [], Stop(StopReason.SOLVER, "slack level failed"))
         return self._levels(tick, lb, ub, G, h)
+
+    def _soft_rows(self, G, h, w, lb, ub) -> tuple[int, bool]:
+        """The number of rows that ``qdot = 0`` violates and that may be softened (weight
+        > 0, h < 0), and whether one of them is out of the box's reach
+        (:func:`box_infeasible`; one compiled pass on the numba path)."""
+        if self.use_numba:
+            return _ck.soft_rows(G, h, np.asarray(w, dtype=float), lb, ub, INFEASIBLE_MARGIN)
+        soft = (w > 0.0) & (h < 0.0)
+        return int(soft.sum()), box_infeasible(G[soft], h[soft], lb, ub)
 
     def _levels(self, tick, lb, ub, G, h) -> CascadeResult:
         if tick is None:

@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from kssf_qp._jit import kernels
+from kssf_qp.controllers._finite import rows_defined
 from kssf_qp.controllers.backends import SolverSettings
 from kssf_qp.controllers.base import ControlInput, ControlOutput
 from kssf_qp.controllers.cascade import Cascade, CascadeResult
@@ -164,8 +165,8 @@ class HqpController:
         tick = self._ticks.build(kin, q, refs.pose, refs.twist, m, ev.dp0, ev.qdot0)
         cons = None
         if self.constraints:
-            cons = self.constraint_rows(kin, q, f.sources)
-            if cons.m and not (np.isfinite(cons.G).all() and not np.isnan(cons.h).any()):
+            cons = self.constraint_rows(kin, q, f.sources, f.stacked)
+            if cons.m and not rows_defined(cons.G, cons.h):
                 return self._stop(inp, Stop(StopReason.NONFINITE_CONSTRAINT_ROWS), t0, m=m,
                                   sf=ev.sf, dp0=ev.dp0)
         res = self.cascade.solve(tick, lb, ub, cons)
@@ -197,7 +198,9 @@ class HqpController:
         self._qdot_prev = out.qdot
         return out
 
-    def constraint_rows(self, kin: Any, q: np.ndarray, sources: list) -> Constraint:
-        """The tick's hard safety rows ``G qdot <= h``, every enabled type stacked."""
-        tick = ConstraintTick(kin, q, sources, self.cfg.period_s)
+    def constraint_rows(self, kin: Any, q: np.ndarray, sources: list,
+                        stacked: tuple | None = None) -> Constraint:
+        """The tick's hard safety rows ``G qdot <= h``, every enabled type stacked
+        (``stacked``: the sources' poses and twists stacked, if the caller has them)."""
+        tick = ConstraintTick(kin, q, sources, self.cfg.period_s, stacked)
         return stack([c.compute_qp_inequalities(tick) for c in self.constraints], self.n)

@@ -215,6 +215,36 @@ def test_box_infeasible_is_the_rows_own_least_value_over_the_box():
     assert not box_infeasible(np.zeros((0, n)), np.zeros(0), -np.ones(n), np.ones(n))
 
 
+def test_compiled_soft_rows_equal_box_infeasible_on_the_softened_rows():
+    """The compiled pass (``_cascade_kernels.soft_rows``) counts the rows with weight > 0
+    and h < 0 and calls one out of reach exactly when ``box_infeasible`` does on them, on
+    random rows near the boundary, with zero weights, infinite bounds and NaN entries."""
+    from kssf_qp.controllers import _cascade_kernels as ck
+    from kssf_qp.controllers.cascade import INFEASIBLE_MARGIN, box_infeasible
+
+    rng = np.random.default_rng(37)
+    n, seen = 7, {True: 0, False: 0}
+    for trial in range(400):
+        m = int(rng.integers(1, 12))
+        lb, ub = -rng.uniform(0.0, 2.0, n), rng.uniform(0.0, 2.0, n)
+        if trial % 7 == 0:
+            lb[int(rng.integers(n))] = -np.inf
+        G = rng.standard_normal((m, n))
+        G[rng.random((m, n)) < 0.2] = 0.0
+        if trial % 11 == 0:
+            G[int(rng.integers(m)), int(rng.integers(n))] = np.nan
+        with np.errstate(invalid="ignore"):  # 0 * inf and NaN rows
+            least = np.minimum(G * lb, G * ub).sum(axis=1)
+        h = np.where(np.isfinite(least), least, -1.0) + rng.uniform(-0.3, 0.3, m)
+        w = np.where(rng.random(m) < 0.8, 1e4, 0.0)
+        soft = (w > 0.0) & (h < 0.0)
+        k, out = ck.soft_rows(G, h, w, lb, ub, INFEASIBLE_MARGIN)
+        want = box_infeasible(G[soft], h[soft], lb, ub)
+        assert (k, out) == (int(soft.sum()), want), f"trial {trial}"
+        seen[want] += 1
+    assert min(seen.values()) > 50
+
+
 @pytest.mark.parametrize("use_numba", [True, False])
 def test_skipping_the_certain_failure_gives_the_same_command(use_numba, monkeypatch):
     """With a row no command in the box meets, the cascade goes straight to the slack
@@ -233,8 +263,9 @@ def test_skipping_the_certain_failure_gives_the_same_command(use_numba, monkeypa
         c = Constraint(G, h, np.full(len(h), 1e4))
         out = []
         for skip in (True, False):
-            if not skip:
-                monkeypatch.setattr(cascade_mod, "box_infeasible", lambda *a: False)
+            if not skip:  # every softened row reported within reach
+                monkeypatch.setattr(cascade_mod.Cascade, "_soft_rows", lambda self, G, h, w, lb, ub:
+                                    (int(((w > 0.0) & (h < 0.0)).sum()), False))
             cas = Cascade(levels, n, "proxsuite", SolverSettings(eps_abs=1e-9, max_iter=2000),
                           1e-9, use_numba=use_numba)
             calls = []

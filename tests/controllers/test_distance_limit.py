@@ -282,6 +282,31 @@ def test_invalid_self_and_unselected_sources_give_no_rows(baxter):
     assert con.G.shape == (con.m, robot.n)
 
 
+def test_packing_from_the_screened_stack_equals_packing_source_by_source(baxter):
+    """The rows are the same whether the sources come with the fail-safe's stack (copied
+    in three assignments) or not (source by source), and a list with a source that does
+    not count (another kind, stale) falls back to the source-by-source path."""
+    from kssf_qp.controllers.safety.failsafe import _stack
+
+    robot = baxter
+    rng = np.random.default_rng(19)
+    q = robot.q_neutral
+    kinds = ("human", "obstacle", "human", "human")
+    states = [_box_near(robot, q, rng, name=f"b{i}", kind=k, v=rng.normal(size=3) * 0.5,
+                        omega=rng.normal(size=3)).state(0.0) for i, k in enumerate(kinds)]
+    lim = DistanceLimit(robot, D_S, D_I, XI, lookahead_s=0.1)
+    lists = [states, states[::-1], [*states[:2], dataclasses.replace(states[2], valid=False)],
+             [dataclasses.replace(states[0], kind="self"), *states[1:]]]
+    for sources in lists:
+        tick = _tick(robot, q, sources)
+        plain = lim.compute_qp_inequalities(tick)
+        plain = tuple(np.array(a) for a in plain)
+        stacked = lim.compute_qp_inequalities(tick._replace(stacked=_stack(sources)))
+        assert len(plain[1]) > 0
+        for a, b in zip(plain, stacked, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
 def test_box_of_vertices_and_box_sources():
     V = np.array([[0.1, -0.2, 0.0], [0.3, 0.2, 0.5], [0.2, 0.0, 0.1]])
     np.testing.assert_allclose(box_of_vertices(V), [0.2, 0.0, 0.25, 0.1, 0.2, 0.25])

@@ -63,12 +63,14 @@ def stack(constraints: list[Constraint], n: int) -> Constraint:
 class ConstraintTick(NamedTuple):
     """What a constraint reads at one tick: ``kin`` (Kinematics of the robot), ``q`` (n,)
     [rad], ``sources`` (the tick's :class:`~kssf_qp.world.SourceState` list, already
-    screened by the fail-safe), ``period_s`` [s]."""
+    screened by the fail-safe), ``period_s`` [s], ``stacked`` the sources' ``(T_wl
+    (E,4,4), v_o (E,3), omega (E,3))`` in the same order, or None."""
 
     kin: Any
     q: np.ndarray
     sources: list
     period_s: float
+    stacked: tuple | None = None
 
 
 @runtime_checkable

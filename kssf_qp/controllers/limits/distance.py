@@ -155,34 +155,40 @@ class DistanceLimit:
         self._SL = S[:, 28]
         self._slot_field += [None] * (len(S) - len(self._slot_field))
 
-    def pack_sources(self, sources) -> np.ndarray:
+    def pack_sources(self, sources, stacked: tuple | None = None) -> np.ndarray:
         """(B, SRC_COLS) rows ``[T_wl (16), v_o, omega, box centre in l, half extents,
-        lookahead]`` of
-        the valid sources whose kind counts (not "self"), in the order given. The rows are
-        a view of a buffer that the next call overwrites."""
+        lookahead]`` of the valid sources whose kind counts (not "self"), in the order
+        given. ``stacked``: the sources' ``(T_wl (E,4,4), v_o (E,3), omega (E,3))`` if the
+        caller has them (the fail-safe's screened stack), copied in three assignments when
+        every source counts. The rows are a view of a buffer that the next call
+        overwrites."""
         kinds = self._box_kinds
-        ST, SV, SW, slot = self._ST, self._SV, self._SW, self._slot_field
-        b = 0
-        for s in sources:
-            if not (s.valid and s.kind in kinds):
-                continue
-            if b == len(slot):
-                self._grow(b + 1)
-                ST, SV, SW, slot = self._ST, self._SV, self._SW, self._slot_field
-            ST[b] = s.T_wl
-            SV[b] = s.v_o
-            SW[b] = s.omega
-            self._SL[b] = self.lookahead_s if s.kind == "human" else 0.0
+        use = [s for s in sources if s.valid and s.kind in kinds]
+        B = len(use)
+        if B > len(self._slot_field):
+            self._grow(B)
+        if stacked is not None and B == len(sources) == len(stacked[0]):
+            self._S[:B, :16] = stacked[0].reshape(B, 16)
+            self._SV[:B] = stacked[1]
+            self._SW[:B] = stacked[2]
+        else:
+            ST, SV, SW = self._ST, self._SV, self._SW
+            for b, s in enumerate(use):
+                ST[b] = s.T_wl
+                SV[b] = s.v_o
+                SW[b] = s.omega
+        slot, SL, tau = self._slot_field, self._SL, self.lookahead_s
+        for b, s in enumerate(use):
+            SL[b] = tau if s.kind == "human" else 0.0
             if slot[b] is not s.field:  # box geometry: rewritten only when the field changes
                 self._SG[b] = self._box(s.field)
                 slot[b] = s.field
-            b += 1
-        return self._S[:b]
+        return self._S[:B]
 
     def compute_qp_inequalities(self, tick: ConstraintTick) -> Constraint:
         """One row per pair within ``d_i`` at the tick's state (module docstring)."""
         kin = tick.kin
-        S = self.pack_sources(tick.sources)
+        S = self.pack_sources(tick.sources, tick.stacked)
         size = len(self._radius) * len(S) + len(self._pairs)
         if size == 0:
             self.n_pairs, self.min_distance, self._m = 0, math.inf, 0

@@ -34,6 +34,7 @@ class Front(NamedTuple):
     refs: Any
     reason: Stop | None
     sources: list | None = None  # the screened source states (held / valid)
+    stacked: tuple | None = None  # their (T_wl, v_o, omega) stacked (``ScreenedSources``)
 
 
 class SafetyFront:
@@ -59,7 +60,7 @@ class SafetyFront:
             return Front(q, ev, None, None, Stop(StopReason.NONFINITE_EVASION))
         m = {a: self.relaxation(ev.sf[a], a) for a in self.arms}
         refs = self.refs.compute(inp.kin, inp.targets, m, qdot_prev)
-        return Front(q, ev, m, refs, refs.reason, screened.sources)
+        return Front(q, ev, m, refs, refs.reason, screened.sources, screened.stacked)
 
     @staticmethod
     def stop_fields(f: Front) -> dict:
