@@ -234,6 +234,16 @@ def _f(v: Any, scale: float = 1.0, digits: int = 1) -> str:
     return f"{v * scale:.{digits}f}"
 
 
+def _short_cell(cell: str) -> str:
+    """``a.b.xi=0.5, a.b.d_s=0.03`` -> ``xi=0.5, d_s=0.03`` (each key by its last part,
+    where those are distinct; the JSON keeps the full key paths)."""
+    parts = [p.partition("=") for p in cell.split(", ")]
+    last = [k.rsplit(".", 1)[-1] for k, _, _ in parts]
+    if len(set(last)) < len(last):
+        return cell
+    return ", ".join(f"{k}={v}" for k, (_, _, v) in zip(last, parts, strict=True))
+
+
 def markdown(summary: dict[str, Any]) -> str:
     """The summary as Markdown tables (for a README)."""
     names = list(summary["controllers"])
@@ -284,6 +294,16 @@ def markdown(summary: dict[str, Any]) -> str:
                 " / ".join(str(v) for v in per[n]["by_speed_band"].values())
                 if "by_speed_band" in per[n] else str(per[n]["contacts"]) for n in names)
                 + " |")
+    cells = summary.get("by_grid_cell")
+    if cells:
+        lines += ["", "| grid cell | controller | contacts | clearance p5 / p50 [cm] "
+                      "| EE error max p50 [cm] |", "|---|---|---:|---:|---:|"]
+        for cell, per in cells.items():
+            for n in names:
+                c = per[n]
+                lines.append(f"| {_short_cell(cell)} | `{n}` | {c['contacts']} / {c['runs']} | "
+                             f"{_f(c['clearance_p5_m'], 100)} / {_f(c['clearance_p50_m'], 100)}"
+                             f" | {_f(c['ee_position_error_max_p50_m'], 100)} |")
     rej = summary.get("rejected_draws")
     if rej:
         lines += ["", "Rejected draws: " + ", ".join(f"{k} {v}" for k, v in rej.items())]

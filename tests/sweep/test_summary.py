@@ -68,3 +68,19 @@ def test_contacts_by_escape_class_and_speed_band():
     assert "contacts by escape speed of the aimed point along the path" in md
     assert f"| {cannot}, 0.5-1 | 1 / 1 | 1 / 1 |" in md
     assert "by_escape" not in summarize(SPEC, ROWS)  # rows without the column: no table
+
+
+def test_grid_cells_have_a_table_with_short_keys():
+    """A parameter study's summary shows each grid cell's contacts, clearance and EE
+    error per controller, its keys by their last part (full key paths in the JSON)."""
+    key = "controllers.hqp.constraints.distance.xi"
+    spec = SimpleNamespace(**{**vars(SPEC), "grid": {key: [0.5, 1.0]}})
+    rows = [{**r, key: 0.5 if r["index"] < 2 else 1.0} for r in ROWS]
+    s = summarize(spec, rows)
+    assert s["by_grid_cell"][f"{key}=0.5"]["hqp"]["contacts"] == 1
+    assert s["by_grid_cell"][f"{key}=1.0"]["none"]["contacts"] == 1
+    md = markdown(s)
+    assert "| grid cell | controller | contacts | clearance p5 / p50 [cm] |" in md
+    assert "| xi=0.5 | `none` | 2 / 2 | -4.9 / -3.5 | 10.0 |" in md
+    assert "| xi=1.0 | `hqp` | 1 / 2 |" in md
+    assert "grid cell" not in markdown(summarize(SPEC, ROWS))  # no grid: no table
