@@ -20,3 +20,7 @@ def __getattr__(name: str):
 
         return TaskController
     raise AttributeError(f"module 'kssf_qp' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:  # the lazy TaskController shows in dir() and tab completion
+    return sorted({*globals(), *__all__})

@@ -261,6 +261,19 @@ def module_cache_dir(module: str) -> Path | None:
     return _prepare(tag, source_key(PACKAGE_ROOT, (module,)))
 
 
+def cache_is_cold(modules=KERNEL_MODULES) -> bool:
+    """True when numba is on and some kernel module of ``modules`` has nothing cached for
+    its current sources (the next process that runs it compiles: seconds per module, a few
+    minutes for all of them on a slow machine)."""
+    if not enabled():
+        return False
+    for m in modules:
+        d = module_cache_dir(m)
+        if d is not None and not (d.is_dir() and any(d.rglob("*.nbi"))):
+            return True
+    return False
+
+
 def configure_cache() -> Path | None:
     """Point numba's process-wide disk cache at the ``all`` directory of the current
     sources (no-op when numba is off); returns the directory."""

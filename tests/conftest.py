@@ -29,6 +29,15 @@ def _private_cache(tmp_path_factory):
     mp.undo()
 
 
+@pytest.fixture(autouse=True)
+def _no_compile_notice(monkeypatch):
+    """The CLI's "compiling the numba kernels" line depends on the disk cache's state (cold
+    on a fresh clone), so in-process commands run without it; its own test switches it."""
+    import kssf_qp.cli.main as cli
+
+    monkeypatch.setattr(cli, "cache_is_cold", lambda: False)
+
+
 @pytest.fixture(scope="session")
 def baxter() -> RobotModel:
     return RobotModel.from_yaml(BAXTER_YAML)

@@ -166,3 +166,24 @@ def test_edited_inlined_function_is_recompiled(tmp_path, keyed):
     _edit(root / "callee.py", "x + 1", "x + 2")
     second, _ = _run(tmp_path)
     assert second == ("3" if keyed else "2")
+
+
+@pytest.mark.skipif(not _jit.enabled(), reason="numba disabled (KSSF_QP_NO_NUMBA=1)")
+def test_a_cold_cache_is_told_apart_from_a_warm_one(tmp_path, monkeypatch):
+    """``cache_is_cold``: True while some kernel module has no index file cached for its
+    current sources (the CLI then says that it compiles), False once every one has."""
+    import shutil
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    _jit.module_cache_dir.cache_clear()
+    try:
+        assert _jit.cache_is_cold()
+        for m in _jit.KERNEL_MODULES:
+            d = _jit.module_cache_dir(m) / "src"
+            d.mkdir(parents=True)
+            (d / "kernel-1.py311.nbi").write_bytes(b"")
+        assert not _jit.cache_is_cold()
+        shutil.rmtree(_jit.module_cache_dir(_jit.KERNEL_MODULES[-1]))
+        assert _jit.cache_is_cold()
+    finally:
+        _jit.module_cache_dir.cache_clear()

@@ -21,7 +21,11 @@ import warnings
 # threads only add latency (see kssf_qp/controllers/blas_threads.py). Set before numpy loads.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+from kssf_qp._jit import cache_is_cold
 from kssf_qp.errors import KssfError, KssfWarning
+
+#: Commands that run the compiled kernels (the first run compiles them: said on stderr).
+COMPILING_COMMANDS = ("field", "validate", "run", "compare", "sweep", "bench", "reproduce")
 
 #: Command modules, in the order their commands appear in ``--help``.
 COMMAND_MODULES = [
@@ -80,6 +84,10 @@ def main(argv: list[str] | None = None) -> int:
     _shown.clear()
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command in COMPILING_COMMANDS and cache_is_cold():
+        print("kssf-qp: compiling the numba kernels for this install (the first run after an "
+              "install or an update; 1-3 minutes on a 2-core machine, cached afterwards)",
+              file=sys.stderr)
     try:
         return int(args.func(args) or 0)
     except KssfError as exc:
@@ -87,6 +95,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         print("kssf-qp: interrupted", file=sys.stderr)
+        return 1
+    except BrokenPipeError:  # the reader went away (``kssf-qp ... | head``): stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # so that the exit's flush cannot fail again
         return 1
 
 

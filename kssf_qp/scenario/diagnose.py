@@ -72,7 +72,8 @@ def diagnose(spec: TaskFile, sim, build_warnings: list[str] = ()) -> Diagnosis:
         ctrl.reset(q0.copy())
         out = ctrl.step(ControlInput(t=0.0, kin=kin, targets=targets, sources=states, q=q0))
         if out.stopped:
-            warnings.append(f"controllers.{name}: protective stop at t = 0 ({out.reason})")
+            warnings.append(f"{spec.path}: controllers.{name}: protective stop at t = 0 "
+                            f"({out.reason})")
         if relax is None:
             continue
         for arm in (a.name for a in robot.arms):
@@ -82,9 +83,10 @@ def diagnose(spec: TaskFile, sim, build_warnings: list[str] = ()) -> Diagnosis:
             if m < 1.0:
                 need = sf / (1.0 - relax.eps)
                 warnings.append(
-                    f"controllers.{name}.relaxation: arm {arm} is relaxed at rest (m = {m:.2f}: "
-                    f"SF {sf:.3g} > (1 - eps) delta = {(1 - relax.eps) * delta:.3g}), so its "
-                    f"task is suspended from t = 0; use delta: auto, or delta > {need:.3g}")
+                    f"{spec.path}: controllers.{name}.relaxation: arm {arm!r} is relaxed at "
+                    f"rest (m = {m:.2f}: SF {sf:.3g} > (1 - eps) delta = "
+                    f"{(1 - relax.eps) * delta:.3g}), so its task is suspended from t = 0; "
+                    f"use delta: auto, or delta > {need:.3g}")
     return Diagnosis(list(controllers), at_rest, _distances(sim), warnings)
 
 

@@ -4,7 +4,8 @@ robot, controller, targets and sources behind ``step(q, t) -> qdot``.
     ctrl = kssf_qp.TaskController.from_task("tasks/panda_moving_obstacle.yaml", "hqp")
     ctrl.reset(q)                                # targets relative to where the robot is
     while running:
-        qdot = ctrl.step(q, t)                   # or step(q, t, sources=[...tracked...])
+        qdot = ctrl.step(q, t)                   # or, with a tracker: step(q, t, sources=
+        #   [ctrl.source_state("box", T_wl, v_o, omega)])
         send(qdot); q, t = read()
 
 What a tick does is what the simulator does (:mod:`kssf_qp.sim.simulator`): the kinematics
@@ -20,6 +21,7 @@ overruns stop the robot.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import Counter
 from collections.abc import Mapping, Sequence
@@ -29,7 +31,8 @@ from typing import Any
 import numpy as np
 
 from kssf_qp.controllers.base import ControlInput, ControlOutput, EETarget
-from kssf_qp.errors import ConfigError
+from kssf_qp.errors import ConfigError, KssfError
+from kssf_qp.world.source import SourceState
 
 
 class TaskController:
@@ -56,6 +59,7 @@ class TaskController:
         self.last: ControlOutput | None = None
         self._qdot = np.zeros(robot.n)
         self._ready = False
+        self._templates: dict[str, SourceState] = {}  # source name -> a state of it
 
     @classmethod
     def from_task(cls, task: str | Path, controller: str | None = None, *,
@@ -117,6 +121,12 @@ class TaskController:
             states = [s.state(t) for s in self.sources]
         else:
             states = [s.state(t) if hasattr(s, "state") else s for s in sources]
+            for i, s in enumerate(states):
+                if not hasattr(s, "T_wl"):
+                    raise KssfError(
+                        f"sources[{i}]: must be a SourceState or a source with state(t), got "
+                        f"{type(s).__name__}; a tracked pose and twist become one with "
+                        f"source_state(name, T_wl, v_o, omega)")
         desired = {arm: traj(t) for arm, traj in self.targets.items()}
         for arm, tgt in (targets or {}).items():
             desired[arm] = tgt if isinstance(tgt, EETarget) else EETarget(
@@ -127,6 +137,32 @@ class TaskController:
         self.last = out
         self._qdot = np.array(out.qdot, dtype=float)
         return self._qdot.copy()
+
+    def source_state(self, name: str, T_wl: Any, v_o: Any = (0.0, 0.0, 0.0),
+                     omega: Any = (0.0, 0.0, 0.0), *, valid: bool = True) -> SourceState:
+        """The state of the task's source ``name`` (its kind, shape and field, as the task
+        file declares it) at the pose ``T_wl`` (4,4) and the twist ``v_o`` (3,) [m/s],
+        ``omega`` (3,) [rad/s] (world frame) that a tracker reports, for
+        ``step(q, t, sources=[...])``; ``valid`` False marks a lost track (the fail-safe
+        stops the robot). KssfError for an unknown name or a wrong shape."""
+        tpl = self._templates.get(name)
+        if tpl is None:
+            src = next((s for s in self.sources if s.name == name), None)
+            if src is None:
+                names = ", ".join(repr(s.name) for s in self.sources) or "none"
+                raise KssfError(f"source_state: unknown source {name!r}; the task's: {names}")
+            tpl = self._templates[name] = src.state(0.0)
+        arrs = []
+        for key, value, shape in (("T_wl", T_wl, (4, 4)), ("v_o", v_o, (3,)),
+                                  ("omega", omega, (3,))):
+            a = np.array(value, dtype=float)
+            if a.shape != shape:
+                raise KssfError(f"source_state({name!r}): {key} must have shape {shape}, "
+                                f"got {a.shape}")
+            a.setflags(write=False)
+            arrs.append(a)
+        return dataclasses.replace(tpl, T_wl=arrs[0], v_o=arrs[1], omega=arrs[2],
+                                   valid=bool(valid))
 
     # ------------------------------------------------------------------ counters
     @property

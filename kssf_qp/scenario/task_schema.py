@@ -125,7 +125,8 @@ def task_schema() -> Block:
             True),
         Key("controllers", "mapping|null", "controller parameters", {}, block=controllers),
         Key("default_controller", "string", "the controller of run and validate without "
-            "--controller", "hqp", allowed=CONTROLLER_KINDS),
+            f"--controller: a type ({', '.join(CONTROLLER_KINDS)}) or a variant named in "
+            "controllers", "hqp"),
         Key("targets", "map", "per arm (the robot file's arm names): hold, or a mapping "
             "with waypoints; at least one arm", REQUIRED, block=TARGET, values="string",
             allowed=("hold",), example={"arm": "hold"}),
@@ -138,11 +139,11 @@ def task_schema() -> Block:
 
 TASK_EXAMPLE = """\
 name: panda_box
-description: Panda holds its hand pose while a box passes its elbow.
+description: Panda holds its hand pose while a box passes beside its hand.
 robot: panda
 duration_s: 8.0
 period_s: 0.004
-tick_budget_s: 0.004
+tick_budget_s: 1.0  # a simulated result independent of the host's load; a real loop: its period
 field: {gamma: 2.75}
 targets:
   arm:

@@ -48,9 +48,14 @@ def prepare_out(spec, out: Path) -> set[int]:
     if ident.is_file():
         theirs = json.loads(ident.read_text())
         if theirs.get("identity") != spec.identity:
+            differ = [f"{k} {theirs.get(k)!r} here, {v!r} now" for k, v in mine.items()
+                      if k not in ("identity", "sweep_sha256") and theirs.get(k) != v]
+            if theirs.get("sweep_sha256") != spec.file_sha256:
+                differ.append("the sweep file's content")
+            what = "; ".join(differ) or "the base task or the --set values"
             raise KssfError(f"{out} holds rows of another sweep ({theirs.get('name')}, "
-                            f"identity {theirs.get('identity')}; this one is {spec.identity}); "
-                            "choose another --out")
+                            f"identity {theirs.get('identity')}; this one is {spec.identity}; "
+                            f"differs in: {what}); choose another --out")
     ident.write_text(json.dumps(mine, indent=2))
     return results.done_indices(results.read_rows(out), spec.controllers)
 

@@ -90,3 +90,32 @@ def test_a_tick_budget_too_small_for_the_machine_stops_and_says_why(caplog):
                                                          "tick overrun")
     with pytest.raises(ConfigError, match="tick_budget_s: must be > 0"):
         kssf_qp.TaskController.from_task(TASK, "pinv", tick_budget_s=0)
+
+
+def test_tracked_states_from_pose_and_twist_give_the_tasks_commands(ctrl):
+    """``source_state(name, T_wl, v_o, omega)`` with the pose and twist the task's own source
+    has gives the same commands as the task's own states; bad input is one typed error."""
+    from kssf_qp.errors import KssfError
+
+    box = ctrl.sources[0]
+    runs = []
+    for tracked in (False, True):
+        ctrl.reset()
+        q, dt, out = ctrl.q0.copy(), ctrl.period_s, []
+        for k in range(0, 400, 10):  # the box comes in from t = 1 s
+            s = box.state(k * dt)
+            src = [ctrl.source_state("box", s.T_wl, s.v_o, s.omega)] if tracked else [s]
+            qdot = ctrl.step(q, k * dt, sources=src)
+            out.append(qdot)
+            q = q + qdot * dt
+        runs.append(np.array(out))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert np.abs(runs[0]).max() > 1e-3  # the arm moved: the states mattered
+    lost = ctrl.source_state("box", np.eye(4), valid=False)
+    assert not lost.valid and lost.kind == box.kind
+    with pytest.raises(KssfError, match=r"unknown source 'hand'; the task's: 'box'"):
+        ctrl.source_state("hand", np.eye(4))
+    with pytest.raises(KssfError, match=r"v_o must have shape \(3,\), got \(2,\)"):
+        ctrl.source_state("box", np.eye(4), v_o=(1.0, 2.0))
+    with pytest.raises(KssfError, match=r"^sources\[0\]: must be a SourceState .* got dict"):
+        ctrl.step(ctrl.q0, 0.0, sources=[{"T_wl": np.eye(4)}])

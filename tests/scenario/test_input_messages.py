@@ -289,3 +289,32 @@ def test_sweep_output_paths_fail_before_the_sweep(tmp_path, capsys):
         "kssf-qp: error: --task-out: needs --only INDEX (one scenario)")
     assert main(["sweep", spec, "--out", str(tmp_path / "afile")]) == 2
     assert "--out: " in capsys.readouterr().err
+
+
+def test_a_closed_pipe_ends_the_command_quietly():
+    """``kssf-qp validate TASK | head -1``: the reader closes the pipe before the command
+    writes; the command stops without a traceback."""
+    import subprocess
+    import sys
+
+    task = Path(__file__).resolve().parents[2] / "tasks" / "panda_reach.yaml"
+    p = subprocess.Popen([sys.executable, "-m", "kssf_qp", "validate", str(task)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.close()  # the reader is gone before anything is written
+    err = p.stderr.read().decode()
+    p.wait(timeout=120)
+    assert "Traceback" not in err and "BrokenPipeError" not in err, err
+    assert p.returncode == 1
+
+
+def test_a_cold_kernel_cache_is_announced_on_stderr(monkeypatch, capsys):
+    """The first run after an install compiles the kernels for minutes: the command says
+    so before it starts (and not otherwise)."""
+    import kssf_qp.cli.main as cli
+
+    task = str(Path(__file__).resolve().parents[2] / "tasks" / "panda_reach.yaml")
+    for cold in (True, False):
+        monkeypatch.setattr(cli, "cache_is_cold", lambda c=cold: c)
+        assert main(["validate", task]) == 0
+        err = capsys.readouterr().err
+        assert ("kssf-qp: compiling the numba kernels for this install" in err) is cold, err

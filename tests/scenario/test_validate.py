@@ -62,7 +62,8 @@ def test_the_scene_warnings(tmp_path, capsys):
     assert "WARNINGS (4;" in out, out
     warnings = [ln for ln in out.splitlines() if ln.startswith("  warning: ")]
     assert len(warnings) == 4, out
-    assert any("controllers.hqp.relaxation: arm arm is relaxed at rest" in w for w in warnings)
+    assert any(f"{path}: controllers.hqp.relaxation: arm 'arm' is relaxed at rest" in w
+               for w in warnings)
     assert not any("controllers.pinv.relaxation" in w for w in warnings)  # pinv: delta auto
     assert any(f"{path}: sources[1]: source 'plate' overlaps the robot at t = 0" in w
                for w in warnings)

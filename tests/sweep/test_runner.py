@@ -154,5 +154,11 @@ def test_output_of_another_sweep_is_refused(serial, tmp_path):
     out = tmp_path / "out"
     run_sweep(spec, out, workers=0, stop_after=0)
     other = load_sweep(write_sweep(tmp_path, seed=6), sets=[("tick_budget_s", 100.0)])
-    with pytest.raises(KssfError, match="holds rows of another sweep"):
+    with pytest.raises(KssfError, match="holds rows of another sweep") as info:
         run_sweep(other, out, workers=0)
+    assert f"seed {spec.seed!r} here, 6 now" in str(info.value)  # says what differs
+    assert "the sweep file's content" in str(info.value)
+    # the same file with another --set only: the message says so
+    same = load_sweep(spec.path, sets=[("tick_budget_s", 50.0)])
+    with pytest.raises(KssfError, match="differs in: the base task or the --set values"):
+        run_sweep(same, out, workers=0)

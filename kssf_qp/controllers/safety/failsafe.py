@@ -94,6 +94,7 @@ class FailSafe:
         self.reasons: Counter[StopReason] = Counter()
         self.log: list[tuple[float, str]] = []
         self._last_valid: dict[str, tuple[float, Any]] = {}
+        self._recent: tuple[float, list] | None = None  # (t, sources) of a fast-path tick
         self._warm = False
         self._episode: StopReason | None = None  # the kind of stop of the current run
         self._episode_ticks = 0
@@ -104,10 +105,11 @@ class FailSafe:
             return ScreenedSources([], None, _NO_SOURCES)
         if all(getattr(s, "valid", True) for s in sources):
             st = _stack(sources)
-            if all_finite3(*st):  # fast path
-                for s in sources:
-                    self._last_valid[s.name] = (t, s)
-                return ScreenedSources(list(sources), None, st)
+            if all_finite3(*st):  # fast path: every source is its own last valid state
+                use = list(sources)
+                self._recent = (t, use)  # written into _last_valid only when needed
+                return ScreenedSources(use, None, st)
+        self._fold_recent()
         out = []
         for s in sources:
             if not getattr(s, "valid", True):
@@ -121,6 +123,14 @@ class FailSafe:
                 return ScreenedSources(out, Stop(StopReason.STALE_SOURCE, s.name))
             out.append(held[1])
         return ScreenedSources(out, None, _stack(out))
+
+    def _fold_recent(self) -> None:
+        """Record the last fast-path tick's sources as their last valid states."""
+        if self._recent is not None:
+            t, use = self._recent
+            for s in use:
+                self._last_valid[s.name] = (t, s)
+            self._recent = None
 
     def check_command(self, qdot: np.ndarray) -> Stop | None:
         if not all_finite(qdot):

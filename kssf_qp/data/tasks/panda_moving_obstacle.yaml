@@ -1,8 +1,8 @@
 # A single arm and a moving box: the Panda holds its hand pose while a 20 cm box sweeps
-# through the space of its elbow along a straight line with a trapezoidal velocity profile,
-# then comes back. The arm must use its redundancy (null space) to keep away from it.
+# in beside its forearm and hand (the frozen arm's link 5 and hand are grazed) along a
+# straight line with a trapezoidal velocity profile, then comes back. The arm must use its redundancy (null space) to keep away from it.
 name: panda_moving_obstacle
-description: Panda holds its hand pose while a box sweeps past its elbow and back.
+description: Panda holds its hand pose while a box sweeps in beside its forearm and hand, and back.
 robot: panda
 duration_s: 8.0
 period_s: 0.004
@@ -32,17 +32,17 @@ sources:
 controllers:
   pinv:
     evasion: {k_v: 0.05}
-    relaxation: {delta: 12.0, eps: 0.25}   # SF is 3.7 with the box far, 14 at its closest
+    relaxation: {delta: 12.0, eps: 0.25}   # SF 5.1 at rest, 23 at the box's closest unrelaxed
   hqp:
     # ours: the field objective of pinv's settings plus hard distance constraints on
     # every level (the task yields only as far as safety needs), the reversed-gradient
     # guard and a self-collision activation range; the same block in every shipped scene
     evasion: {k_v: 0.05, gradient_guard: true, self_range_m: 0.4}
-    relaxation: {delta: 12.0, eps: 0.25}   # SF is 3.7 with the box far, 14 at its closest
+    relaxation: {delta: 12.0, eps: 0.25}   # SF 5.1 at rest, 23 at the box's closest unrelaxed
     constraints:
       distance: {d_s: 0.05, d_i: 0.4, xi: 1.0, lookahead_s: 0.1}
   hqp_field_only:        # hqp as the field objective only (no hard constraints)
     type: hqp
     evasion: {k_v: 0.05}
-    relaxation: {delta: 12.0, eps: 0.25}   # SF is 3.7 with the box far, 14 at its closest
+    relaxation: {delta: 12.0, eps: 0.25}   # SF 5.1 at rest, 23 at the box's closest unrelaxed
     constraints: {distance: {enabled: false}}
