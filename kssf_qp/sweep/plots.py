@@ -50,19 +50,25 @@ def plot_sweep(spec, rows: list[dict], out: Path) -> list[Path]:
         ax = fig.add_subplot()
         width = 0.8 / len(names)
         for k, n in enumerate(names):
-            rates = []
+            rates, counts = [], []
             for lab in labels:
                 g = [r for r in ok if r["controller"] == n and r.get("family.speed_mps")
                      is not None and band_label(r["family.speed_mps"], bands) == lab]
-                rates.append(np.mean([clearance(r) < 0 for r in g]) if g else np.nan)
-            ax.bar(np.arange(len(labels)) + (k - (len(names) - 1) / 2) * width, rates,
-                   width, label=n)
+                hit = sum(clearance(r) < 0 for r in g)
+                rates.append(hit / len(g) if g else np.nan)
+                counts.append(f"{hit}/{len(g)}" if g else "no runs")
+            x = np.arange(len(labels)) + (k - (len(names) - 1) / 2) * width
+            ax.bar(x, rates, width, label=n)
+            for xi, rate, txt in zip(x, rates, counts, strict=True):  # 0 % vs an empty band
+                ax.text(xi, (0.0 if np.isnan(rate) else rate) + 0.02, txt, rotation=90,
+                        ha="center", va="bottom", fontsize=7)
         ax.set_xticks(np.arange(len(labels)), labels)
-        ax.set_ylim(0, 1.05)
+        ax.set_ylim(0, 1.4)
+        ax.set_yticks(np.linspace(0.0, 1.0, 6))
         ax.set_xlabel("peak approach speed [m/s]")
         ax.set_ylabel("contact rate")
-        ax.set_title(f"{spec.name}: contact rate vs approach speed")
-        ax.legend()
+        ax.set_title(f"{spec.name}: contact rate vs approach speed (contacts/runs)")
+        ax.legend(loc="upper left", ncols=len(names), fontsize=8)
         paths.append(_save(fig, out / "contact_rate_vs_speed.png"))
 
     fig = Figure(figsize=(6.4, 4.0))
