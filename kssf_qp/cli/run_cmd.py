@@ -156,7 +156,9 @@ def print_diagnosis(diag, stream=None) -> None:
         stream.write(f"    {r.controller:<{width}} {r.arm:<8} SF {r.sf:9.4g}   m {r.m:.2f}   "
                      f"{delta}\n")
     for name, d in diag.distances.items():
-        stream.write(f"    distance to {name}: {d:.4g} m\n")
+        link = diag.closest_links.get(name)
+        stream.write(f"    distance to {name}: {d:.4g} m" + (f" (closest link {link})" if link
+                                                              else "") + "\n")
     if diag.warnings:
         stream.write(f"WARNINGS ({len(diag.warnings)}; the task runs, but check these):\n")
         for w in diag.warnings:

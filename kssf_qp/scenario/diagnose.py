@@ -46,6 +46,7 @@ class Diagnosis:
     at_rest: list[ArmAtRest]
     distances: dict[str, float]  # source name -> smallest distance to the robot at t = 0 [m]
     warnings: list[str] = field(default_factory=list)
+    closest_links: dict[str, str | None] = field(default_factory=dict)  # source -> link
 
 
 def diagnose(spec: TaskFile, sim, build_warnings: list[str] = ()) -> Diagnosis:
@@ -87,17 +88,22 @@ def diagnose(spec: TaskFile, sim, build_warnings: list[str] = ()) -> Diagnosis:
                     f"rest (m = {m:.2f}: SF {sf:.3g} > (1 - eps) delta = "
                     f"{(1 - relax.eps) * delta:.3g}), so its task is suspended from t = 0; "
                     f"use delta: auto, or delta > {need:.3g}")
-    return Diagnosis(list(controllers), at_rest, _distances(sim), warnings)
+    dist, links = _distances(sim)
+    return Diagnosis(list(controllers), at_rest, dist, warnings, links)
 
 
-def _distances(sim) -> dict[str, float]:
+def _distances(sim) -> tuple[dict[str, float], dict[str, str | None]]:
+    """Per source: its smallest distance to the robot at t = 0 [m] and the robot link that
+    has it (where to aim a source, or what it touches)."""
     from kssf_qp.robot.collision import CollisionChecker
     from kssf_qp.sim.ground_truth import true_pose
 
     if not sim.sources:
-        return {}
+        return {}, {}
     checker = (sim.ground_truth.checker if sim.ground_truth is not None
                else CollisionChecker(sim.robot, [s.geometry() for s in sim.sources]))
-    d = checker.external_distances(sim.q0, [true_pose(s, 0.0) for s in sim.sources])
-    return {s.name: float(x) for s, x in zip(sim.sources, d, strict=True)}
+    poses = [true_pose(s, 0.0) for s in sim.sources]
+    near = [checker.closest_link(sim.q0, poses, i) for i in range(len(poses))]
+    return ({s.name: float(d) for s, (d, _) in zip(sim.sources, near, strict=True)},
+            {s.name: link for s, (_, link) in zip(sim.sources, near, strict=True)})
 

@@ -34,6 +34,7 @@ def test_a_clean_scene_has_no_warnings(capsys):
     out = capsys.readouterr().out
     assert "every controller block: none, pinv, hqp, hqp_field_only" in out
     assert "distance to box: 0.42" in out and "no warnings" in out
+    assert "(closest link panda_link5)" in out  # the box comes in beside the forearm
     # pinv, hqp and hqp_field_only see the same SF at rest
     assert out.count("SF     5.06") == 3
 
@@ -81,6 +82,7 @@ def test_the_scene_warnings(tmp_path, capsys):
     assert pinv.delta_auto and pinv.delta == pytest.approx(max(2.0, 2.0 * pinv.sf))
     assert pinv.m == 1.0
     assert d.distances["plate"] <= 0.0 < d.distances["box"]
+    assert set(d.closest_links) == set(d.distances) and all(d.closest_links.values())
     # the distances are coal's at t = 0, the same as the run's ground truth at tick 0
     run = sim.run()
     np.testing.assert_allclose(run.arrays["d_obstacle"][0], min(d.distances.values()))
