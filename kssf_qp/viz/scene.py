@@ -40,6 +40,8 @@ CP_RADIUS_M = 0.02
 M_INDICATOR_RADIUS_M = 0.04
 #: dp0 arrows are cyan: distinct from the m colours and from robot/source colours.
 ARROW_RGB = np.array([0.1, 0.85, 0.95])
+#: the legend's line for the viewer's grid and axis triad at the origin
+WORLD_FRAME_TEXT = "grid and axes at the origin: the world frame (x red, y green, z blue)"
 #: Camera placement (:meth:`SceneLayout.camera_commands`): direction from the framed
 #: centre (world; in front of the robot's +x, to its right, from above), meshcat's vertical
 #: field of view [deg], the narrowest window aspect ratio the framing allows for, and the
@@ -259,6 +261,7 @@ class SceneLayout:
         for kind, text in (("human", "human (boxes)"), ("obstacle", "obstacle")):
             if kind in kinds:
                 items.append((hexc(SOURCE_RGB[kind]), text))
+        items.append(("#888888", WORLD_FRAME_TEXT))  # the viewer's own grid and axes
         return items
 
     def arrow_tips(self, frames: np.ndarray) -> np.ndarray:

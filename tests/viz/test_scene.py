@@ -176,7 +176,8 @@ def test_legend_says_what_each_colour_and_arrow_means(tmp_path, panda_urdf, pand
     lay_free = SceneLayout(panda_urdf.model, panda_urdf.visual, (), (), panda_run.arms,
                            tint_robot=False)
     assert [t for _, t in lay_free.legend()] == [
-        "large sphere: end effector, coloured by m (red 0, green 1)"]
+        "large sphere: end effector, coloured by m (red 0, green 1)",
+        "grid and axes at the origin: the world frame (x red, y green, z blue)"]
     html = tmp_path / "r.html"
     write_recording(html, panda_urdf.model, panda_urdf.visual, panda_run, fps=2)
     page = html.read_text()
