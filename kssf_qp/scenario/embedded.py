@@ -21,7 +21,6 @@ overruns stop the robot.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections import Counter
 from collections.abc import Mapping, Sequence
@@ -32,7 +31,7 @@ import numpy as np
 
 from kssf_qp.controllers.base import ControlInput, ControlOutput, EETarget
 from kssf_qp.errors import ConfigError, KssfError
-from kssf_qp.world.source import SourceState
+from kssf_qp.world.source import SourceState, state_factory
 
 
 class TaskController:
@@ -59,7 +58,7 @@ class TaskController:
         self.last: ControlOutput | None = None
         self._qdot = np.zeros(robot.n)
         self._ready = False
-        self._templates: dict[str, SourceState] = {}  # source name -> a state of it
+        self._makers: dict[str, Any] = {}  # source name -> its state factory
 
     @classmethod
     def from_task(cls, task: str | Path, controller: str | None = None, *,
@@ -145,13 +144,15 @@ class TaskController:
         ``omega`` (3,) [rad/s] (world frame) that a tracker reports, for
         ``step(q, t, sources=[...])``; ``valid`` False marks a lost track (the fail-safe
         stops the robot). KssfError for an unknown name or a wrong shape."""
-        tpl = self._templates.get(name)
-        if tpl is None:
+        make = self._makers.get(name)
+        if make is None:
             src = next((s for s in self.sources if s.name == name), None)
             if src is None:
                 names = ", ".join(repr(s.name) for s in self.sources) or "none"
                 raise KssfError(f"source_state: unknown source {name!r}; the task's: {names}")
-            tpl = self._templates[name] = src.state(0.0)
+            tpl = src.state(0.0)  # its kind, field and kinetic flag
+            make = self._makers[name] = state_factory(tpl.name, tpl.kind, tpl.field,
+                                                      tpl.kinetic)
         arrs = []
         for key, value, shape in (("T_wl", T_wl, (4, 4)), ("v_o", v_o, (3,)),
                                   ("omega", omega, (3,))):
@@ -161,8 +162,7 @@ class TaskController:
                                 f"got {a.shape}")
             a.setflags(write=False)
             arrs.append(a)
-        return dataclasses.replace(tpl, T_wl=arrs[0], v_o=arrs[1], omega=arrs[2],
-                                   valid=bool(valid))
+        return make(*arrs, valid=bool(valid))
 
     # ------------------------------------------------------------------ counters
     @property

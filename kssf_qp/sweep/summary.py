@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 from typing import Any
 
 import numpy as np
@@ -235,13 +236,15 @@ def _f(v: Any, scale: float = 1.0, digits: int = 1) -> str:
 
 
 def _short_cell(cell: str) -> str:
-    """``a.b.xi=0.5, a.b.d_s=0.03`` -> ``xi=0.5, d_s=0.03`` (each key by its last part,
-    where those are distinct; the JSON keeps the full key paths)."""
-    parts = [p.partition("=") for p in cell.split(", ")]
-    last = [k.rsplit(".", 1)[-1] for k, _, _ in parts]
-    if len(set(last)) < len(last):
-        return cell
-    return ", ".join(f"{k}={v}" for k, (_, _, v) in zip(last, parts, strict=True))
+    """``a.b.xi=0.5, a.b.d_s=0.03`` -> ``xi=0.5, d_s=0.03`` (each key path by its last
+    part, where those are distinct; the JSON keeps the full key paths). Only the key paths
+    before ``=`` are matched, so values with commas or dots stay as they are."""
+    last = [m.group(1) for m in _KEY_PATH.finditer(cell)]
+    return cell if len(set(last)) < len(last) else _KEY_PATH.sub(r"\1=", cell)
+
+
+#: a dotted key path (``[i]`` indices allowed) ending in ``=``, its last part captured
+_KEY_PATH = re.compile(r"(?:\w+(?:\[\d+\])*\.)+(\w+)=")
 
 
 def markdown(summary: dict[str, Any]) -> str:

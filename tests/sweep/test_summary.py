@@ -84,3 +84,13 @@ def test_grid_cells_have_a_table_with_short_keys():
     assert "| xi=0.5 | `none` | 2 / 2 | -4.9 / -3.5 | 10.0 |" in md
     assert "| xi=1.0 | `hqp` | 1 / 2 |" in md
     assert "grid cell" not in markdown(summarize(SPEC, ROWS))  # no grid: no table
+
+
+def test_short_cell_labels_keep_values_with_commas():
+    """Only key paths before ``=`` are shortened: a list value keeps its commas, and keys
+    whose last parts collide stay whole."""
+    from kssf_qp.sweep.summary import _short_cell
+
+    assert (_short_cell("sources[0].size=[0.1, 0.2, 0.3], controllers.hqp.evasion.k_v=0.05")
+            == "size=[0.1, 0.2, 0.3], k_v=0.05")
+    assert _short_cell("a.x=1, b.x=2") == "a.x=1, b.x=2"
