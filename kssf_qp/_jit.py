@@ -118,6 +118,7 @@ KERNEL_MODULES = (
     "kssf_qp.controllers._clik_kernels",
     "kssf_qp.controllers._finite",
     "kssf_qp.controllers._pose_kernels",
+    "kssf_qp.controllers.backends._daqp_c",
     "kssf_qp.controllers.backends._daqp_kernels",
     "kssf_qp.controllers.limits._barrier_kernels",
     "kssf_qp.controllers.limits._distance_rows",

@@ -89,3 +89,61 @@ def test_solver_without_rows_or_box():
     res = box.solve(H, g, None, None, None, lb, ub)  # box only
     assert res.ok and np.all(np.abs(res.x) <= 0.01 + 1e-9)
     assert not box.solve(H * np.nan, g, None, None, None, lb, ub).ok
+
+
+def test_direct_path_is_chosen_exactly_for_verified_versions():
+    import importlib.metadata
+
+    from kssf_qp._jit import enabled
+    from kssf_qp.controllers.backends import _daqp_c
+
+    verified = importlib.metadata.version("daqp").startswith(_daqp_c.VERIFIED_VERSIONS)
+    assert _daqp_c.available() == (verified and enabled())
+    assert DaqpLevelSolver(7, 6, True, SolverSettings()).direct == _daqp_c.available()
+
+
+def _random_level(rng, trial):
+    """A level QP of the kinds hqp sends: 3-14 variables, 0-24 rows, a box or not,
+    positive definite or singular up to 1e-9, feasible or not."""
+    n = int(rng.integers(3, 15))
+    m = int(rng.integers(0, 25))
+    if trial % 3 == 0:
+        B = rng.normal(size=(n, max(n - 3, 1)))
+        H = B @ B.T + 1e-9 * np.eye(n)
+    else:
+        B = rng.normal(size=(n + 2, n))
+        H = B.T @ B + 1e-3 * np.eye(n)
+    g, C = rng.normal(size=n), rng.normal(size=(m, n))
+    u = rng.normal(size=m) - (3.0 if trial % 7 == 0 else 0.3)  # some infeasible with the box
+    l = np.full(m, -np.inf)
+    if m:
+        l[0] = u[0] - 0.5
+    lb, ub = -rng.uniform(0.05, 2, n), rng.uniform(0.05, 2, n)
+    return H, g, (C if m else None), (l if m else None), (u if m else None), lb, ub
+
+
+def test_direct_and_cython_paths_give_the_same_bits():
+    """The compiled call of DAQP's C entry point against ``daqp.solve`` on the same
+    problems: the same exit (ok / failed), iterations and solution, bit for bit."""
+    from kssf_qp.controllers.backends import _daqp_c
+
+    if not _daqp_c.available():  # the other branch of the test above holds then
+        assert DaqpLevelSolver(7, 6, True, SolverSettings()).direct is False
+        return
+    rng = np.random.default_rng(11)
+    outcomes = set()
+    for trial in range(300):
+        H, g, C, l, u, lb, ub = _random_level(rng, trial)
+        n = len(g)
+        box = trial % 4 != 1
+        fast = DaqpLevelSolver(n, 0, box, SolverSettings())
+        slow = DaqpLevelSolver(n, 0, box, SolverSettings())
+        slow.direct = False
+        a = fast.solve(H, g, C, l, u, lb, ub)
+        b = slow.solve(H, g, C, l, u, lb, ub)
+        assert (a.ok, a.status, a.iterations) == (b.ok, b.status, b.iterations), trial
+        if a.ok:
+            np.testing.assert_array_equal(a.x, b.x)
+        outcomes.add((a.ok, C is None, box))
+    assert (True, False, True) in outcomes and (False, False, True) in outcomes
+    assert (True, True, True) in outcomes and (True, False, False) in outcomes

@@ -18,6 +18,11 @@ level 1 with 48 rows). The primal tolerance is 1e-6 (a row may be exceeded by th
 much, m/s for distance rows). Measured on 100 random 3-level cascades with 1-11 rows
 (``tests/controllers/test_cascade_constraints.py``'s problems): DAQP solved every level,
 ProxQP (padded rows) left 12 lower levels degraded.
+
+With numba on and a DAQP version whose C structs ``_daqp_c.py`` knows, a solve is one
+compiled call (check, pack, ``daqp_quadprog``, check: ``_daqp_c.solve_packed``) instead
+of the packing kernel, the Cython wrapper and the Python checks around them; its
+results are the same bits (``direct`` says which path runs).
 """
 
 from __future__ import annotations
@@ -25,10 +30,13 @@ from __future__ import annotations
 import numpy as np
 
 from kssf_qp.controllers._finite import all_finite
+from kssf_qp.controllers.backends import _daqp_c
 from kssf_qp.controllers.backends._daqp_kernels import pack_bounds
 from kssf_qp.controllers.backends.base import QPResult, SolverSettings
 
 NAME = "daqp"
+#: DAQP's proximal-point regularisation (see above)
+EPS_PROX = 1e-6
 
 
 class DaqpLevelSolver:
@@ -45,6 +53,15 @@ class DaqpLevelSolver:
         self.last_iterations = 0
         self._no_rows = np.zeros((0, self.n))
         self._bu = self._bl = np.zeros(0)
+        #: True when a solve calls DAQP's C entry point from compiled code
+        self.direct = _daqp_c.available()
+        if self.direct:
+            self._settings = _daqp_c.settings_words(self.iter_limit, self.primal_tol,
+                                                    EPS_PROX)
+            self._prob = np.zeros(_daqp_c.PROBLEM_WORDS, dtype=np.int64)
+            self._res = np.zeros(_daqp_c.RESULT_WORDS, dtype=np.int64)
+            self._x = self._lam = np.zeros(0)
+            self._sense = np.zeros(0, dtype=np.intc)
 
     def reset(self) -> None:  # stateless between calls
         self.last_iterations = 0
@@ -64,6 +81,8 @@ class DaqpLevelSolver:
         size = n + A.shape[0]
         if len(self._bu) < size:
             self._bu, self._bl = np.empty(size), np.empty(size)
+        if self.direct:
+            return self._solve_direct(H, g, A, l, u, lb, ub, use_box, n, size)
         m = pack_bounds(H, g, A, l, u, lb, ub, use_box, self._bu, self._bl)
         if m < 0:
             return QPResult(None, False, "non-finite QP data", 0)
@@ -75,7 +94,7 @@ class DaqpLevelSolver:
         try:
             x, _f, flag, info = self._daqp.solve(
                 H, g, A, self._bu[:m], self._bl[:m], iter_limit=self.iter_limit,
-                primal_tol=self.primal_tol, eps_prox=1e-6)
+                primal_tol=self.primal_tol, eps_prox=EPS_PROX)
         except (ValueError, RuntimeError, TypeError) as exc:
             return QPResult(None, False, f"daqp raised {exc}", -1)
         it = int(info.get("iterations", -1))
@@ -84,3 +103,27 @@ class DaqpLevelSolver:
         if flag < 1 or not all_finite(x):
             return QPResult(None, False, f"daqp exit flag {flag}", it)
         return QPResult(x.copy(), True, "solved", it)
+
+    def _solve_direct(self, H, g, A, l, u, lb, ub, use_box, n, size) -> QPResult:
+        """:meth:`solve` in one compiled call (``_daqp_c.solve_packed``)."""
+        if len(self._lam) < size:
+            self._lam, self._sense = np.empty(size), np.zeros(size, dtype=np.intc)
+        if len(self._x) != n:
+            self._x = np.empty(n)
+        flag = _daqp_c.solve_packed(H, g, A, l, u, lb, ub, use_box, self._bu, self._bl,
+                                    self._x, self._lam, self._sense, self._prob, self._res,
+                                    self._settings)
+        if flag == _daqp_c.BAD_DATA:
+            return QPResult(None, False, "non-finite QP data", 0)
+        if flag == _daqp_c.NO_BOUNDS:  # no constraint at all: the unconstrained minimiser
+            try:
+                return QPResult(np.linalg.solve(H, -g), True, "solved", 0)
+            except np.linalg.LinAlgError:
+                return QPResult(None, False, "singular Hessian", 0)
+        it = int(self._res[4] >> 32)
+        self.last_iterations = it
+        if flag == _daqp_c.BAD_SOLUTION:
+            return QPResult(None, False, "daqp exit flag 1 with a non-finite solution", it)
+        if flag < 1:
+            return QPResult(None, False, f"daqp exit flag {flag}", it)
+        return QPResult(self._x.copy(), True, "solved", it)
