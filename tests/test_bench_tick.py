@@ -23,6 +23,11 @@ def test_tick_bench_rows_and_pink_comparison(tmp_path):
     assert res["pink"] is not None and res["pink"]["controller"] == "pink"
     hqp = next(r for r in res["cases"] if r["controller"] == "hqp" and r["shortcut"])
     assert abs(res["pink_over_hqp"] - res["pink"]["median_us"] / hqp["median_us"]) < 0.01
+    none = next(r for r in res["cases"] if r["controller"] == "none")
+    assert res["ratios"] == {"panda_free": {
+        "hqp_over_none": round(hqp["median_us"] / none["median_us"], 2)}}
+    before, after = res["host_reference"]["python_loop_1e5_us"]
+    assert before > 0 and after > 0
 
 
 def test_baxter_full_is_a_scene_with_active_constraint_rows():
@@ -38,3 +43,9 @@ def test_baxter_full_is_a_scene_with_active_constraint_rows():
         assert r["protective_stops"] == 0, r
     nocons = next(r for r in res["cases"] if r["controller"] == "hqp-nocons")
     assert nocons["constraint_rows_max"] == 0
+    # the ratios use the default hqp row (DAQP rows, shortcut), not the ProxQP-rows one
+    main = next(r for r in hqp if r["row_solver"] == "daqp" and r["shortcut"])
+    none = next(r for r in res["cases"] if r["controller"] == "none")
+    assert res["ratios"]["baxter_full"] == {
+        "hqp_over_none": round(main["median_us"] / none["median_us"], 2),
+        "hqp_over_nocons": round(main["median_us"] / nocons["median_us"], 2)}

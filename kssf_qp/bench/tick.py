@@ -19,7 +19,11 @@ Each row runs a closed loop (``q += qdot dt``) of ``n_ticks`` ticks after ``warm
 ticks and reports the median, 99th percentile and max of the per-tick wall time [us].
 OpenBLAS is switched to one thread first (``controllers/blas_threads.py``).
 The JSON is ``{"cases": [{"case", "controller", "backend", "median_us", "p99_us",
-"max_us", "shortcut", ...}], "pink": {...} | null}``; every hqp backend is timed twice,
+"max_us", "shortcut", ...}], "ratios": {case: {"hqp_over_none", "hqp_over_nocons"}},
+"host_reference": {"python_loop_1e5_us": [before, after]}, "pink": {...} | null}``
+(``host_reference``: a fixed pure-Python loop timed before and after the cases, the
+host's speed during the run; ``ratios``: medians of one run over each other, what a noisy
+host leaves comparable); every hqp backend is timed twice,
 with the exact unconstrained shortcut (default, ``shortcut: true``; the solver is only
 called on ticks where a constraint is active) and with every level sent to the solver
 (``shortcut: false``). If ``pin-pink`` is importable, a pink
@@ -195,6 +199,38 @@ def _pink_row(robot, n_ticks: int):
     return _row("panda_free", "pink", solver, us, 0)
 
 
+def _host_reference_us(repeats: int = 7) -> float:
+    """Median time [us] of a fixed pure-Python workload (a 10^5-iteration loop of float
+    additions): how fast this host runs Python at the moment of the bench, so figures
+    from runs on different days or machines can be compared in these units."""
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        acc = 0.0
+        for i in range(100_000):
+            acc += i
+        out.append((time.perf_counter() - t0) * 1e6)
+    return round(float(np.median(out)), 1)
+
+
+def _ratios(rows: list[dict]) -> dict:
+    """Per case, the medians of this run as ratios (hqp with the default row solver and
+    the shortcut over ``none`` and, where timed, over ``hqp-nocons``): the figures of a
+    noisy host that carry over."""
+    out: dict = {}
+    for case in dict.fromkeys(r["case"] for r in rows):
+        med = {}
+        for r in rows:
+            if r["case"] == case and r.get("shortcut") is not False and \
+                    r.get("row_solver") in (None, "daqp"):
+                med.setdefault(r["controller"], r["median_us"])
+        if "hqp" in med and "none" in med:
+            out[case] = {"hqp_over_none": round(med["hqp"] / med["none"], 2)}
+            if "hqp-nocons" in med:
+                out[case]["hqp_over_nocons"] = round(med["hqp"] / med["hqp-nocons"], 2)
+    return out
+
+
 def run_tick_bench(json_path: str | Path | None = None, *, n_ticks: int = 2000,
                    warmup: int = 100, cases: tuple[str, ...] | None = None,
                    backends: tuple[str, ...] | None = None, verbose: bool = True,
@@ -210,6 +246,7 @@ def run_tick_bench(json_path: str | Path | None = None, *, n_ticks: int = 2000,
     backends = backends or tuple(available_backends())
     robots = {}
     rows = []
+    host_before = _host_reference_us()
     for case in cases:
         rname = "baxter" if case.startswith("baxter") else "panda"
         if rname not in robots:
@@ -246,8 +283,15 @@ def run_tick_bench(json_path: str | Path | None = None, *, n_ticks: int = 2000,
             if verbose:
                 print(f"{case:12s} hqp in the simulation loop (coal ground truth every tick): "
                       f"median {row['median_us']:8.1f} us  p99 {row['p99_us']:8.1f} us")
+    host = {"python_loop_1e5_us": [host_before, _host_reference_us()]}
     result: dict = {"period_s": PERIOD_S, "targets_us": TARGETS_US, "blas_single_thread": single,
-                    "cases": rows, "pink": None}
+                    "host_reference": host, "ratios": _ratios(rows), "cases": rows, "pink": None}
+    if verbose:
+        for case, r in result["ratios"].items():
+            print(f"{case:12s} ratios in this run: " + ", ".join(
+                f"{k.replace('_over_', ' / ')} {v:.2f}" for k, v in r.items()))
+        print("host: a 10^5-iteration Python loop took {} / {} us before / after the cases"
+              .format(*host["python_loop_1e5_us"]))
     if "panda_free" in cases:
         pink_row = _pink_row(robots["panda"], n_ticks)
         if pink_row is not None:
