@@ -262,15 +262,25 @@ def module_cache_dir(module: str) -> Path | None:
     return _prepare(tag, source_key(PACKAGE_ROOT, (module,)))
 
 
-def cache_is_cold(modules=KERNEL_MODULES) -> bool:
+def _has_index(d: Path | None, pattern: str) -> bool:
+    return d is not None and d.is_dir() and any(d.rglob(pattern))
+
+
+def cache_is_cold(modules=KERNEL_MODULES, shared: Path | None = None) -> bool:
     """True when numba is on and some kernel module of ``modules`` has nothing cached for
     its current sources (the next process that runs it compiles: seconds per module, a few
-    minutes for all of them on a slow machine)."""
+    minutes for all of them on a slow machine). A module's index files are in its own
+    directory (kernels made by :func:`njit`) or, named after the module's file, in the
+    shared ``all`` directory ``shared`` (default: the process's, :data:`CACHE_DIR`; kernels
+    defined with ``numba.njit`` directly)."""
     if not enabled():
         return False
+    shared = Path(CACHE_DIR) if shared is None and CACHE_DIR is not None else shared
     for m in modules:
         d = module_cache_dir(m)
-        if d is not None and not (d.is_dir() and any(d.rglob("*.nbi"))):
+        if d is None:
+            continue
+        if not (_has_index(d, "*.nbi") or _has_index(shared, f"{m.rsplit('.', 1)[-1]}.*.nbi")):
             return True
     return False
 

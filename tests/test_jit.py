@@ -185,5 +185,15 @@ def test_a_cold_cache_is_told_apart_from_a_warm_one(tmp_path, monkeypatch):
         assert not _jit.cache_is_cold()
         shutil.rmtree(_jit.module_cache_dir(_jit.KERNEL_MODULES[-1]))
         assert _jit.cache_is_cold()
+        # a module whose kernels use numba.njit directly is cached in the shared ``all``
+        # directory, under its file's name: that counts, another module's file does not
+        shared = tmp_path / "numba-all-test"
+        (shared / "robot_x").mkdir(parents=True)
+        stem = _jit.KERNEL_MODULES[-1].rsplit(".", 1)[-1]
+        (shared / "robot_x" / "other_module.f-3.py311.nbi").write_bytes(b"")
+        assert _jit.cache_is_cold(shared=shared)
+        (shared / "robot_x" / f"{stem}.f-3.py311.nbi").write_bytes(b"")
+        assert not _jit.cache_is_cold(shared=shared)
     finally:
         _jit.module_cache_dir.cache_clear()
+

@@ -119,3 +119,11 @@ def test_nothing_is_compiled_inside_the_loop_on_an_empty_cache(tmp_path):
         assert r["late"] == [], (name, r["late"])
         assert r["stops"] == 0, (name, r)
     assert out["hqp"]["rows"] > 0
+    # the same cache, read as the CLI reads it before a command: warm for the kernels the
+    # run compiled, in their own directory (the cascade's, made by _jit.njit) and in the
+    # shared one (the capsule distances, numba.njit directly)
+    probe = ("from kssf_qp import _jit; print(_jit.cache_is_cold(("
+             "'kssf_qp.controllers._cascade_kernels', 'kssf_qp.robot._distance_kernels')))")
+    warm = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                          timeout=300, env=env)
+    assert warm.stdout.strip() == "False", warm.stderr[-2000:]
