@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kssf_qp.controllers.backends import SolverSettings
+from kssf_qp.controllers.backends import SolverSettings, _daqp_c
 from kssf_qp.controllers.backends._daqp_kernels import INF, _pack_bounds, pack_bounds
 from kssf_qp.controllers.backends.daqp_backend import DaqpLevelSolver
 
@@ -147,3 +147,59 @@ def test_direct_and_cython_paths_give_the_same_bits():
         outcomes.add((a.ok, C is None, box))
     assert (True, False, True) in outcomes and (False, False, True) in outcomes
     assert (True, True, True) in outcomes and (True, False, False) in outcomes
+
+
+_LOAD_PROBE = r"""
+import gc, json, sys
+import numpy as np
+from numba.core.registry import CPUDispatcher
+from kssf_qp.bench import tick as bt
+from kssf_qp.controllers.base import ControlInput, EETarget
+from kssf_qp.robot import RobotModel
+
+def loaded():
+    return {d.py_func.__module__ + "." + d.py_func.__name__: len(d.overloads)
+            for d in gc.get_objects() if isinstance(d, CPUDispatcher)}
+
+robot = RobotModel.from_name("baxter")
+sources = bt._box_sources("baxter_full")
+q = np.array(robot.q_neutral, dtype=float)  # writable, as every later q
+ctrl = bt._controller("hqp", "baxter_full", robot, "proxsuite", True, True, "daqp")
+kin = robot.kinematics(q, np.zeros(robot.n))
+targets = {a.name: EETarget(np.array(kin.ee_pose(a.name))) for a in robot.arms}
+ctrl.reset(q.copy())
+qdot = np.zeros(robot.n)
+after_first, solves = None, 0
+for k in range(int(sys.argv[1])):
+    t = k * 0.004
+    out = ctrl.step(ControlInput(t=t, kin=robot.kinematics(q, qdot), targets=targets,
+                                 sources=[s.state(t) for s in sources]))
+    if k == 0:
+        after_first = loaded()
+    solves += int(out.constraint_rows > 0)
+    qdot = out.qdot
+    q = q + qdot * 0.004
+late = {k: v for k, v in loaded().items() if v != after_first.get(k, 0)}
+print(json.dumps({"late": late, "rows_ticks": solves,
+                  "direct_loaded": after_first.get(
+                      "kssf_qp.controllers.backends._daqp_c.solve_packed", 0)}))
+"""
+
+
+@pytest.mark.skipif(not _daqp_c.available(), reason="DAQP's C entry point is not bound here")
+def test_no_compiled_call_is_first_loaded_inside_the_loop():
+    """A controller run in a loop of its own (no simulator warm-up) loads every compiled
+    kernel it uses by the end of its first tick: in the bench's Baxter scene DAQP is first
+    needed about 100 ticks in, and loading its compiled call then took 5 ms, more than a
+    period; the level solver now loads it when it is built. Run in a fresh process, so
+    that nothing this test session loaded before counts."""
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", _LOAD_PROBE, "160"], capture_output=True,
+                         text=True, timeout=600, check=True)  # fmt: skip
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got["direct_loaded"] >= 1
+    assert got["rows_ticks"] == 160
+    assert got["late"] == {}

@@ -188,7 +188,7 @@ class DistanceLimit:
     def compute_qp_inequalities(self, tick: ConstraintTick) -> Constraint:
         """One row per pair within ``d_i`` at the tick's state (module docstring)."""
         kin = tick.kin
-        S = self.pack_sources(tick.sources, tick.stacked)
+        S = self.pack_sources(tick.sources, tick.stacked) if tick.sources else self._S[:0]
         size = len(self._radius) * len(S) + len(self._pairs)
         if size == 0:
             self.n_pairs, self.min_distance, self._m = 0, math.inf, 0
