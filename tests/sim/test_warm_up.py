@@ -97,6 +97,7 @@ for name in sys.argv[2].split(","):
     sim._warm_up = warm_then_count.__get__(sim)
     ticks["n"], ticks["late"] = None, []
     res = sim.run()
+    ticks["n"] = None  # what the next controller compiles when it is built is not late
     out[name] = {"late": ticks["late"], "stops": res.metrics["protective_stops"],
                  "relaxed": float(res.arrays["m"].min()),
                  "rows": int(res.arrays["constraint_rows"].max())}
