@@ -133,6 +133,11 @@ KERNEL_MODULES = (
     "kssf_qp.world.human._body_kernels",
     "kssf_qp.world.human.keypoint_motion",
 )
+#: kernel modules that only a feature off by default compiles (the field barrier): the
+#: CLI's cold-cache notice does not wait for them (a shipped run never caches them)
+ON_DEMAND_MODULES = ("kssf_qp.controllers.limits._barrier_kernels",)
+#: what :func:`cache_is_cold` checks by default
+CORE_MODULES = tuple(m for m in KERNEL_MODULES if m not in ON_DEMAND_MODULES)
 
 
 def module_file(name: str, root: Path = PACKAGE_ROOT) -> Path | None:
@@ -266,8 +271,9 @@ def _has_index(d: Path | None, pattern: str) -> bool:
     return d is not None and d.is_dir() and any(d.rglob(pattern))
 
 
-def cache_is_cold(modules=KERNEL_MODULES, shared: Path | None = None) -> bool:
-    """True when numba is on and some kernel module of ``modules`` has nothing cached for
+def cache_is_cold(modules=CORE_MODULES, shared: Path | None = None) -> bool:
+    """True when numba is on and some kernel module of ``modules`` (default: all but
+    :data:`ON_DEMAND_MODULES`) has nothing cached for
     its current sources (the next process that runs it compiles: seconds per module, a few
     minutes for all of them on a slow machine). A module's index files are in its own
     directory (kernels made by :func:`njit`) or, named after the module's file, in the

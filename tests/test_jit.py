@@ -178,18 +178,21 @@ def test_a_cold_cache_is_told_apart_from_a_warm_one(tmp_path, monkeypatch):
     _jit.module_cache_dir.cache_clear()
     try:
         assert _jit.cache_is_cold()
-        for m in _jit.KERNEL_MODULES:
+        for m in _jit.CORE_MODULES:
             d = _jit.module_cache_dir(m) / "src"
             d.mkdir(parents=True)
             (d / "kernel-1.py311.nbi").write_bytes(b"")
+        # the on-demand modules (the field barrier, off in every shipped task) do not count
+        assert set(_jit.ON_DEMAND_MODULES) < set(_jit.KERNEL_MODULES)
         assert not _jit.cache_is_cold()
-        shutil.rmtree(_jit.module_cache_dir(_jit.KERNEL_MODULES[-1]))
+        assert _jit.cache_is_cold(_jit.KERNEL_MODULES)
+        shutil.rmtree(_jit.module_cache_dir(_jit.CORE_MODULES[-1]))
         assert _jit.cache_is_cold()
         # a module whose kernels use numba.njit directly is cached in the shared ``all``
         # directory, under its file's name: that counts, another module's file does not
         shared = tmp_path / "numba-all-test"
         (shared / "robot_x").mkdir(parents=True)
-        stem = _jit.KERNEL_MODULES[-1].rsplit(".", 1)[-1]
+        stem = _jit.CORE_MODULES[-1].rsplit(".", 1)[-1]
         (shared / "robot_x" / "other_module.f-3.py311.nbi").write_bytes(b"")
         assert _jit.cache_is_cold(shared=shared)
         (shared / "robot_x" / f"{stem}.f-3.py311.nbi").write_bytes(b"")

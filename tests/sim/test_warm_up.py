@@ -106,25 +106,28 @@ print(json.dumps(out))
 
 
 def test_nothing_is_compiled_inside_the_loop_on_an_empty_cache(tmp_path):
-    """A fresh process with an empty numba cache runs exp4's pinv and hqp (the forearm
-    relaxes the arm and turns the rows on from 2.7 s): every kernel compiles during the
-    warm-up, none after the loop's first tick."""
+    """A fresh process with an empty numba cache runs exp4's none, pinv and hqp (the
+    forearm relaxes the arm and turns the rows on from 2.7 s): every kernel compiles
+    during the warm-up, none after the loop's first tick."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
     proc = subprocess.run([sys.executable, "-c", _CHILD,
-                           str(TASKS / "exp4_task_relaxation.yaml"), "pinv,hqp", "3.4"],
+                           str(TASKS / "exp4_task_relaxation.yaml"), "none,pinv,hqp", "3.4"],
                           capture_output=True, text=True, timeout=900, env=env)
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     for name, r in out.items():
-        assert r["relaxed"] < 1.0, (name, r)  # the run did reach the relaxed path
+        if name != "none":  # (the frozen robot has no relaxation)
+            assert r["relaxed"] < 1.0, (name, r)  # the run did reach the relaxed path
         assert r["late"] == [], (name, r["late"])
         assert r["stops"] == 0, (name, r)
     assert out["hqp"]["rows"] > 0
     # the same cache, read as the CLI reads it before a command: warm for the kernels the
     # run compiled, in their own directory (the cascade's, made by _jit.njit) and in the
-    # shared one (the capsule distances, numba.njit directly)
+    # shared one (the capsule distances, numba.njit directly), and as a whole after the
+    # README quick start's three controllers on this task: no compile notice any more
     probe = ("from kssf_qp import _jit; print(_jit.cache_is_cold(("
-             "'kssf_qp.controllers._cascade_kernels', 'kssf_qp.robot._distance_kernels')))")
+             "'kssf_qp.controllers._cascade_kernels', 'kssf_qp.robot._distance_kernels')),"
+             " _jit.cache_is_cold())")
     warm = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                           timeout=300, env=env)
-    assert warm.stdout.strip() == "False", warm.stderr[-2000:]
+    assert warm.stdout.strip() == "False False", warm.stderr[-2000:]
