@@ -100,6 +100,11 @@ def main(argv: list[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so that the exit's flush cannot fail again
         return 1
+    except OSError as exc:  # a write that failed after the checks (disk full, ...)
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"kssf-qp: error: cannot write or read{where}: {exc.strerror or exc}",
+              file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -1,13 +1,15 @@
 """Output paths of a command (``--out DIR``, ``--record FILE``, ...), checked before it runs.
 
 A simulation can take minutes; a path that cannot be written must fail at once, in one line
-that names the option, not in a traceback after the run. Nothing is created here: the
-check walks up to the first folder that exists and asks whether it is a writable folder.
+that names the option, not in a traceback after the run. Nothing is left behind here: the
+check walks up to the first folder that exists and creates and removes a file in it (a
+permission test alone passes for root on folders nobody can write into, such as /proc).
 """
 
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 from kssf_qp.errors import ConfigError
@@ -20,8 +22,24 @@ def _creatable(path: Path, option: str) -> None:
         parent = parent.parent
     if not parent.is_dir():
         raise ConfigError(option, f"cannot create {path}: {parent} is a file, not a folder")
-    if not os.access(parent, os.W_OK | os.X_OK):
+    if not _writable_folder(parent):
         raise ConfigError(option, f"cannot create {path}: folder {parent} is not writable")
+
+
+def _writable_folder(folder: Path) -> bool:
+    """A file can be created in ``folder`` (tried: created and removed at once)."""
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return False
+    try:
+        fd, name = tempfile.mkstemp(prefix=".kssf-qp-write-test-", dir=folder)
+    except OSError:
+        return False
+    os.close(fd)
+    try:
+        os.unlink(name)
+    except OSError:
+        pass
+    return True
 
 
 def check_out_dir(path: Path | None, option: str) -> None:
@@ -32,7 +50,7 @@ def check_out_dir(path: Path | None, option: str) -> None:
         if not path.is_dir():
             raise ConfigError(option, f"{path} exists and is not a folder; give a folder "
                                       "(existing or new) for the outputs")
-        if not os.access(path, os.W_OK | os.X_OK):
+        if not _writable_folder(path):
             raise ConfigError(option, f"folder {path} is not writable")
         return
     _creatable(path, option)

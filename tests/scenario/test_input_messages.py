@@ -276,6 +276,49 @@ def test_a_written_file_names_the_folder_its_writing_created(tmp_path, capsys):
     assert f"wrote {js}\n" in out and rec.is_file() and js.is_file()  # new/ existed by then
 
 
+def test_a_folder_that_only_looks_writable_fails_before_the_run(tmp_path, capsys,
+                                                                no_simulation, monkeypatch):
+    """A permission test passes for root on folders nobody can create files in (/proc):
+    the check creates and removes a file, so such a folder fails before the run too, and
+    leaves nothing behind in a folder that is writable."""
+    import tempfile
+
+    p = _task(tmp_path, HOLD)
+    blocked = tmp_path / "looks_writable"
+    blocked.mkdir()
+    real = tempfile.mkstemp
+
+    def mkstemp(*a, dir=None, **k):
+        if Path(dir) == blocked:
+            raise PermissionError(13, "Permission denied")
+        return real(*a, dir=dir, **k)
+
+    monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
+    assert main(["run", str(p), "--out", str(blocked)]) == 2
+    assert capsys.readouterr().err == f"kssf-qp: error: --out: folder {blocked} is not writable\n"
+    assert main(["run", str(p), "--json", str(blocked / "new" / "m.json")]) == 2
+    assert capsys.readouterr().err == (
+        f"kssf-qp: error: --json: cannot create {blocked / 'new' / 'm.json'}: folder "
+        f"{blocked} is not writable\n")
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["looks_writable", p.name]
+
+
+def test_a_write_that_fails_after_the_checks_is_one_line(monkeypatch, capsys):
+    """A write that fails after the checks (a full disk, a folder removed meanwhile) ends
+    the command with one line naming the file, not a traceback."""
+    from kssf_qp.cli import main as cli
+    from kssf_qp.cli import run_cmd
+
+    def full(args):
+        raise OSError(28, "No space left on device", "/data/runs/metrics.json")
+
+    monkeypatch.setattr(cli, "cache_is_cold", lambda: False)
+    monkeypatch.setattr(run_cmd, "cmd_validate", full)  # the parser is built per call
+    assert cli.main(["validate", "panda_reach"]) == 1
+    assert capsys.readouterr().err == ("kssf-qp: error: cannot write or read "
+                                       "/data/runs/metrics.json: No space left on device\n")
+
+
 def test_sweep_output_paths_fail_before_the_sweep(tmp_path, capsys):
     from kssf_qp.data import SWEEPS_DIR
 
