@@ -33,9 +33,10 @@ def yaml_error(source: str, exc: yaml.YAMLError) -> ConfigError:
 
 
 def read_yaml_bytes(path: str | Path, what: str = "file") -> tuple[Any, bytes]:
-    """The document of the YAML file ``path`` (None when it is empty) and the file's bytes
-    (for hashing). ``what`` names the file in the messages (``task file not found``).
-    Raises :class:`ConfigError` whose path is the file name."""
+    """The document of the YAML file ``path`` and the file's bytes (for hashing). ``what``
+    names the file in the messages (``task file not found``). Raises :class:`ConfigError`
+    whose path is the file name, also for a file with no document (empty, or only
+    comments): every file of the project is a mapping of keys."""
     source = str(path)
     p = Path(path)
     if not p.is_file():
@@ -48,9 +49,13 @@ def read_yaml_bytes(path: str | Path, what: str = "file") -> tuple[Any, bytes]:
     except OSError as exc:
         raise ConfigError(source, f"cannot read {what}: {exc.strerror or exc}") from None
     try:
-        return yaml.safe_load(text), raw
+        doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise yaml_error(source, exc) from None
+    if doc is None:
+        raise ConfigError(source, f"the {what} is empty (nothing but blanks or comments); "
+                                  "it must be a mapping of keys")
+    return doc, raw
 
 
 def read_yaml(path: str | Path, what: str = "file") -> Any:

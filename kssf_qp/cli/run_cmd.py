@@ -27,12 +27,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "controller block) and diagnose its scene at t = 0: SF and "
                                    "m per arm, the distance to each source, and warnings "
                                    "(exit 0) for what is legal but probably not meant.")
-    p.add_argument("task", type=Path, help="task YAML file")
+    p.add_argument("task", type=Path, help="task YAML file (or a shipped task's name, "
+                                           "e.g. panda_reach)")
+    task_args(p)
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("run", help="run one controller on a task",
                        description="Run a task file with one controller; print its metrics.")
-    p.add_argument("task", type=Path, help="task YAML file")
+    p.add_argument("task", type=Path, help="task YAML file (or a shipped task's name, "
+                                           "e.g. panda_reach)")
     p.add_argument("--controller", default=None, metavar="NAME",
                    help="controller: a type (none, pinv, hqp) or a variant named in the "
                         "task's controllers block (default: the task's default_controller)")
@@ -60,7 +63,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("compare", help="run several controllers on tasks, side by side",
                        description="Run one or more tasks with several controllers and "
                                    "tabulate their metrics.")
-    p.add_argument("task", type=Path, nargs="+", help="task YAML file(s)")
+    p.add_argument("task", type=Path, nargs="+", help="task YAML file(s) (or shipped task "
+                                                      "names, e.g. panda_reach)")
     p.add_argument("--controllers", default=",".join(CONTROLLER_TYPES),
                    help="comma-separated controller names: types or variants named in the "
                         f"task's controllers block (default: {','.join(CONTROLLER_TYPES)})")
@@ -112,7 +116,7 @@ def cmd_validate(args) -> int:
     from kssf_qp.scenario.build import build_simulation
     from kssf_qp.scenario.diagnose import diagnose
 
-    spec = load_task(args.task)
+    spec = load_with_args(args.task, args)
     with warnings.catch_warnings(record=True) as caught:   # listed below with the others
         warnings.simplefilter("always", KssfWarning)
         sim = build_simulation(spec, spec.default_controller,
@@ -267,6 +271,7 @@ def _report_run(args, spec, name: str, sim, result) -> None:
         for p in _write_run(sim, result, args.out):
             print(f"wrote {p}")
         print(f"wrote {args.out / 'run.npz'}")
+        print(f"wrote {args.out / 'metrics.json'}")
     if args.record:
         from kssf_qp.scenario.build import write_recording
 

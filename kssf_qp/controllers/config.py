@@ -296,7 +296,7 @@ class DistanceConstraintConfig:
     robot capsule and a source (box, or the other arm's capsule) closer than ``d_i`` [m],
     the row ``n^T (J_w qdot - v_s) >= -xi (d - d_s) / (d_i - d_s)``: the distance ``d``
     may shrink at most at ``xi`` [m/s] at the edge of the influence zone, linearly less
-    closer in, and not at all at the safety distance ``d_s`` [m] (0 < d_s < d_i). ``v_s``
+    closer in, and not at all at the safety distance ``d_s`` [m] (0 <= d_s < d_i). ``v_s``
     is the source's velocity at its witness point from its tracked twist. ``sources``:
     which kinds (obstacle, human, self = the other arm). ``slack_weight`` > 0: the cost of
     softening a row no command can meet (source faster than the arm can escape).
@@ -535,7 +535,7 @@ class HqpConfig:
         "every ee_pose task on a level above every repulsion task, one ee_pose task per arm",
         type="list", default_doc="[[ee_pose], [repulsion_joint, {type: posture, weight: "
         "0.01}]]")
-    backend: str = key("proxsuite", "QP solver of the levels: proxsuite, or "
+    backend: str = key("proxsuite", "QP solver of the levels: proxsuite, daqp, or "
                        "qpsolvers-<solver> for a solver qpsolvers finds installed "
                        "(qpsolvers-osqp, ...)")
     position_margin: float = key(0.01, "margin kept from the joint position limits",

@@ -175,6 +175,11 @@ def parse_task(raw: Any, path: Path, *, sets: list[tuple[str, Any]] | None = Non
     """Validate a parsed task mapping read from (or standing for) ``path``."""
     p = ""
     raw = cr.mapping(raw, str(path))
+    if "targets" not in raw and {"family", "task", "grid"} & set(raw):
+        raise ConfigError(str(path), "this is a sweep file (it has family, task or grid, no "
+                                     "targets); "
+                                     "kssf-qp run, compare and validate take a task file, "
+                                     "kssf-qp sweep takes a sweep file")
     try:
         if sets:
             raw = apply_sets(raw, list(sets))
@@ -304,6 +309,8 @@ WAYPOINT_KEYS = ("t", "position", "offset", "rpy")
 def _check_target(tcfg: Any, path: str) -> None:
     if tcfg == "hold":
         return
+    if isinstance(tcfg, str):
+        raise ConfigError(path, f"must be hold or a mapping {{waypoints: [...]}}, got {tcfg!r}")
     cfg = cr.mapping(tcfg, path)
     cr.check_keys(cfg, path, ("waypoints",), required=("waypoints",))
     wps = cr.get_list(cfg, "waypoints", path)

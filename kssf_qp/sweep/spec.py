@@ -103,6 +103,10 @@ def load_sweep(path: str | Path, *, n: int | None = None,
         cr.integer(n, "--n", ge=1)
     raw, data = read_yaml(path, "sweep file")
     raw = cr.mapping(raw, where)
+    if "targets" in raw and not {"family", "task", "grid"} & set(raw):
+        raise ConfigError(where, "this is a task file (it has targets, no family, task or "
+                                 "grid); kssf-qp sweep takes a sweep file (docs/SWEEPS.md), "
+                                 "kssf-qp run or compare takes a task file")
     if controllers is not None:
         raw = {**raw, "controllers": list(controllers)}
     try:

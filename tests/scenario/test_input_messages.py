@@ -72,6 +72,19 @@ def test_yaml_syntax_error_in_a_task_names_file_line_and_column(tmp_path):
                              "(while parsing a flow sequence at line 2, column 13)")
 
 
+@pytest.mark.parametrize("text", ["", "# only a comment\n", "\n\n"])
+def test_an_empty_file_is_said_to_be_empty(tmp_path, text):
+    p = _task(tmp_path, text)
+    assert _error(p) == (f"{p}: the task file is empty (nothing but blanks or comments); "
+                         "it must be a mapping of keys")
+
+
+def test_a_misspelled_hold_target_says_what_is_allowed(tmp_path):
+    p = _task(tmp_path, {**HOLD, "targets": {"arm": "holds"}})
+    assert _error(p) == (f"{p}: targets.arm: must be hold or a mapping "
+                         "{waypoints: [...]}, got 'holds'")
+
+
 def test_yaml_syntax_error_in_a_robot_file_names_the_robot_file(tmp_path):
     (tmp_path / "bot.yaml").write_text("name: bot\nurdf: [x\n")
     p = _task(tmp_path, {**HOLD, "robot": "bot.yaml"})
@@ -361,3 +374,28 @@ def test_a_cold_kernel_cache_is_announced_on_stderr(monkeypatch, capsys):
         assert main(["validate", task]) == 0
         err = capsys.readouterr().err
         assert ("kssf-qp: compiling the numba kernels for this install" in err) is cold, err
+
+
+def test_a_sweep_file_given_as_a_task_and_a_task_as_a_sweep_say_so(capsys):
+    from kssf_qp.data import SWEEPS_DIR, TASKS_DIR
+
+    sweep, task = SWEEPS_DIR / "panda_approach.yaml", TASKS_DIR / "panda_reach.yaml"
+    for cmd in ("validate", "run"):
+        assert main([cmd, str(sweep)]) == 2
+        assert capsys.readouterr().err == (
+            f"kssf-qp: error: {sweep}: this is a sweep file (it has family, task or grid, no "
+            "targets); kssf-qp run, compare and validate take a task file, kssf-qp sweep "
+            "takes a sweep file\n")
+    assert main(["sweep", str(task)]) == 2
+    assert capsys.readouterr().err == (
+        f"kssf-qp: error: {task}: this is a task file (it has targets, no family, task or "
+        "grid); kssf-qp sweep takes a sweep file (docs/SWEEPS.md), kssf-qp run or compare "
+        "takes a task file\n")
+
+
+def test_validate_takes_set_overrides(capsys):
+    assert main(["validate", "panda_reach", "--set", "duration_s=0.5"]) == 0
+    assert "duration    0.5 s at 250 Hz (125 ticks)" in capsys.readouterr().out
+    assert main(["validate", "panda_reach", "--set", "duration_s=-1"]) == 2
+    assert capsys.readouterr().err == (
+        "kssf-qp: error: --set duration_s (on panda_reach.yaml): must be > 0, got -1\n")
