@@ -6,10 +6,11 @@ task-priority QP controller ``hqp`` (sec. 3 of the paper turned into QP levels: 
 task, the evasive velocity of eqs. 11-12 relaxed by m(SF) of figs. 9-10, joint limits),
 runs it for a few seconds at 250 Hz and prints every run metric.
 
-The box starts moving at t = 1 s and is closest to the elbow at t = 3.5 s. The tick
-budget of the fail-safe defaults to the control period (4 ms): on a loaded machine some
-ticks overrun it and end in protective stops (counted in the metrics); ``--tick-budget-s``
-raises it for a reproducible run.
+The box starts moving at t = 1 s and passes closest to the forearm and hand at about
+t = 3.5 s. The fail-safe's tick budget is the task file's ``tick_budget_s`` (1 s in the
+shipped file, so that a loaded machine's slow ticks do not stop a simulated run; on a
+robot it is the control period, 4 ms, and a tick over it ends in a protective stop,
+counted in the metrics); ``--tick-budget-s`` sets it.
 
 Run: ``python demos/05_panda_moving_obstacle.py [--duration S] [--controller hqp|pinv|none]``.
 """
@@ -34,7 +35,8 @@ def main(argv=None) -> RunResult:
     ap.add_argument("--controller", default="hqp", choices=("none", "pinv", "hqp"))
     ap.add_argument("--duration", type=float, default=3.5, help="simulated time [s]")
     ap.add_argument("--tick-budget-s", type=float, default=None,
-                    help="fail-safe tick budget [s] (default: the control period)")
+                    help="fail-safe tick budget [s] (default: the task file's "
+                         "tick_budget_s)")
     ap.add_argument("--out", type=Path, default=None, help="also save the run as .npz here")
     args = ap.parse_args(argv)
     spec = load_task(args.task)
@@ -49,7 +51,7 @@ def main(argv=None) -> RunResult:
     result = sim.run()
     print(f"simulated {sim.duration_s:g} s in {time.perf_counter() - t0:.2f} s wall time")
     for key, value in result.metrics.items():
-        shown = "n/a" if value is None else f"{value:.6g}"
+        shown = "-" if value is None else f"{value:.6g}"
         print(f"  {key:30s} {shown}")
     d = result.arrays["d_obstacle"]
     k = int(np.nanargmin(d))

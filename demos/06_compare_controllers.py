@@ -43,7 +43,7 @@ def main(argv=None) -> dict[str, dict]:
     ap.add_argument("--controllers", default="none,pinv,hqp", help="comma-separated names")
     ap.add_argument("--duration", type=float, default=3.5, help="simulated time [s]")
     ap.add_argument("--tick-budget-s", type=float, default=None,
-                    help="fail-safe tick budget [s] (default: the control period)")
+                    help="fail-safe tick budget [s] (default: the task file's tick_budget_s)")
     args = ap.parse_args(argv)
     names = [n.strip() for n in args.controllers.split(",") if n.strip()]
     table: dict[str, dict] = {}

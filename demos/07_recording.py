@@ -41,7 +41,7 @@ def main(argv=None) -> RecordingDemo:
     ap.add_argument("--controller", default="hqp", choices=("none", "pinv", "hqp"))
     ap.add_argument("--duration", type=float, default=3.5, help="simulated time [s]")
     ap.add_argument("--tick-budget-s", type=float, default=None,
-                    help="fail-safe tick budget [s] (default: the control period)")
+                    help="fail-safe tick budget [s] (default: the task file's tick_budget_s)")
     ap.add_argument("--out", type=Path, default=None, help="HTML file (default: temp folder)")
     args = ap.parse_args(argv)
     out = args.out or Path(tempfile.mkdtemp(prefix="kssf_demo07_")) / "recording.html"
