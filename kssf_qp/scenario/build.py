@@ -58,6 +58,16 @@ def _warn_no_redundancy(robot, arm: str) -> None:
         f"target, {what}"), stacklevel=3)
 
 
+def _warn_self_kind(spec: TaskFile) -> None:
+    """A warning for every source declared ``kind: self`` (a part of the robot itself)."""
+    for i, sc in enumerate(spec.sources):
+        if isinstance(sc, dict) and sc.get("kind") == "self":
+            warnings.warn(KssfWarning(
+                f"sources[{i}].kind: self declares the source a part of the robot: hqp's "
+                "distance constraints give it no rows (only its field repels the arm); "
+                "obstacle or human for anything the robot must keep clear of"), stacklevel=3)
+
+
 def _warn_overlaps(spec: TaskFile, checker, sources, q0) -> None:
     """A warning for every source whose true geometry overlaps the robot at t = 0."""
     if not sources:
@@ -179,6 +189,7 @@ def _build_simulation(spec: TaskFile, controller, duration_s, ground_truth, tick
             targets[arm] = build_trajectory(tcfg, np.array(kin0.ee_pose(arm)))
             _warn_no_redundancy(robot, arm)
         sources, _humans = build_sources(spec)
+        _warn_self_kind(spec)
         ctrl = make_controller(spec, name, robot)
     except ConfigError as exc:
         raise _prefixed(spec, exc) from None

@@ -86,7 +86,8 @@ BOX = Block("source-box", "box source", (
     _tag("box", "a box centred on its frame's origin"),
     Key("name", "string", "unique source name", REQUIRED, example="box"),
     Key("kind", "string", "what the source is (human sources count in SF with "
-        "evasion.sf_sources: human)", "obstacle", allowed=_KINDS),
+        "evasion.sf_sources: human; self: a part of the robot, no distance rows)",
+        "obstacle", allowed=_KINDS),
     Key("size", "vector3", "edge lengths along the box frame's x, y, z", REQUIRED, unit="m",
         gt=0, example=[0.1, 0.1, 0.1]),
     _MOTION_KEY,
@@ -100,7 +101,8 @@ BOX = Block("source-box", "box source", (
 MESH = Block("source-mesh", "mesh source", (
     _tag("mesh", "any triangle mesh file trimesh reads (STL, OBJ, PLY, ...)"),
     Key("name", "string", "unique source name", REQUIRED, example="mesh"),
-    Key("kind", "string", "what the source is", "obstacle", allowed=_KINDS),
+    Key("kind", "string", "what the source is (self: a part of the robot, no distance "
+        "rows)", "obstacle", allowed=_KINDS),
     Key("file", "string", "the mesh file; a relative path is relative to the task file's "
         "folder", REQUIRED, example="part.stl"),
     Key("scale", "number", "file units to metres (0.001 for a file in mm)", 1.0, gt=0),

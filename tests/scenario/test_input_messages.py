@@ -399,3 +399,13 @@ def test_validate_takes_set_overrides(capsys):
     assert main(["validate", "panda_reach", "--set", "duration_s=-1"]) == 2
     assert capsys.readouterr().err == (
         "kssf-qp: error: --set duration_s (on panda_reach.yaml): must be > 0, got -1\n")
+
+
+def test_a_source_of_kind_self_warns_that_it_gets_no_distance_rows(tmp_path):
+    box = {"type": "box", "name": "b", "size": [0.1, 0.1, 0.1], "motion": FAR}
+    p = _task(tmp_path, {**HOLD, "sources": [{**box, "kind": "obstacle"},
+                                              {**box, "name": "c", "kind": "self"}]})
+    assert _kssf_warnings(p, ground_truth=False) == [
+        f"{p}: sources[1].kind: self declares the source a part of the robot: hqp's distance "
+        "constraints give it no rows (only its field repels the arm); obstacle or human for "
+        "anything the robot must keep clear of"]
