@@ -344,9 +344,7 @@ def load_robot_config(path: str | Path, overrides: Mapping[str, Any] | None = No
     Errors name the file and the key path. A missing or unparsable file is a ConfigError too.
     """
     source = str(path)
-    doc = read_yaml(path, "robot file")
-    if doc is None:
-        raise ConfigError(source, "empty robot file")
+    doc = read_yaml(path, "robot file")  # (an empty file is refused there)
     if overrides:
         if not isinstance(doc, Mapping):
             raise config_error(source, "<top>", "must be a mapping")

@@ -188,7 +188,8 @@ def test_unreadable_and_empty_files(tmp_path):
     with pytest.raises(ConfigError, match=r"folder.yaml: robot file not found$"):
         load_robot_config(tmp_path / "folder.yaml")
     (tmp_path / "empty.yaml").write_text("")
-    with pytest.raises(ConfigError, match="empty robot file"):
+    with pytest.raises(ConfigError, match=r"empty.yaml: the robot file is empty \(nothing but "
+                                          r"blanks or comments\); it must be a mapping of keys$"):
         load_robot_config(tmp_path / "empty.yaml")
     (tmp_path / "broken.yaml").write_text("name: [unclosed\n")
     with pytest.raises(ConfigError, match=r"broken.yaml:2:1: not valid YAML: "):

@@ -32,17 +32,17 @@ sources:
 controllers:
   pinv:
     evasion: {k_v: 0.05}
-    relaxation: {delta: 12.0, eps: 0.25}   # SF 5.1 at rest, 23 at the box's closest unrelaxed
+    relaxation: {delta: 12.0, eps: 0.25}   # SF 5.1 at rest, 23.1 at the box's closest unrelaxed
   hqp:
     # ours: the field objective of pinv's settings plus hard distance constraints on
     # every level (the task yields only as far as safety needs), the reversed-gradient
     # guard and a self-collision activation range; the same block in every shipped scene
     evasion: {k_v: 0.05, gradient_guard: true, self_range_m: 0.4}
-    relaxation: {delta: 12.0, eps: 0.25}   # SF 5.1 at rest, 23 at the box's closest unrelaxed
+    relaxation: {delta: 12.0, eps: 0.25}   # SF 5.1 at rest; unrelaxed 16.3 (the rows keep the arm off)
     constraints:
       distance: {d_s: 0.05, d_i: 0.4, xi: 1.0, lookahead_s: 0.1}
   hqp_field_only:        # hqp as the field objective only (no hard constraints)
     type: hqp
     evasion: {k_v: 0.05}
-    relaxation: {delta: 12.0, eps: 0.25}   # SF 5.1 at rest, 23 at the box's closest unrelaxed
+    relaxation: {delta: 12.0, eps: 0.25}   # SF 5.1 at rest, 23.1 at the box's closest unrelaxed
     constraints: {distance: {enabled: false}}
