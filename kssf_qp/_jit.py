@@ -138,6 +138,9 @@ KERNEL_MODULES = (
 ON_DEMAND_MODULES = ("kssf_qp.controllers.limits._barrier_kernels",)
 #: what :func:`cache_is_cold` checks by default
 CORE_MODULES = tuple(m for m in KERNEL_MODULES if m not in ON_DEMAND_MODULES)
+#: kernel modules that define kernels only on some installs: module -> its predicate
+#: (DAQP's compiled call needs a daqp of a verified struct layout)
+CONDITIONAL_MODULES = {"kssf_qp.controllers.backends._daqp_c": "bound"}
 
 
 def module_file(name: str, root: Path = PACKAGE_ROOT) -> Path | None:
@@ -273,7 +276,8 @@ def _has_index(d: Path | None, pattern: str) -> bool:
 
 def cache_is_cold(modules=CORE_MODULES, shared: Path | None = None) -> bool:
     """True when numba is on and some kernel module of ``modules`` (default: all but
-    :data:`ON_DEMAND_MODULES`) has nothing cached for
+    :data:`ON_DEMAND_MODULES`; one of :data:`CONDITIONAL_MODULES` only where it defines
+    kernels) has nothing cached for
     its current sources (the next process that runs it compiles: seconds per module, a few
     minutes for all of them on a slow machine). A module's index files are in its own
     directory (kernels made by :func:`njit`) or, named after the module's file, in the
@@ -286,8 +290,12 @@ def cache_is_cold(modules=CORE_MODULES, shared: Path | None = None) -> bool:
         d = module_cache_dir(m)
         if d is None:
             continue
-        if not (_has_index(d, "*.nbi") or _has_index(shared, f"{m.rsplit('.', 1)[-1]}.*.nbi")):
-            return True
+        if _has_index(d, "*.nbi") or _has_index(shared, f"{m.rsplit('.', 1)[-1]}.*.nbi"):
+            continue
+        if m in CONDITIONAL_MODULES and not getattr(importlib.import_module(m),
+                                                    CONDITIONAL_MODULES[m])():
+            continue  # it defines no kernel on this install: nothing to cache
+        return True
     return False
 
 

@@ -184,10 +184,17 @@ def test_a_cold_cache_is_told_apart_from_a_warm_one(tmp_path, monkeypatch):
             (d / "kernel-1.py311.nbi").write_bytes(b"")
         # the on-demand modules (the field barrier, off in every shipped task) do not count
         assert set(_jit.ON_DEMAND_MODULES) < set(_jit.KERNEL_MODULES)
-        assert not _jit.cache_is_cold()
-        assert _jit.cache_is_cold(_jit.KERNEL_MODULES)
+        none = tmp_path / "no-shared-dir"  # (not the process's real shared cache)
+        assert not _jit.cache_is_cold(shared=none)
+        assert _jit.cache_is_cold(_jit.KERNEL_MODULES, shared=none)
+        # a module that defines kernels only on some installs counts only where it does
+        daqp_c = "kssf_qp.controllers.backends._daqp_c"
+        shutil.rmtree(_jit.module_cache_dir(daqp_c))
+        assert _jit.cache_is_cold(shared=none) == _jit.importlib.import_module(daqp_c).bound()
+        monkeypatch.setattr(_jit.importlib.import_module(daqp_c), "bound", lambda: False)
+        assert not _jit.cache_is_cold(shared=none)
         shutil.rmtree(_jit.module_cache_dir(_jit.CORE_MODULES[-1]))
-        assert _jit.cache_is_cold()
+        assert _jit.cache_is_cold(shared=none)
         # a module whose kernels use numba.njit directly is cached in the shared ``all``
         # directory, under its file's name: that counts, another module's file does not
         shared = tmp_path / "numba-all-test"

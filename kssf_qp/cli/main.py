@@ -100,9 +100,10 @@ def main(argv: list[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so that the exit's flush cannot fail again
         return 1
-    except OSError as exc:  # a write that failed after the checks (disk full, ...)
-        where = f" {exc.filename}" if exc.filename else ""
-        print(f"kssf-qp: error: cannot write or read{where}: {exc.strerror or exc}",
+    except OSError as exc:  # a file that failed after the checks (disk full, ...)
+        if not exc.filename:  # not about a file (a network timeout, ...): not ours to word
+            raise
+        print(f"kssf-qp: error: cannot write or read {exc.filename}: {exc.strerror or exc}",
               file=sys.stderr)
         return 1
 

@@ -63,10 +63,23 @@ def check_out_file(path: Path | None, option: str) -> None:
     if path.is_dir():
         raise ConfigError(option, f"{path} is a folder; give a file name")
     if path.exists():
-        if not os.access(path, os.W_OK):
+        if not _writable_file(path):
             raise ConfigError(option, f"file {path} is not writable")
         return
     _creatable(path, option)
+
+
+def _writable_file(path: Path) -> bool:
+    """The existing file ``path`` can be opened for writing (tried without truncating it:
+    a permission test alone passes for root on files nobody can write, such as /proc's)."""
+    if not os.access(path, os.W_OK):
+        return False
+    try:
+        fd = os.open(path, os.O_WRONLY)
+    except OSError:
+        return False
+    os.close(fd)
+    return True
 
 
 def new_folder(path: Path) -> Path | None:

@@ -547,7 +547,7 @@ class HqpConfig:
     regularization: float = key(1e-9, "lambda of lambda |qdot|^2 added to every level (keeps "
                                 "its Hessian positive definite)", ge=0)
     eps_abs: float = key(1e-7, "absolute tolerance of the QP solver", gt=0)
-    max_iter: int = key(200, "iteration cap of the QP solver per level", ge=1)
+    max_iter: int = key(200, "iteration cap of the QP solver per level", ge=1, le=1_000_000)
     shortcut: bool = key(True, "skip the solver when a level's unconstrained minimiser is "
                          "feasible, and solve levels with <= 2 free variables by exact "
                          "active-set enumeration (both exact)")
@@ -569,6 +569,8 @@ class HqpConfig:
         position_gain = _R.get_float(d, "position_gain", path, 1.0, gt=0.0, le=1.0)
         velocity_scale = _R.get_float(d, "velocity_scale", path, 1.0, gt=0.0, le=1.0)
         max_iter = _R.get_int(d, "max_iter", path, 200, ge=1)
+        if max_iter > 1_000_000:  # (the solvers take a C int; a tick cannot use more)
+            raise ConfigError(cr.join(path, "max_iter"), f"must be <= 1000000, got {max_iter}")
         levels = _levels(d["levels"], cr.join(path, "levels")) if "levels" in d else DEFAULT_LEVELS
         return cls(
             period_s=_R.get_float(d, "period_s", path, 0.004, gt=0.0),

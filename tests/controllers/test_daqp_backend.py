@@ -93,13 +93,60 @@ def test_solver_without_rows_or_box():
 
 def test_direct_path_is_chosen_exactly_for_verified_versions():
     import importlib.metadata
+    import sys
 
     from kssf_qp._jit import enabled
     from kssf_qp.controllers.backends import _daqp_c
 
-    verified = importlib.metadata.version("daqp").startswith(_daqp_c.VERIFIED_VERSIONS)
-    assert _daqp_c.available() == (verified and enabled())
+    verified = importlib.metadata.version("daqp") in _daqp_c.VERIFIED_VERSIONS
+    assert _daqp_c.bound() == (verified and enabled() and sys.byteorder == "little")
+    assert _daqp_c.available() == _daqp_c.bound()  # (its self-check passes where bound)
     assert DaqpLevelSolver(7, 6, True, SolverSettings()).direct == _daqp_c.available()
+
+
+def test_a_settings_struct_of_another_size_is_not_bound():
+    """The layout check: a library whose ``daqp_default_settings`` writes past the 136
+    bytes this module knows is refused (a later release with more settings)."""
+    import ctypes
+
+    class Lib:
+        def __init__(self, extra):
+            self.extra = extra
+
+        def daqp_default_settings(self, ref):
+            buf = ref._obj
+            ctypes.memset(ctypes.addressof(buf), 0, ctypes.sizeof(_daqp_c._Settings))
+            head = _daqp_c._Settings.from_buffer(buf)
+            head.primal_tol, head.iter_limit = 1e-6, 1000
+            if self.extra:
+                ctypes.memset(ctypes.addressof(buf) + ctypes.sizeof(head), 0, self.extra)
+
+    assert _daqp_c._settings_fit(Lib(0))
+    assert not _daqp_c._settings_fit(Lib(8))
+
+
+def test_a_failed_self_check_falls_back_to_daqp_solve(monkeypatch):
+    monkeypatch.setattr(_daqp_c, "_CHECKED", [False])
+    assert not _daqp_c.available()
+    s = DaqpLevelSolver(3, 1, True, SolverSettings())
+    assert not s.direct
+    res = s.solve(np.eye(3), np.ones(3), np.ones((1, 3)), np.full(1, -np.inf), np.ones(1),
+                  -np.ones(3), np.ones(3))
+    assert res.ok and np.allclose(res.x, -np.ones(3) * 1.0, atol=1e-6)
+
+
+def test_inconsistent_shapes_are_refused_before_daqp_reads_them():
+    s = DaqpLevelSolver(3, 2, True, SolverSettings())
+    H, g, lb, ub = np.eye(3), np.zeros(3), -np.ones(3), np.ones(3)
+    l2, u2 = np.full(2, -np.inf), np.ones(2)
+    for args in [(H, g, np.ones((2, 4)), l2, u2, lb, ub),      # rows of another width
+                 (H, g, np.ones((2, 3)), l2[:1], u2, lb, ub),   # bounds of another count
+                 (H, g[:2], np.ones((2, 3)), l2, u2, lb, ub),
+                 (np.eye(4), g, None, None, None, lb, ub),
+                 (H, g, None, None, None, lb[:2], ub)]:
+        res = s.solve(*args)
+        assert not res.ok and res.status == "QP data of inconsistent shapes"
+    assert s.solve(H, g, np.ones((2, 3)), l2, u2, lb, ub).ok
 
 
 def _random_level(rng, trial):

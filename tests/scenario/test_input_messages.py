@@ -302,7 +302,7 @@ def test_a_folder_that_only_looks_writable_fails_before_the_run(tmp_path, capsys
     real = tempfile.mkstemp
 
     def mkstemp(*a, dir=None, **k):
-        if Path(dir) == blocked:
+        if dir is not None and Path(dir) == blocked:
             raise PermissionError(13, "Permission denied")
         return real(*a, dir=dir, **k)
 
@@ -313,7 +313,39 @@ def test_a_folder_that_only_looks_writable_fails_before_the_run(tmp_path, capsys
     assert capsys.readouterr().err == (
         f"kssf-qp: error: --json: cannot create {blocked / 'new' / 'm.json'}: folder "
         f"{blocked} is not writable\n")
-    assert sorted(x.name for x in tmp_path.iterdir()) == ["looks_writable", p.name]
+    assert list(blocked.iterdir()) == []
+    from kssf_qp.cli.out_paths import check_out_dir, check_out_file
+
+    fine = tmp_path / "fine"
+    fine.mkdir()
+    check_out_dir(fine, "--out")  # a real probe file, created and removed
+    check_out_file(fine / "new" / "x.json", "--json")
+    assert list(fine.iterdir()) == []
+
+
+def test_an_existing_file_that_only_looks_writable_fails_before_the_run(
+        tmp_path, capsys, no_simulation, monkeypatch):
+    """The same for an existing output file: it is opened for writing (not truncated)."""
+    import os
+
+    p = _task(tmp_path, HOLD)
+    target = tmp_path / "m.json"
+    target.write_text("keep")
+    real = os.open
+
+    def fake_open(path, flags, *a, **k):
+        if Path(path) == target and flags & os.O_WRONLY:
+            raise PermissionError(13, "Permission denied", str(path))
+        return real(path, flags, *a, **k)
+
+    monkeypatch.setattr(os, "open", fake_open)
+    assert main(["run", str(p), "--json", str(target)]) == 2
+    assert capsys.readouterr().err == f"kssf-qp: error: --json: file {target} is not writable\n"
+    monkeypatch.setattr(os, "open", real)
+    from kssf_qp.cli.out_paths import check_out_file
+
+    check_out_file(target, "--json")
+    assert target.read_text() == "keep"
 
 
 def test_a_write_that_fails_after_the_checks_is_one_line(monkeypatch, capsys):
@@ -330,6 +362,13 @@ def test_a_write_that_fails_after_the_checks_is_one_line(monkeypatch, capsys):
     assert cli.main(["validate", "panda_reach"]) == 1
     assert capsys.readouterr().err == ("kssf-qp: error: cannot write or read "
                                        "/data/runs/metrics.json: No space left on device\n")
+
+    def timeout(args):  # not about a file (a scheduler that does not answer): not reworded
+        raise OSError("Timed out trying to connect to tcp://10.0.0.1:8786")
+
+    monkeypatch.setattr(run_cmd, "cmd_validate", timeout)
+    with pytest.raises(OSError, match="Timed out"):
+        cli.main(["validate", "panda_reach"])
 
 
 def test_sweep_output_paths_fail_before_the_sweep(tmp_path, capsys):

@@ -14,9 +14,13 @@ checks the solution. Same C function, same data, same settings: the same bits as
 problems).
 
 The structs' layout is DAQP's ``types.h`` / ``api.h`` of the versions in
-:data:`VERIFIED_VERSIONS`, written here as words (x86-64 / aarch64 LP64: int 4 bytes,
-pointers 8). For another version, or without numba, :func:`available` is False and the
-level solver calls ``daqp.solve`` as before.
+:data:`VERIFIED_VERSIONS` (exactly: a patch release may grow a struct), written here as
+words (64-bit little-endian LP64: int 4 bytes, pointers 8, two ints in one word low
+first). Three checks guard it: the version and byte order (:func:`bound`), the settings
+struct's size (``daqp_default_settings`` into a buffer with a guard region after the 136
+bytes, which must stay untouched), and once per process a small QP solved both ways, exit
+flag, iterations and solution equal bit for bit (:func:`available`). If one fails, or
+without numba, the level solver calls ``daqp.solve`` as before.
 """
 
 from __future__ import annotations
@@ -24,12 +28,13 @@ from __future__ import annotations
 import ctypes
 import importlib.metadata
 import math
+import sys
 
 import numpy as np
 
 #: DAQP versions whose struct layout this module writes (``DAQPProblem`` 80 bytes,
-#: ``DAQPSettings`` 136, ``DAQPResult`` 64)
-VERIFIED_VERSIONS = ("0.11.",)
+#: ``DAQPSettings`` 136, ``DAQPResult`` 64), exactly: a later release may grow a struct
+VERIFIED_VERSIONS = ("0.11.0",)
 #: words (8 bytes) of the structs: problem, settings, result
 PROBLEM_WORDS, SETTINGS_WORDS, RESULT_WORDS = 10, 17, 8
 #: :func:`solve_packed`'s own outcomes, outside DAQP's exit flags (-7..2): non-finite
@@ -54,8 +59,9 @@ def _version_ok() -> bool:
         v = importlib.metadata.version("daqp")
     except importlib.metadata.PackageNotFoundError:
         return False
-    return v.startswith(VERIFIED_VERSIONS) and ctypes.sizeof(ctypes.c_void_p) == 8 \
-        and ctypes.sizeof(_Settings) == 8 * SETTINGS_WORDS
+    # 64-bit little-endian: the words pack two 32-bit fields as (low, high)
+    return v in VERIFIED_VERSIONS and ctypes.sizeof(ctypes.c_void_p) == 8 \
+        and sys.byteorder == "little"
 
 
 def _bind():
@@ -72,19 +78,69 @@ def _bind():
         lib = ctypes.CDLL(daqp.__file__)
         lib.daqp_quadprog  # noqa: B018  (raises AttributeError when absent)
         lib.daqp_default_settings  # noqa: B018
+        if not _settings_fit(lib):
+            return None
         llb.load_library_permanently(daqp.__file__)
     except (ImportError, OSError, AttributeError, RuntimeError):
         return None
     return lib
 
 
+def _settings_fit(lib) -> bool:
+    """``daqp_default_settings`` writes exactly the 136 bytes of :class:`_Settings` (a
+    guard region after them stays untouched) and plausible defaults (tolerance, limit)."""
+    guard = 256
+    buf = (ctypes.c_ubyte * (ctypes.sizeof(_Settings) + guard))(*([0xA5] * (
+        ctypes.sizeof(_Settings) + guard)))
+    lib.daqp_default_settings(ctypes.byref(buf))
+    if any(b != 0xA5 for b in bytes(buf)[ctypes.sizeof(_Settings):]):
+        return False
+    s = _Settings.from_buffer_copy(bytes(buf)[:ctypes.sizeof(_Settings)])
+    return 0.0 < s.primal_tol < 1e-2 and 0 < s.iter_limit
+
+
 _LIB = _bind()
 
 
-def available() -> bool:
-    """True when :func:`solve_packed` calls DAQP's C entry point (numba on, daqp of a
-    verified version)."""
+_CHECKED: list[bool] = []
+
+
+def bound() -> bool:
+    """True when DAQP's C entry point is bound (numba on, daqp of a verified version and
+    layout); :func:`available` also checks it against ``daqp.solve``."""
     return _LIB is not None
+
+
+def available() -> bool:
+    """True when :func:`solve_packed` calls DAQP's C entry point: it is bound and, checked
+    once per process, gives what ``daqp.solve`` gives on a small QP (exit flag,
+    iterations and solution bit for bit; else the level solver uses ``daqp.solve``)."""
+    if _LIB is None:
+        return False
+    if not _CHECKED:
+        _CHECKED.append(_agrees_with_daqp())
+    return _CHECKED[0]
+
+
+def _agrees_with_daqp() -> bool:
+    import daqp
+
+    H = np.array([[2.0, 0.5, 0.0], [0.5, 1.0, 0.1], [0.0, 0.1, 3.0]])
+    g = np.array([1.0, -2.0, 0.5])
+    A = np.array([[1.0, 1.0, 1.0], [1.0, -1.0, 0.0]])
+    l, u = np.array([-np.inf, -0.2]), np.array([0.3, 0.2])
+    lb, ub = np.full(3, -0.4), np.full(3, 0.4)
+    bu, bl = np.empty(5), np.empty(5)
+    x, lam, sense = np.empty(3), np.empty(5), np.zeros(5, dtype=np.intc)
+    prob = np.zeros(PROBLEM_WORDS, dtype=np.int64)
+    res = np.zeros(RESULT_WORDS, dtype=np.int64)
+    settings = settings_words(100, 1e-6, 1e-6)
+    flag = solve_packed(H, g, A, l, u, lb, ub, True, bu, bl, x, lam, sense, prob, res,
+                        settings)
+    xr, _f, fr, info = daqp.solve(H, g, A, bu, bl, iter_limit=100, primal_tol=1e-6,
+                                  eps_prox=1e-6)
+    return (flag == fr >= 1 and int(res[4] >> 32) == int(info.get("iterations", -1))
+            and np.array_equal(x, np.asarray(xr, dtype=float)))
 
 
 def settings_words(iter_limit: int, primal_tol: float, eps_prox: float) -> np.ndarray:
@@ -152,4 +208,4 @@ else:
     solve_packed = None
 
 __all__ = ["BAD_DATA", "BAD_SOLUTION", "NO_BOUNDS", "VERIFIED_VERSIONS", "available",
-           "settings_words", "solve_packed"]
+           "bound", "settings_words", "solve_packed"]

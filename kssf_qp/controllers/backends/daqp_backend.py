@@ -90,7 +90,13 @@ class DaqpLevelSolver:
         use_box = self.box and lb is not None
         if not use_box:
             lb = ub = g
-        size = n + A.shape[0]
+        mA = A.shape[0]
+        if (H.shape != (n, n) or g.shape != (n,) or A.shape[1] != n
+                or (mA and (np.shape(l) != (mA,) or np.shape(u) != (mA,)))
+                or (use_box and (np.shape(lb) != (n,) or np.shape(ub) != (n,)))):
+            # (DAQP reads n doubles per row and bound: a mismatch would read past the data)
+            return QPResult(None, False, "QP data of inconsistent shapes", 0)
+        size = n + mA
         if len(self._bu) < size:
             self._bu, self._bl = np.empty(size), np.empty(size)
         if self.direct:
