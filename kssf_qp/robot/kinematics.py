@@ -62,11 +62,6 @@ def _cross_matrices(p: np.ndarray) -> np.ndarray:
     return (p @ _E9).reshape(-1, 3, 3)
 
 
-def _ro(a: np.ndarray) -> np.ndarray:
-    a.setflags(write=False)
-    return a
-
-
 class _Derived(NamedTuple):
     """Everything one state gives, world frame (shapes: U joints used, P control points, L
     link sources, A arms, n joints); the fields after T_u are named as the sections of
@@ -313,7 +308,7 @@ class KinematicsPlan:
         self.cap_ends, self.cap_mask = t["cap_ends"], t["cap_mask"]
         #: link frames that coincide with their joint frames (the URDF norm) skip a product
         self.ls_identity = bool(np.allclose(self.ls_M, np.eye(4), rtol=0.0, atol=0.0))
-        self._zero = _ro(np.zeros(self.n))
+        self._zero = np.zeros(self.n)  # (writable like every qdot the kernel sees; never written)
         #: structured dtype of one state's buffer (the sections of ``_kinematics_layout.OUT``)
         self.layout = self._lay.out_dtype()
         self._size = self._lay.out_size
@@ -354,12 +349,16 @@ class KinematicsPlan:
         q = np.asarray(q, dtype=float)
         if q.shape != (n,):
             raise StateError(f"q must have shape ({n},), got {q.shape}")
+        if not q.flags.writeable:  # (numba types read-only arrays apart: a second compile,
+            q = q.copy()           # then inside a loop, for the same kernel)
         if qdot is None:
             qdot = self._zero
         else:
             qdot = np.asarray(qdot, dtype=float)
             if qdot.shape != (n,):
                 raise StateError(f"qdot must have shape ({n},), got {qdot.shape}")
+            if not qdot.flags.writeable:
+                qdot = qdot.copy()
         kern, raw, J = self._kernel, self._oMi, self._J
         if kern is None and not _finite_np(q, qdot):
             _raise_non_finite(q, qdot)

@@ -346,3 +346,28 @@ def test_every_buffer_section_matches_pinocchio_on_both_paths(robot):
             if len(bufs) == 2:
                 err = np.abs(bufs["kernel"][name] - bufs["numpy"][name]).max(initial=0.0)
                 assert err < 1e-12, f"kernel vs numpy {name}: {err:g}"
+
+
+@pytest.mark.skipif(not __import__("kssf_qp._jit", fromlist=["enabled"]).enabled(),
+                    reason="no compiled kernel with KSSF_QP_NO_NUMBA=1")
+def test_read_only_or_absent_velocities_use_the_same_compiled_kernel(panda):
+    """numba types read-only arrays apart, so ``kinematics(robot.q_neutral)`` (read-only)
+    on a loop's first tick and writable states later would compile the kernel a second
+    time inside the loop: every combination runs the one specialization, with the same
+    results."""
+    from kssf_qp.robot import kinematics as K
+
+    q_ro = panda.q_neutral
+    assert not q_ro.flags.writeable
+    q = np.array(q_ro)
+    qd = np.linspace(-0.3, 0.3, panda.n)
+    qd_ro = qd.copy()
+    qd_ro.setflags(write=False)
+    ref = panda.kinematics(q, qd)
+    first = len(K._derive_kernel.overloads)
+    for args in [(q_ro,), (q,), (q_ro, qd), (q, qd_ro), (q_ro, qd_ro), (q, np.zeros(panda.n))]:
+        kin = panda.kinematics(*args)
+        if len(args) == 2 and args[1] is not None and np.any(args[1]):
+            np.testing.assert_array_equal(kin.cp_velocities, ref.cp_velocities)
+        np.testing.assert_array_equal(kin.cp_positions, ref.cp_positions)
+    assert len(K._derive_kernel.overloads) == first
