@@ -3,11 +3,12 @@
 Loads ``tasks/panda_moving_obstacle.yaml`` with ``kssf_qp.scenario``, builds the
 simulation (robot, sources, target trajectory, ground-truth distances from coal) with the
 task-priority QP controller ``hqp`` (sec. 3 of the paper turned into QP levels: the hand
-task, the evasive velocity of eqs. 11-12 relaxed by m(SF) of figs. 9-10, joint limits),
-runs it for a few seconds at 250 Hz and prints every run metric.
+task, the evasive velocity of eqs. 11-12 relaxed by m(SF) of figs. 9-10, joint limits,
+and the hard distance constraints on every level), runs it for 3.5 s at 250 Hz and prints
+every run metric.
 
 The box starts moving at t = 1 s and passes closest to the forearm and hand at about
-t = 3.5 s. The fail-safe's tick budget is the task file's ``tick_budget_s`` (1 s in the
+t = 3.2 s (hqp keeps 7.9 cm), so a run shorter than about 1.5 s shows no encounter. The fail-safe's tick budget is the task file's ``tick_budget_s`` (1 s in the
 shipped file, so that a loaded machine's slow ticks do not stop a simulated run; on a
 robot it is the control period, 4 ms, and a tick over it ends in a protective stop,
 counted in the metrics); ``--tick-budget-s`` sets it.
@@ -32,7 +33,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def main(argv=None) -> RunResult:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", type=Path, default=ROOT / "tasks" / "panda_moving_obstacle.yaml")
-    ap.add_argument("--controller", default="hqp", choices=("none", "pinv", "hqp"))
+    ap.add_argument("--controller", default="hqp",
+                    help="none, pinv, hqp or a variant the task names (hqp_field_only)")
     ap.add_argument("--duration", type=float, default=3.5, help="simulated time [s]")
     ap.add_argument("--tick-budget-s", type=float, default=None,
                     help="fail-safe tick budget [s] (default: the task file's "
@@ -64,4 +66,9 @@ def main(argv=None) -> RunResult:
 
 
 if __name__ == "__main__":
-    main()
+    from kssf_qp.errors import KssfError
+
+    try:
+        main()
+    except KssfError as exc:  # bad input: one line, as the CLI says it
+        raise SystemExit(f"error: {exc}") from None

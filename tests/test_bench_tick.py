@@ -15,7 +15,7 @@ def test_tick_bench_rows_and_pink_comparison(tmp_path):
     assert json.loads(out.read_text()) == res
     rows = {(r["controller"], r["backend"], r["shortcut"]) for r in res["cases"]}
     assert rows == {("none", "-", None), ("pinv", "-", None), ("hqp", "proxsuite", True),
-                    ("hqp", "proxsuite", False)}
+                    ("hqp", "proxsuite", False), ("hqp-nocons", "proxsuite", True)}
     for r in res["cases"]:
         assert r["case"] == "panda_free" and r["protective_stops"] == 0, r
         assert 0 < r["median_us"] <= r["p99_us"] <= r["max_us"], r
@@ -24,8 +24,10 @@ def test_tick_bench_rows_and_pink_comparison(tmp_path):
     hqp = next(r for r in res["cases"] if r["controller"] == "hqp" and r["shortcut"])
     assert abs(res["pink_over_hqp"] - res["pink"]["median_us"] / hqp["median_us"]) < 0.01
     none = next(r for r in res["cases"] if r["controller"] == "none")
+    nocons = next(r for r in res["cases"] if r["controller"] == "hqp-nocons")
     assert res["ratios"] == {"panda_free": {
-        "hqp_over_none": round(hqp["median_us"] / none["median_us"], 2)}}
+        "hqp_over_none": round(hqp["median_us"] / none["median_us"], 2),
+        "hqp_over_nocons": round(hqp["median_us"] / nocons["median_us"], 2)}}
     before, after = res["host_reference"]["python_loop_1e5_us"]
     assert before > 0 and after > 0
 
@@ -49,3 +51,17 @@ def test_baxter_full_is_a_scene_with_active_constraint_rows():
     assert res["ratios"]["baxter_full"] == {
         "hqp_over_none": round(main["median_us"] / none["median_us"], 2),
         "hqp_over_nocons": round(main["median_us"] / nocons["median_us"], 2)}
+
+
+def test_panda_free_has_a_constraint_free_row_for_its_ratio():
+    """Panda free (no source, so no row) also runs hqp without constraints, so that what
+    the constraint machinery costs there is the run's own ratio."""
+    res = run_tick_bench(None, n_ticks=20, warmup=3, cases=("panda_free",),
+                         backends=("proxsuite",), verbose=False, loop=False)
+    rows = {(r["controller"], r.get("shortcut")) for r in res["cases"]}
+    assert ("hqp-nocons", True) in rows and ("hqp", True) in rows
+    main = next(r for r in res["cases"] if r["controller"] == "hqp" and r["shortcut"])
+    nocons = next(r for r in res["cases"] if r["controller"] == "hqp-nocons")
+    assert main["constraint_rows_max"] == nocons["constraint_rows_max"] == 0
+    assert res["ratios"]["panda_free"]["hqp_over_nocons"] == round(
+        main["median_us"] / nocons["median_us"], 2)

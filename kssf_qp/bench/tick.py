@@ -257,8 +257,9 @@ def run_tick_bench(json_path: str | Path | None = None, *, n_ticks: int = 2000,
         combos = [("none", "-", None, True, "daqp"), ("pinv", "-", None, True, "daqp")]
         combos += [("hqp", b, sc, True, "daqp") for b in backends for sc in (True, False)]
         if case == "baxter_full":
-            combos += [("hqp", "proxsuite", True, True, "proxsuite"),
-                       ("hqp", "proxsuite", True, False, "daqp")]
+            combos += [("hqp", "proxsuite", True, True, "proxsuite")]
+        if case in ("baxter_full", "panda_free"):  # what the constraints cost (Panda: no row)
+            combos += [("hqp", "proxsuite", True, False, "daqp")]
         for controller, backend, sc, cons, row_solver in combos:
             ctrl = _controller(controller, case, robot, None if backend == "-" else backend,
                                True if sc is None else sc, cons, row_solver)

@@ -64,8 +64,9 @@ def _warn_self_kind(spec: TaskFile) -> None:
         if isinstance(sc, dict) and sc.get("kind") == "self":
             warnings.warn(KssfWarning(
                 f"sources[{i}].kind: self declares the source a part of the robot: hqp's "
-                "distance constraints give it no rows (only its field repels the arm); "
-                "obstacle or human for anything the robot must keep clear of"), stacklevel=3)
+                "distance constraints give it no rows (only its field repels the arm) and no "
+                "distance metric counts it; obstacle or human for anything the robot must "
+                "keep clear of"), stacklevel=3)
 
 
 def _warn_overlaps(spec: TaskFile, checker, sources, q0) -> None:

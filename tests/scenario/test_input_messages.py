@@ -446,5 +446,5 @@ def test_a_source_of_kind_self_warns_that_it_gets_no_distance_rows(tmp_path):
                                               {**box, "name": "c", "kind": "self"}]})
     assert _kssf_warnings(p, ground_truth=False) == [
         f"{p}: sources[1].kind: self declares the source a part of the robot: hqp's distance "
-        "constraints give it no rows (only its field repels the arm); obstacle or human for "
-        "anything the robot must keep clear of"]
+        "constraints give it no rows (only its field repels the arm) and no distance metric "
+        "counts it; obstacle or human for anything the robot must keep clear of"]
