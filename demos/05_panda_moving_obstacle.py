@@ -8,12 +8,13 @@ and the hard distance constraints on every level), runs it for 3.5 s at 250 Hz a
 every run metric.
 
 The box starts moving at t = 1 s and passes closest to the forearm and hand at about
-t = 3.2 s (hqp keeps 7.9 cm), so a run shorter than about 1.5 s shows no encounter. The fail-safe's tick budget is the task file's ``tick_budget_s`` (1 s in the
-shipped file, so that a loaded machine's slow ticks do not stop a simulated run; on a
-robot it is the control period, 4 ms, and a tick over it ends in a protective stop,
-counted in the metrics); ``--tick-budget-s`` sets it.
+t = 3.2 s (hqp keeps 7.9 cm), so a run shorter than about 1.5 s shows no encounter. The
+fail-safe's tick budget is the task file's ``tick_budget_s`` (1 s in the shipped file, so
+that a loaded machine's slow ticks do not stop a simulated run; on a robot it is the
+control period, 4 ms, and a tick over it ends in a protective stop, counted in the
+metrics); ``--tick-budget-s`` sets it.
 
-Run: ``python demos/05_panda_moving_obstacle.py [--duration S] [--controller hqp|pinv|none]``.
+Run: ``python demos/05_panda_moving_obstacle.py [--duration S] [--controller NAME]``.
 """
 
 from __future__ import annotations
