@@ -139,6 +139,8 @@ class Reader:
     not_integer: str = "must be an integer, got {raw!r}"
     #: an integer below its lower bound (fields ``raw``, ``ge``)
     integer_low: str = "must be >= {ge}, got {raw}"
+    #: an integer above its upper bound (fields ``raw``, ``le``)
+    integer_high: str = "must be <= {le}, got {raw}"
     #: a value not among the choices (fields ``allowed``, ``raw``)
     choice_error: str = "must be one of {allowed}; got {raw!r}"
     #: a value that is not a list of ``length`` numbers (fields ``length``, ``unit``, ``raw``)
@@ -215,12 +217,15 @@ class Reader:
         op, b = broken[0]
         raise ConfigError(path, f"must be {op} {b:g}, got {shown}")
 
-    def integer(self, raw: Any, path: str, *, ge: int | None = None) -> int:
-        """An integer (Python or numpy, not a bool), optionally ``>= ge``."""
+    def integer(self, raw: Any, path: str, *, ge: int | None = None,
+                le: int | None = None) -> int:
+        """An integer (Python or numpy, not a bool), optionally ``>= ge`` and ``<= le``."""
         if isinstance(raw, bool) or not isinstance(raw, int | np.integer):
             raise ConfigError(path, self.not_integer.format(raw=raw, ge=ge))
         if ge is not None and raw < ge:
             raise ConfigError(path, self.integer_low.format(raw=raw, ge=ge))
+        if le is not None and raw > le:
+            raise ConfigError(path, self.integer_high.format(raw=raw, le=le))
         return int(raw)
 
     def boolean(self, raw: Any, path: str) -> bool:
@@ -276,10 +281,10 @@ class Reader:
         return self.number(value, p, **bounds) if found else value
 
     def get_int(self, cfg: Mapping[str, Any], key: str, path: str, default: Any = _MISSING,
-                *, ge: int | None = None) -> int:
-        """``integer(cfg[key], ge=ge)``; ``default`` if absent."""
+                *, ge: int | None = None, le: int | None = None) -> int:
+        """``integer(cfg[key], ge=ge, le=le)``; ``default`` if absent."""
         p, value, found = self._lookup(cfg, key, path, default)
-        return self.integer(value, p, ge=ge) if found else value
+        return self.integer(value, p, ge=ge, le=le) if found else value
 
     def get_bool(self, cfg: Mapping[str, Any], key: str, path: str,
                  default: Any = _MISSING) -> bool:

@@ -28,8 +28,6 @@ def _creatable(path: Path, option: str) -> None:
 
 def _writable_folder(folder: Path) -> bool:
     """A file can be created in ``folder`` (tried: created and removed at once)."""
-    if not os.access(folder, os.W_OK | os.X_OK):
-        return False
     try:
         fd, name = tempfile.mkstemp(prefix=".kssf-qp-write-test-", dir=folder)
     except OSError:
@@ -72,8 +70,6 @@ def check_out_file(path: Path | None, option: str) -> None:
 def _writable_file(path: Path) -> bool:
     """The existing file ``path`` can be opened for writing (tried without truncating it:
     a permission test alone passes for root on files nobody can write, such as /proc's)."""
-    if not os.access(path, os.W_OK):
-        return False
     try:
         fd = os.open(path, os.O_WRONLY)
     except OSError:

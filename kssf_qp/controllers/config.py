@@ -568,9 +568,8 @@ class HqpConfig:
         backend = _backend(d, "backend", path, "proxsuite")
         position_gain = _R.get_float(d, "position_gain", path, 1.0, gt=0.0, le=1.0)
         velocity_scale = _R.get_float(d, "velocity_scale", path, 1.0, gt=0.0, le=1.0)
-        max_iter = _R.get_int(d, "max_iter", path, 200, ge=1)
-        if max_iter > 1_000_000:  # (the solvers take a C int; a tick cannot use more)
-            raise ConfigError(cr.join(path, "max_iter"), f"must be <= 1000000, got {max_iter}")
+        # (<= 10^6: the solvers take a C int, and a tick cannot use more)
+        max_iter = _R.get_int(d, "max_iter", path, 200, ge=1, le=1_000_000)
         levels = _levels(d["levels"], cr.join(path, "levels")) if "levels" in d else DEFAULT_LEVELS
         return cls(
             period_s=_R.get_float(d, "period_s", path, 0.004, gt=0.0),

@@ -203,7 +203,4 @@ class HqpController:
         """The tick's hard safety rows ``G qdot <= h``, every enabled type stacked
         (``stacked``: the sources' poses and twists stacked, if the caller has them)."""
         tick = ConstraintTick(kin, q, sources, self.cfg.period_s, stacked)
-        if len(self.constraints) == 1:
-            c = self.constraints[0].compute_qp_inequalities(tick)
-            return c if c.m else Constraint.empty(self.n)
         return stack([c.compute_qp_inequalities(tick) for c in self.constraints], self.n)

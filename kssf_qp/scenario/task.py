@@ -58,6 +58,8 @@ TOP_KEYS = (
     "field",
     "self_collision", "controllers", "default_controller", "targets", "sources", "metrics",
 )
+#: top-level keys of a sweep file that a task file never has (telling the two apart)
+SWEEP_MARKERS = frozenset({"family", "task", "grid"})
 _VARIANT_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
 
 
@@ -175,7 +177,7 @@ def parse_task(raw: Any, path: Path, *, sets: list[tuple[str, Any]] | None = Non
     """Validate a parsed task mapping read from (or standing for) ``path``."""
     p = ""
     raw = cr.mapping(raw, str(path))
-    if "targets" not in raw and {"family", "task", "grid"} & set(raw):
+    if "targets" not in raw and SWEEP_MARKERS & set(raw):
         raise ConfigError(str(path), "this is a sweep file (it has family, task or grid, no "
                                      "targets); "
                                      "kssf-qp run, compare and validate take a task file, "

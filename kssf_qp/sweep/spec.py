@@ -38,7 +38,7 @@ import yaml
 from kssf_qp import config_reader as cr
 from kssf_qp.errors import ConfigError
 from kssf_qp.scenario.keypath import parse_path
-from kssf_qp.scenario.task import parse_task, read_yaml, resolve_robot
+from kssf_qp.scenario.task import SWEEP_MARKERS, parse_task, read_yaml, resolve_robot
 from kssf_qp.sweep.draws import Distribution
 from kssf_qp.sweep.families import FAMILIES, family_from_config
 
@@ -103,7 +103,7 @@ def load_sweep(path: str | Path, *, n: int | None = None,
         cr.integer(n, "--n", ge=1)
     raw, data = read_yaml(path, "sweep file")
     raw = cr.mapping(raw, where)
-    if "targets" in raw and not {"family", "task", "grid"} & set(raw):
+    if "targets" in raw and not SWEEP_MARKERS & set(raw):
         raise ConfigError(where, "this is a task file (it has targets, no family, task or "
                                  "grid); kssf-qp sweep takes a sweep file (docs/SWEEPS.md), "
                                  "kssf-qp run or compare takes a task file")

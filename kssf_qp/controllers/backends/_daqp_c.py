@@ -114,7 +114,10 @@ def bound() -> bool:
 def available() -> bool:
     """True when :func:`solve_packed` calls DAQP's C entry point: it is bound and, checked
     once per process, gives what ``daqp.solve`` gives on a small QP (exit flag,
-    iterations and solution bit for bit; else the level solver uses ``daqp.solve``)."""
+    iterations and solution bit for bit; else the level solver uses ``daqp.solve``). That
+    check is also :func:`solve_packed`'s first call, with the argument types of every
+    later one: numba loads (or compiles) it here, when a level solver is built, not on the
+    first tick of a loop that needs a level solve (a few ms, more than a period)."""
     if _LIB is None:
         return False
     if not _CHECKED:

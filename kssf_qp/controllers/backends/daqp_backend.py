@@ -62,18 +62,6 @@ class DaqpLevelSolver:
             self._res = np.zeros(_daqp_c.RESULT_WORDS, dtype=np.int64)
             self._x = self._lam = np.zeros(0)
             self._sense = np.zeros(0, dtype=np.intc)
-            self._load()
-
-    def _load(self) -> None:
-        """Solve a small problem of this solver's shape once: numba loads (or compiles) the
-        compiled call at its first call, a few ms, which must not fall on a tick of the
-        loop that first needs a level solve (it may come long after the first tick)."""
-        n = max(self.n, 1)
-        C = np.ones((1, n))
-        one = np.ones(1)
-        box = np.ones(n) if self.box else None
-        self.solve(np.eye(n), np.zeros(n), C, -one, one, None if box is None else -box, box)
-        self.last_iterations = 0
 
     def reset(self) -> None:  # stateless between calls
         self.last_iterations = 0

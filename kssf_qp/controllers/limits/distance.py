@@ -162,6 +162,8 @@ class DistanceLimit:
         caller has them (the fail-safe's screened stack), copied in three assignments when
         every source counts. The rows are a view of a buffer that the next call
         overwrites."""
+        if not sources:
+            return self._S[:0]
         kinds = self._box_kinds
         use = [s for s in sources if s.valid and s.kind in kinds]
         B = len(use)
@@ -188,7 +190,7 @@ class DistanceLimit:
     def compute_qp_inequalities(self, tick: ConstraintTick) -> Constraint:
         """One row per pair within ``d_i`` at the tick's state (module docstring)."""
         kin = tick.kin
-        S = self.pack_sources(tick.sources, tick.stacked) if tick.sources else self._S[:0]
+        S = self.pack_sources(tick.sources, tick.stacked)
         size = len(self._radius) * len(S) + len(self._pairs)
         if size == 0:
             self.n_pairs, self.min_distance, self._m = 0, math.inf, 0
