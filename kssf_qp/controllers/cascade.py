@@ -296,6 +296,10 @@ class Cascade:
             return self._levels(tick, lb, ub, None, None)
         G = np.ascontiguousarray(constraint.G, dtype=float)
         h = np.asarray(constraint.h, dtype=float)
+        if G.shape != (h.shape[0], self.n) or h.ndim != 1:
+            return CascadeResult(None, [], Stop(
+                StopReason.OTHER, f"general rows G {G.shape}, h {h.shape} do not fit "
+                                  f"{self.n} joints"))
         self.last_rows = constraint.m
         n_soft, out_of_reach = self._soft_rows(G, h, constraint.slack_weight, lb, ub)
         if n_soft:
@@ -465,6 +469,9 @@ class Cascade:
                 H += Aw @ A
                 g -= Aw @ b
                 A_rows.append(A)
+            if not (np.isfinite(H).all() and np.isfinite(g).all()):  # as run_levels checks
+                return CascadeResult(None, xs,
+                                     Stop(StopReason.NONFINITE_TASK_DATA, f"on level {k + 1}"))
             if k == 0:
                 x0 = self._shortcut(H, g, None, lb, ub) if self.shortcut else None
                 if x0 is not None and M and not np.all(G @ x0 <= h + 1e-12):

@@ -76,9 +76,9 @@ def _scaled_into(v: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
     contains 0; else the box point nearest to it)."""
     s = 1.0
     for j in range(v.shape[0]):
-        if v[j] > ub[j] > 0.0:
+        if v[j] > ub[j] >= 0.0:  # (a bound of 0 stops the whole command: s = 0)
             s = min(s, ub[j] / v[j])
-        elif v[j] < lb[j] < 0.0:
+        elif v[j] < lb[j] <= 0.0:
             s = min(s, lb[j] / v[j])
     return np.minimum(np.maximum(s * v, lb), ub)
 
@@ -184,7 +184,6 @@ class HqpController:
             if qdot is None:
                 qdot = _scaled_into(self._qdot_prev, lb, ub)
             fallback = True
-            self.fallbacks += 1
         else:
             # (the compiled cascade returns qdot already clipped into the box)
             qdot = (res.qdot if self.cascade.use_numba
@@ -195,6 +194,7 @@ class HqpController:
             out.constraint_rows = cons.m
             out.constraint_slack = self.cascade.last_slack
             out.fallback = fallback and not out.stopped
+            self.fallbacks += out.fallback  # a tick that ended in a stop is the stop's
         self._qdot_prev = out.qdot
         return out
 

@@ -259,3 +259,19 @@ def no_constraints():
     from kssf_qp.controllers.config import ConstraintsConfig, DistanceConstraintConfig
 
     return ConstraintsConfig(distance=DistanceConstraintConfig(enabled=False))
+
+
+def rows_task(A: np.ndarray, b: np.ndarray, weight: float = 1.0):
+    """A cascade task of fixed rows ``w |A qdot - b|^2`` (rows from Python)."""
+    from kssf_qp.controllers.tasks import Task, TaskRows
+
+    class _FixedRows(Task):
+        def __init__(self):
+            self.A, self.b, self.n_rows, self.weight = A, b, A.shape[0], weight
+            self.identity_jacobian = False
+            self.w = np.full(self.n_rows, weight)
+
+        def rows(self, ctx):
+            return TaskRows(self.A, self.b, self.w)
+
+    return _FixedRows()

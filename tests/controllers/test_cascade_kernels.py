@@ -297,6 +297,32 @@ def test_nonfinite_rows_fail_the_cascade():
     assert res.reason.message == "non-finite task data on level 1"
 
 
+@pytest.mark.parametrize("use_numba", [True, False])
+@pytest.mark.parametrize("level", [0, 1, 2])
+@pytest.mark.parametrize("rows", [False, True])
+def test_nonfinite_task_data_stops_on_both_paths(use_numba, level, rows):
+    """A NaN in a task's rows on any level, with or without general rows, ends the
+    cascade with NONFINITE_TASK_DATA naming that level, on the compiled path and on the
+    numpy reference alike (which once sent it to the solver, raised in the SVD, or
+    counted it as a degraded level)."""
+    from kssf_qp.controllers.cascade import Cascade
+    from kssf_qp.controllers.limits import Constraint
+
+    n = 7
+    rng = np.random.default_rng(3)
+    levels = []
+    for k in range(3):
+        b = rng.standard_normal(2)
+        if k == level:
+            b[1] = np.nan
+        levels.append([_RandomTask(rng.standard_normal((2, n)), b)])
+    c = Cascade(levels, n, "proxsuite", SolverSettings(), 1e-9, use_numba=use_numba)
+    cons = Constraint(np.eye(1, n), np.array([0.5]), np.zeros(1)) if rows else None
+    res = c.solve(None, -np.ones(n), np.ones(n), cons)
+    assert res.qdot is None and res.reason.reason is StopReason.NONFINITE_TASK_DATA
+    assert res.reason.message == f"non-finite task data on level {level + 1}"
+
+
 def test_null_basis_spans_the_svd_null_space_and_follows_prev():
     """``null_basis`` (Householder QR + alignment) spans the same subspace as the SVD
     reference ``cascade.null_space_svd`` (equal projectors), is orthonormal, annihilates ``A N``,

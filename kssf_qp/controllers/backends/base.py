@@ -30,9 +30,11 @@ class SolverSettings:
 class LevelSolver(Protocol):
     """Solves ``min 1/2 x'Hx + g'x s.t. l <= C x <= u, lb <= x <= ub`` with fixed sizes.
 
-    ``H`` (n, n) symmetric PSD, ``g`` (n,), ``C`` (n_in, n), ``l``/``u`` (n_in,) (all
-    ``None`` when ``n_in == 0``), ``lb``/``ub`` (n,) (``None`` for a solver built without
-    a box). Never raises on a failed solve: returns ``QPResult(None, False, status, it)``.
+    ``H`` (n, n) symmetric PSD, ``g`` (n,), ``C`` (n_in, n), ``l``/``u`` (n_in,); a
+    solver built with ``n_in == 0`` takes rows of any count per call (``C`` (m, n), or all
+    three ``None`` for none: the cascade's levels with general rows), ``lb``/``ub`` (n,)
+    (``None`` for a solver built without a box). Never raises on a failed solve: returns
+    ``QPResult(None, False, status, it)``.
     A solver that keeps a warm start across calls also has ``reset()`` (drop it).
     """
 

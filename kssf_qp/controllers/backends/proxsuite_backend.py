@@ -21,7 +21,9 @@ _OK = proxqp.QPSolverOutput.PROXQP_SOLVED
 
 
 class ProxsuiteLevelSolver:
-    """Persistent dense ProxQP: n variables, no equalities, n_in inequalities, optional box."""
+    """Persistent dense ProxQP: n variables, no equalities, n_in inequalities, optional box.
+    Built with ``n_in = 0`` it takes rows of any count and any number of variables per call
+    (a new QP object when the variable count changes; rows padded to a capacity)."""
 
     def __init__(self, n: int, n_in: int, box: bool, settings: SolverSettings):
         self.n, self.n_in, self.box = int(n), int(n_in), bool(box)
@@ -79,6 +81,9 @@ class ProxsuiteLevelSolver:
 
     def solve(self, H, g, C, l, u, lb, ub) -> QPResult:
         if self.variable_rows:
+            if H.shape[0] != self.n:  # the slack level: n + its softened rows variables
+                self.n = H.shape[0]
+                self._fail()
             C, l, u = self._padded(C, l, u)
         if self.n_in == 0:
             C = l = u = None

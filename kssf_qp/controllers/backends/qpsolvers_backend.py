@@ -23,6 +23,19 @@ def installed_solvers() -> list[str]:
     return sorted(qpsolvers.available_solvers)
 
 
+def _one_sided(C, l, u) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``G x <= h`` for ``l <= C x <= u`` (rows of any count, the solver's ``n_in`` fixed or
+    0 for a count that varies per call, as the cascade's row levels use it), without the
+    sides that are infinite; (None, None) when no side is left."""
+    if C is None:
+        return None, None
+    C, l, u = (np.asarray(a, dtype=float) for a in (C, l, u))
+    up, lo = np.isfinite(u), np.isfinite(l)
+    if not (up.any() or lo.any()):
+        return None, None
+    return np.vstack((C[up], -C[lo])), np.concatenate((u[up], -l[lo]))
+
+
 class QpsolversLevelSolver:
     """Level solver through ``qpsolvers`` with solver ``solver`` (e.g. ``"osqp"``)."""
 
@@ -49,10 +62,7 @@ class QpsolversLevelSolver:
 
     def solve(self, H, g, C, l, u, lb, ub) -> QPResult:
         qps = self._qpsolvers
-        G = h = None
-        if self.n_in:
-            G = np.vstack((C, -C))
-            h = np.concatenate((u, -l))
+        G, h = _one_sided(C, l, u)
         if self._sparse:
             H = self._csc(H)
             G = self._csc(G) if G is not None else None

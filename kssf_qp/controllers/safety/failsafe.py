@@ -11,7 +11,7 @@ tick) when (kind, message)
   then the last valid state is held -- ``STALE_SOURCE``, ``"stale source <name>"``;
 * the kinematics hand non-finite numbers -- ``NONFINITE_KINEMATICS``, ``"non-finite
   kinematics"`` (q, or the numbers pinv uses); a non-finite number in a task's rows of
-  the compiled hqp cascade (e.g. a NaN Jacobian) -- ``NONFINITE_TASK_DATA``,
+  the hqp cascade (e.g. a NaN Jacobian) -- ``NONFINITE_TASK_DATA``,
   ``"non-finite task data on level <k>"``;
 * an end-effector target is non-finite -- ``NONFINITE_TARGET``, ``"non-finite target
   <arm>"``;
