@@ -122,6 +122,7 @@ KERNEL_MODULES = (
     "kssf_qp.controllers.backends._daqp_kernels",
     "kssf_qp.controllers.limits._barrier_kernels",
     "kssf_qp.controllers.limits._distance_rows",
+    "kssf_qp.controllers.safety._escape_kernels",
     "kssf_qp.controllers.safety._evasion_kernels",
     "kssf_qp.controllers.safety._recovery_kernels",
     "kssf_qp.field._numba_kernel",
@@ -133,9 +134,11 @@ KERNEL_MODULES = (
     "kssf_qp.world.human._body_kernels",
     "kssf_qp.world.human.keypoint_motion",
 )
-#: kernel modules that only a feature off by default compiles (the field barrier): the
-#: CLI's cold-cache notice does not wait for them (a shipped run never caches them)
-ON_DEMAND_MODULES = ("kssf_qp.controllers.limits._barrier_kernels",)
+#: kernel modules that only a feature off by default (the field barrier) or on in some
+#: tasks only (the escape planner, about 15 s to compile) compiles: the CLI's cold-cache
+#: notice does not wait for them (a run that does not use them never caches them)
+ON_DEMAND_MODULES = ("kssf_qp.controllers.limits._barrier_kernels",
+                     "kssf_qp.controllers.safety._escape_kernels")
 #: what :func:`cache_is_cold` checks by default
 CORE_MODULES = tuple(m for m in KERNEL_MODULES if m not in ON_DEMAND_MODULES)
 #: kernel modules that define kernels only on some installs: module -> its predicate

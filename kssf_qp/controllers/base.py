@@ -79,8 +79,9 @@ class ControlOutput:
     time spent inside the controller [s]; ``constraint_rows``: hard safety rows this tick
     (hqp), ``constraint_slack``: the largest slack the rows needed (0: all held),
     ``fallback``: the solve failed or ran out of its budget and the last command, scaled
-    into the box, was sent instead (counted, not a stop); ``stop_reason``: the kind of the
-    stop (:class:`~kssf_qp.controllers.stops.StopReason`) or None.
+    into the box, was sent instead (counted, not a stop); ``escape``: the escape planner's
+    motion was sent instead of the command (hqp with ``escape.enabled``); ``stop_reason``:
+    the kind of the stop (:class:`~kssf_qp.controllers.stops.StopReason`) or None.
     """
 
     qdot: np.ndarray
@@ -95,6 +96,7 @@ class ControlOutput:
     constraint_rows: int = 0
     constraint_slack: float = 0.0
     fallback: bool = False
+    escape: bool = False
     stop_reason: StopReason | None = None
 
 

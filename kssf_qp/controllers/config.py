@@ -378,6 +378,58 @@ class FieldBarrierConfig:
         )
 
 
+@dataclass(frozen=True)
+class EscapeConfig:
+    """The escape planner (``safety/escape.py``): when a source moving faster than
+    ``min_speed_mps`` is predicted (its twist held constant for ``horizon_s``, every
+    ``step_s``) to reach the capsule cover of the robot under its own command, whole
+    constant-velocity motions are scored against that prediction and the one keeping the
+    most clearance is sent, for ``hold_ticks`` ticks, when it beats the command by
+    ``margin_m``. ``candidates`` motions (fixed, from ``seed``) are scored
+    ``candidates_per_tick`` per tick, so a tick's cost is bounded."""
+
+    enabled: bool = key(False, "true: the planner may replace the command while a moving "
+                        "source is predicted to reach the robot")
+    horizon_s: float = key(1.0, "how far ahead the sources are predicted", unit="s", gt=0)
+    step_s: float = key(0.05, "spacing of the predicted instants", unit="s", gt=0)
+    candidates: int = key(64, "fixed joint-velocity motions scored per plan (half at the "
+                          "speed box's vertices)", ge=1, le=4096)
+    candidates_per_tick: int = key(22, "motions scored per tick (bounds the tick's cost)",
+                                   ge=1, le=4096)
+    hold_ticks: int = key(10, "ticks a chosen motion is sent before the next plan", ge=1,
+                          le=10_000)
+    trigger_m: float = key(0.0, "plan only when the command's predicted clearance to the "
+                           "capsule cover is below this", unit="m")
+    margin_m: float = key(0.01, "send a motion only if its predicted clearance beats the "
+                          "command's by this much", unit="m", ge=0)
+    min_speed_mps: float = key(0.1, "sources slower than this are left to the rows",
+                               unit="m/s", ge=0)
+    seed: int = key(0, "seed of the fixed candidate motions", ge=0, le=2**32 - 1)
+
+    @classmethod
+    def from_config(cls, d: dict | None, path: str = "escape") -> EscapeConfig:
+        d = _mapping(d, path, ("enabled", "horizon_s", "step_s", "candidates",
+                               "candidates_per_tick", "hold_ticks", "trigger_m", "margin_m",
+                               "min_speed_mps", "seed"))
+        horizon = _R.get_float(d, "horizon_s", path, cls.horizon_s, gt=0.0)
+        step = _R.get_float(d, "step_s", path, cls.step_s, gt=0.0)
+        if step > horizon:
+            raise ConfigError(cr.join(path, "step_s"),
+                              f"must be <= horizon_s ({horizon:g}), got {step:g}")
+        return cls(
+            enabled=_R.get_bool(d, "enabled", path, cls.enabled),
+            horizon_s=horizon, step_s=step,
+            candidates=_R.get_int(d, "candidates", path, cls.candidates, ge=1, le=4096),
+            candidates_per_tick=_R.get_int(d, "candidates_per_tick", path,
+                                           cls.candidates_per_tick, ge=1, le=4096),
+            hold_ticks=_R.get_int(d, "hold_ticks", path, cls.hold_ticks, ge=1, le=10_000),
+            trigger_m=_R.get_float(d, "trigger_m", path, cls.trigger_m),
+            margin_m=_R.get_float(d, "margin_m", path, cls.margin_m, ge=0.0),
+            min_speed_mps=_R.get_float(d, "min_speed_mps", path, cls.min_speed_mps, ge=0.0),
+            seed=_R.get_int(d, "seed", path, cls.seed, ge=0, le=2**32 - 1),
+        )
+
+
 #: constraint types of hqp's ``constraints:`` block: key -> config record (the classes
 #: that build the rows are registered in ``limits/registry.py``)
 CONSTRAINT_CONFIGS = {"distance": DistanceConstraintConfig, "field_barrier": FieldBarrierConfig}
@@ -553,6 +605,7 @@ class HqpConfig:
                          "active-set enumeration (both exact)")
     constraints: ConstraintsConfig = key(doc="hard safety constraints: rows G qdot <= h on "
                                          "every level", factory=ConstraintsConfig)
+    escape: EscapeConfig = key(doc="escape planner for fast sources", factory=EscapeConfig)
     evasion: EvasionConfig = key(doc="evasive displacements", factory=EvasionConfig)
     relaxation: RelaxationConfig = key(doc="task relaxation m(SF)", factory=RelaxationConfig)
     recovery: RecoveryConfig = key(doc="task recovery", factory=RecoveryConfig)
@@ -564,7 +617,7 @@ class HqpConfig:
         d = _mapping(d, path, ("type", "period_s", "ee_gain", "levels", "backend",
                                "position_margin", "position_gain", "velocity_scale",
                                "regularization", "eps_abs", "max_iter", "shortcut",
-                               "constraints", *_NESTED))
+                               "constraints", "escape", *_NESTED))
         backend = _backend(d, "backend", path, "proxsuite")
         position_gain = _R.get_float(d, "position_gain", path, 1.0, gt=0.0, le=1.0)
         velocity_scale = _R.get_float(d, "velocity_scale", path, 1.0, gt=0.0, le=1.0)
@@ -585,5 +638,6 @@ class HqpConfig:
             shortcut=_R.get_bool(d, "shortcut", path, True),
             constraints=ConstraintsConfig.from_config(d.get("constraints"),
                                                       cr.join(path, "constraints")),
+            escape=EscapeConfig.from_config(d.get("escape"), cr.join(path, "escape")),
             **_nested(d, path),
         )

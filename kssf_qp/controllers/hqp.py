@@ -36,6 +36,10 @@ slowly than pinv. The box stays hard at every level.
 A failure of the cascade's level 1 is a protective stop; with safety rows, a failed
 task level sends the top level's least-violating command instead (else the last command
 scaled into the box), counted in :attr:`HqpController.fallbacks`.
+
+With ``escape.enabled``, the escape planner (``safety/escape.py``) may replace the
+command by a whole-arm motion scored against the sources' predicted paths, where a fast
+source is predicted to reach the robot under the command itself (``out.escape``).
 """
 
 from __future__ import annotations
@@ -61,6 +65,7 @@ from kssf_qp.controllers.limits import (
     stack,
 )
 from kssf_qp.controllers.limits.registry import build_constraints
+from kssf_qp.controllers.safety.escape import EscapePlanner
 from kssf_qp.controllers.safety.evasion import Evasion
 from kssf_qp.controllers.safety.failsafe import FailSafe
 from kssf_qp.controllers.safety.front import SafetyFront
@@ -125,6 +130,9 @@ class HqpController:
         self._ticks = TickBuffers(self.arms, n, cp_jacobians=cp)
         self.last_cascade: CascadeResult | None = None
         self.degraded_levels = 0  # lower-level solves that fell back to z = 0 since reset
+        #: the escape planner (``safety/escape.py``), None unless ``escape.enabled``
+        self.escape = (EscapePlanner(robot, cfg.escape, self.pos_limit.lo, self.pos_limit.hi)
+                       if cfg.escape.enabled else None)
 
     def _build_tasks(self, spec: TaskSpec, i: int, j: int) -> list[Task]:
         """The tasks of level entry ``levels[i][j]`` (its type's class in ``TASK_TYPES``)."""
@@ -140,6 +148,8 @@ class HqpController:
         self._qdot_prev = np.zeros(self.n)
         self.degraded_levels = 0
         self.fallbacks = 0
+        if self.escape is not None:
+            self.escape.reset()
 
     def _stop(self, inp: ControlInput, reason: Stop | str, t0: float, **kw) -> ControlOutput:
         self._qdot_prev = np.zeros(self.n)
@@ -188,6 +198,11 @@ class HqpController:
             # (the compiled cascade returns qdot already clipped into the box)
             qdot = (res.qdot if self.cascade.use_numba
                     else np.minimum(np.maximum(res.qdot, lb), ub))
+        escaped = False
+        if self.escape is not None:  # a planned motion instead, where the command is hit
+            e = self.escape.command(q, qdot, f.sources, f.stacked, lb, ub)
+            if e is not None:
+                qdot, escaped = e, True
         out = self.failsafe.finish(inp.t, qdot, inp.tick_elapsed_s, t0, self.arms, m=m,
                                    sf=ev.sf, dp0=ev.dp0, ee_ref=refs.pose)
         if cons is not None:
@@ -195,6 +210,7 @@ class HqpController:
             out.constraint_slack = self.cascade.last_slack
             out.fallback = fallback and not out.stopped
             self.fallbacks += out.fallback  # a tick that ended in a stop is the stop's
+        out.escape = escaped and not out.stopped
         self._qdot_prev = out.qdot
         return out
 

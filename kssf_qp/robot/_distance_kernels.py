@@ -433,6 +433,19 @@ def capsule_box(E, c, r, T, b, H, out, o, w):  # pragma: no cover - compiled
     return d
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def bounding_spheres(E, radius, mid, rad):  # pragma: no cover - compiled
+    """Per capsule of ``E`` (C,2,3), ``radius`` (C,): the centre ``mid[c]`` of its segment
+    and the radius ``rad[c]`` of the sphere about it that holds the capsule (the broad
+    phase's bound)."""
+    for c in range(E.shape[0]):
+        L2 = 0.0
+        for k in range(3):
+            mid[c, k] = 0.5 * (E[c, 0, k] + E[c, 1, k])
+            L2 += (E[c, 1, k] - E[c, 0, k]) ** 2
+        rad[c] = 0.5 * math.sqrt(L2) + radius[c]
+
+
 @numba.njit(cache=True, nogil=True)
 def distance_pairs(E, radius, T, H, pairs, d_i, out_i, out_f):  # pragma: no cover - compiled
     """Every (capsule, box) pair and the capsule pairs ``pairs`` (K,2) after the bounding
@@ -443,12 +456,7 @@ def distance_pairs(E, radius, T, H, pairs, d_i, out_i, out_f):  # pragma: no cov
     C, B, K = E.shape[0], T.shape[0], pairs.shape[0]
     mid = np.empty((C, 3))
     rad = np.empty(C)
-    for c in range(C):
-        L2 = 0.0
-        for k in range(3):
-            mid[c, k] = 0.5 * (E[c, 0, k] + E[c, 1, k])
-            L2 += (E[c, 1, k] - E[c, 0, k]) ** 2
-        rad[c] = 0.5 * math.sqrt(L2) + radius[c]
+    bounding_spheres(E, radius, mid, rad)
     w = np.empty(24)
     m = 0
     for b in range(B):

@@ -26,6 +26,8 @@ made-up number.
 ``constraint_slack_max``       the largest softening of a row [m/s for distance rows]
 ``constraint_fallbacks``       ticks on which the solve with safety rows failed and the last
                                command scaled into the box was sent (not a stop)
+``escape_ticks``               ticks on which hqp's escape planner sent its motion instead of
+                               the command (hqp with escape enabled)
 ``ticks``, ``duration_s``      number of ticks and simulated time [s]
 =============================  =============================================================
 """
@@ -56,6 +58,7 @@ METRIC_NAMES = (
     "constraint_slack_ticks",
     "constraint_slack_max",
     "constraint_fallbacks",
+    "escape_ticks",
     "ticks",
     "duration_s",
 )
@@ -72,7 +75,8 @@ def _nanmin_or_none(x: np.ndarray) -> float | None:
 
 
 def compute_metrics(run: dict, *, q_min, q_max, qdot_max, period_s: float,
-                    has_relaxation: bool, has_constraints: bool = False) -> dict:
+                    has_relaxation: bool, has_constraints: bool = False,
+                    has_escape: bool = False) -> dict:
     """Metrics of one run from its arrays (the keys of a ``run.npz``, see recorder)."""
     q, qdot = run["q"], run["qdot"]
     ticks = int(q.shape[0])
@@ -113,6 +117,7 @@ def compute_metrics(run: dict, *, q_min, q_max, qdot_max, period_s: float,
         "constraint_slack_max": (float(slack.max()) if slack is not None and slack.size
                                  else None),
         "constraint_fallbacks": (int(np.asarray(run["fallback"]).sum()) if cons else None),
+        "escape_ticks": int(np.asarray(run["escape"]).sum()) if has_escape else None,
         "ticks": ticks,
         "duration_s": float(ticks * period_s),
     }

@@ -71,6 +71,8 @@ RUN_ARRAYS: tuple[ArraySpec, ...] = (
     ArraySpec("fallback", ("T",), "bool", False,
               "the solve with safety rows failed; the last command, scaled, was sent"),
     ArraySpec("constraint_rows", ("T",), "int", False, "hard safety rows in this tick's QP"),
+    ArraySpec("escape", ("T",), "bool", False,
+              "the escape planner's motion was sent instead of the command"),
     ArraySpec("source_T", ("T", "S", 4, 4), "float", False, "true pose T_wl of each source"),
     ArraySpec("dp0", ("T", "P", 3), "float", True, "evasive displacement per control point"),
     ArraySpec("cp_pos", ("T", "P", 3), "float", True, "control point positions, world [m]"),
@@ -112,6 +114,7 @@ class RunData:
     slack: np.ndarray
     fallback: np.ndarray
     constraint_rows: np.ndarray
+    escape: np.ndarray
     source_T: np.ndarray
     dp0: np.ndarray
     cp_pos: np.ndarray

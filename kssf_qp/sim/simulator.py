@@ -163,6 +163,7 @@ class Simulation:
             "nonfinite": np.zeros(T, dtype=bool),
             "slack": np.zeros(T),
             "fallback": np.zeros(T, dtype=bool),
+            "escape": np.zeros(T, dtype=bool),
             "constraint_rows": np.zeros(T, dtype=np.int32),
             "source_T": np.zeros((T, S, 4, 4)),
             "dp0": np.zeros((T, P, 3)),
@@ -186,6 +187,7 @@ class Simulation:
         r_t, r_q, r_qdot, r_us = rec["t"], rec["q"], rec["qdot"], rec["tick_us"]
         r_stop, r_nf, r_slack = rec["stopped"], rec["nonfinite"], rec["slack"]
         r_fb, r_rows, r_m, r_sf = rec["fallback"], rec["constraint_rows"], rec["m"], rec["sf"]
+        r_esc = rec["escape"]
         r_dp0, r_cp, r_T = rec["dp0"], rec["cp_pos"], rec["source_T"]
         arm_rows = list(enumerate(arms))
         targets = list(self.targets.items())
@@ -216,6 +218,7 @@ class Simulation:
             r_nf[k] = nonfinite
             r_slack[k] = out.constraint_slack
             r_fb[k] = out.fallback
+            r_esc[k] = out.escape
             r_rows[k] = out.constraint_rows
             ee_T[k] = kin.ee_poses
             m_out, sf_out = out.m, out.sf
@@ -246,6 +249,7 @@ class Simulation:
             rec, q_min=robot.q_min, q_max=robot.q_max, qdot_max=robot.qdot_max,
             period_s=dt, has_relaxation=getattr(self.controller, "has_relaxation", False),
             has_constraints=bool(getattr(self.controller, "has_constraints", False)),
+            has_escape=getattr(self.controller, "escape", None) is not None,
         )
         meta = {**self.describe(),
                 "controller": getattr(self.controller, "name", type(self.controller).__name__),

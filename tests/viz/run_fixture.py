@@ -157,6 +157,7 @@ def make_run(
         "nonfinite": np.zeros(T, dtype=bool),
         "slack": np.zeros(T),
         "fallback": np.zeros(T, dtype=bool),
+        "escape": np.zeros(T, dtype=bool),
         "constraint_rows": np.zeros(T, dtype=np.int32),
         "ee_pos_des": ee_pos[:1].repeat(T, axis=0),
         "source_T": source_T,

@@ -56,12 +56,15 @@ from collections.abc import Iterable
 import numpy as np
 
 from kssf_qp._jit import kernels
-from kssf_qp.controllers.limits._distance_rows import SRC_COLS, damper_rows_np
+from kssf_qp.controllers.limits._distance_rows import damper_rows_np
 from kssf_qp.controllers.limits.constraint import Constraint, ConstraintTick
-from kssf_qp.errors import ConfigError, KssfError
+from kssf_qp.controllers.limits.source_pack import SourcePack, box_of_vertices
+from kssf_qp.errors import ConfigError
 from kssf_qp.robot._distance_kernels import PairResult
 
 _dr = kernels("kssf_qp.controllers.limits._distance_rows")
+
+__all__ = ["KINDS", "DistanceLimit", "box_of_vertices"]
 
 #: source kinds a DistanceLimit can use
 KINDS = ("obstacle", "human", "self")
@@ -76,16 +79,6 @@ def _number(value, key: str, *, minimum: float | None = None, strict: bool = Fal
     if minimum is not None and (v <= minimum if strict else v < minimum):
         raise ConfigError(key, f"must be {'>' if strict else '>='} {minimum:g}, got {v:g}")
     return v
-
-
-def box_of_vertices(vertices: np.ndarray) -> np.ndarray:
-    """(6,) ``[centre (3), half extents (3)]`` in the body frame of the axis-aligned box
-    around ``vertices`` (V,3) [m] (half extents at least 1e-9 m)."""
-    V = np.asarray(vertices, dtype=float).reshape(-1, 3)
-    if len(V) == 0 or not np.all(np.isfinite(V)):
-        raise KssfError(f"a source needs finite vertices for its box, got shape {V.shape}")
-    lo, hi = V.min(axis=0), V.max(axis=0)
-    return np.concatenate([0.5 * (lo + hi), np.maximum(0.5 * (hi - lo), 1e-9)])
 
 
 class DistanceLimit:
@@ -126,10 +119,7 @@ class DistanceLimit:
         self._radius = np.ascontiguousarray(caps.radius, dtype=float)
         pairs = caps.pairs if "self" in kinds else np.zeros((0, 2), dtype=np.int64)
         self._pairs = np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2)
-        self._geo: dict[int, tuple[object, np.ndarray]] = {}  # id(field) -> (field, box)
-        self._S = np.zeros((0, SRC_COLS))
-        self._slot_field: list = []
-        self._grow(16)
+        self._pack = SourcePack(self._box_kinds, self.lookahead_s)
         self._oi = np.empty((0, 3), dtype=np.int64)  # pair records (scratch, grown as needed)
         self._of = np.empty((0, 10))
         self.n_pairs = 0
@@ -138,54 +128,9 @@ class DistanceLimit:
         #: the compiled rows (``_distance_rows.damper_rows``), else the numpy reference
         self.use_numba = _dr is not None
 
-    def _box(self, field) -> np.ndarray:
-        hit = self._geo.get(id(field))
-        if hit is not None and hit[0] is field:
-            return hit[1]
-        box = box_of_vertices(field.vertices)
-        self._geo[id(field)] = (field, box)
-        return box
-
-    def _grow(self, rows: int) -> None:
-        S = np.zeros((max(rows, 2 * len(self._S)), SRC_COLS))
-        S[: len(self._S)] = self._S
-        self._S = S
-        self._ST = S[:, :16].reshape(-1, 4, 4)  # views of the packed array
-        self._SV, self._SW, self._SG = S[:, 16:19], S[:, 19:22], S[:, 22:28]
-        self._SL = S[:, 28]
-        self._slot_field += [None] * (len(S) - len(self._slot_field))
-
     def pack_sources(self, sources, stacked: tuple | None = None) -> np.ndarray:
-        """(B, SRC_COLS) rows ``[T_wl (16), v_o, omega, box centre in l, half extents,
-        lookahead]`` of the valid sources whose kind counts (not "self"), in the order
-        given. ``stacked``: the sources' ``(T_wl (E,4,4), v_o (E,3), omega (E,3))`` if the
-        caller has them (the fail-safe's screened stack), copied in three assignments when
-        every source counts. The rows are a view of a buffer that the next call
-        overwrites."""
-        if not sources:
-            return self._S[:0]
-        kinds = self._box_kinds
-        use = [s for s in sources if s.valid and s.kind in kinds]
-        B = len(use)
-        if B > len(self._slot_field):
-            self._grow(B)
-        if stacked is not None and B == len(sources) == len(stacked[0]):
-            self._S[:B, :16] = stacked[0].reshape(B, 16)
-            self._SV[:B] = stacked[1]
-            self._SW[:B] = stacked[2]
-        else:
-            ST, SV, SW = self._ST, self._SV, self._SW
-            for b, s in enumerate(use):
-                ST[b] = s.T_wl
-                SV[b] = s.v_o
-                SW[b] = s.omega
-        slot, SL, tau = self._slot_field, self._SL, self.lookahead_s
-        for b, s in enumerate(use):
-            SL[b] = tau if s.kind == "human" else 0.0
-            if slot[b] is not s.field:  # box geometry: rewritten only when the field changes
-                self._SG[b] = self._box(s.field)
-                slot[b] = s.field
-        return self._S[:B]
+        """The tick's box sources packed for the rows (:meth:`SourcePack.pack`)."""
+        return self._pack.pack(sources, stacked)
 
     def compute_qp_inequalities(self, tick: ConstraintTick) -> Constraint:
         """One row per pair within ``d_i`` at the tick's state (module docstring)."""

@@ -66,6 +66,8 @@ class ArmRecovery:
         self._in.target_acceleration = lin + ang
         self._lim = np.array([self._vmax, self._amax])  # (2, 6) the limits ruckig_input clips to
         self._buf = np.zeros((5, 6))  # ruckig's five input vectors (ruckig_input)
+        self._vin, self._ain, self._twin = np.zeros(6), np.zeros(6), np.zeros(6)
+        self._Tin = np.eye(4)
         self._zero6 = np.zeros(6)
         self._zero6.setflags(write=False)
         self.reset()
@@ -111,7 +113,11 @@ class ArmRecovery:
             p, R, v, a = self._p, self._R, self._v, self._a
             plan, clip = new_target or not self._planned, False
         if plan:
-            _rk.ruckig_input(p, R, v, a, clip, T_d, twist_d, self._lim, self._buf)
+            # writable copies: a read-only array (the kinematics', the zero acceleration)
+            # is another numba type, whose first use would load code inside the loop
+            self._vin[:], self._ain[:], self._Tin[:], self._twin[:] = v, a, T_d, twist_d
+            _rk.ruckig_input(p, R, self._vin, self._ain, clip, self._Tin, self._twin,
+                             self._lim, self._buf)
             b = self._buf.tolist()
             inp.current_position, inp.current_velocity, inp.current_acceleration = b[:3]
             inp.target_position, inp.target_velocity = b[3], b[4]

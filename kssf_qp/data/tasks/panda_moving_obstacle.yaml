@@ -36,11 +36,15 @@ controllers:
   hqp:
     # ours: the field objective of pinv's settings plus hard distance constraints on
     # every level (the task yields only as far as safety needs), the reversed-gradient
-    # guard and a self-collision activation range; the same block in every shipped scene
+    # guard and a self-collision activation range; the same block in every shipped scene,
+    # and on the Panda the escape planner: where a fast box is predicted to reach the arm
+    # under hqp's own command, the whole-arm motion that keeps the most clearance from
+    # the box's predicted path is sent instead (docs/GUIDE.md, "Escape planner")
     evasion: {k_v: 0.05, gradient_guard: true, self_range_m: 0.4}
     relaxation: {delta: 12.0, eps: 0.25}   # SF 5.1 at rest; unrelaxed 16.3 (the rows keep the arm off)
     constraints:
       distance: {d_s: 0.05, d_i: 0.4, xi: 1.0, lookahead_s: 0.1}
+    escape: {enabled: true}
   hqp_field_only:        # hqp as the field objective only (no hard constraints)
     type: hqp
     evasion: {k_v: 0.05}

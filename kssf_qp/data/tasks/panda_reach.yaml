@@ -21,6 +21,7 @@ controllers:
     evasion: {gradient_guard: true, self_range_m: 0.4}
     constraints:
       distance: {d_s: 0.05, d_i: 0.4, xi: 1.0, lookahead_s: 0.1}
+    escape: {enabled: true}
   hqp_field_only:        # hqp as the field objective only (no hard constraints)
     type: hqp
     constraints: {distance: {enabled: false}}

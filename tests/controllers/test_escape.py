@@ -1,0 +1,248 @@
+"""The escape planner (``safety/escape.py``): its forward kinematics against Pinocchio's,
+its compiled scores against the numpy reference and against an independent brute force
+(boxes moved with Pinocchio's exp3, every pair measured), its bookkeeping (no cost
+without a moving source, a plan spread over ticks, commands in the joint box), its
+configuration errors, and hqp with it on in closed loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from kssf_qp.controllers.config import EscapeConfig, HqpConfig
+from kssf_qp.controllers.limits._distance_rows import SRC_COLS
+from kssf_qp.controllers.safety import _escape_kernels as ek_np
+from kssf_qp.controllers.safety.escape import CAP_M, ChainTable, EscapePlanner
+from kssf_qp.errors import ConfigError
+from kssf_qp.robot import _distance_kernels as dk
+from kssf_qp.world.source import SourceState
+
+
+@pytest.mark.parametrize("name", ["panda", "baxter"])
+def test_chain_capsules_equal_the_kinematics(name, request):
+    robot = request.getfixturevalue(name)
+    chain = ChainTable(robot)
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        q = rng.uniform(robot.q_min, robot.q_max)
+        E = robot.kinematics(q, np.zeros(robot.n)).capsule_endpoints
+        assert np.abs(chain.capsules(q) - E).max() < 1e-12
+        args = (chain.parent, chain.M, chain.kind, chain.axis, chain.qidx, chain.cap_joint,
+                chain.p0, chain.p1)
+        assert np.abs(ek_np.chain_capsules_np(q, *args) - E).max() < 1e-12
+
+
+def _scene(robot, rng, B=2, speed=1.0):
+    """Packed boxes near random capsules, moving and turning."""
+    q = rng.uniform(robot.q_min, robot.q_max)
+    E = robot.kinematics(q, np.zeros(robot.n)).capsule_endpoints
+    S = np.zeros((B, SRC_COLS))
+    for b in range(B):
+        T = np.eye(4)
+        T[:3, :3] = pin.exp3(rng.normal(0.0, 1.0, 3))
+        T[:3, 3] = E[rng.integers(len(E))].mean(axis=0) + rng.normal(0.0, 0.25, 3)
+        S[b, :16] = T.ravel()
+        S[b, 16:19] = speed * rng.normal(0.0, 1.0, 3)
+        S[b, 19:22] = rng.normal(0.0, 1.0, 3)
+        S[b, 22:25] = rng.normal(0.0, 0.02, 3)
+        S[b, 25:28] = rng.uniform(0.03, 0.12, 3)
+    return q, S
+
+
+def _brute_force(planner, q, v, S):
+    """min over instants, boxes and capsules (and arm-arm pairs) of the capsule distances,
+    capped: boxes moved with pin.exp3, the robot placed by the kinematics."""
+    robot_kin, taus = planner._robot.kinematics, planner.taus
+    val = CAP_M
+    for tau in taus:
+        qt = np.clip(q + v * tau, planner.lo, planner.hi)
+        E = robot_kin(qt, np.zeros(len(q))).capsule_endpoints
+        for b in range(len(S)):
+            Twl = S[b, :16].reshape(4, 4)
+            R = pin.exp3(S[b, 19:22] * tau) @ Twl[:3, :3]
+            T = np.eye(4)
+            T[:3, :3] = R
+            T[:3, 3] = Twl[:3, 3] + S[b, 16:19] * tau + R @ S[b, 22:25]
+            for c in range(len(E)):
+                val = min(val, dk.capsule_box_np(E[c, 0], E[c, 1], planner.radius[c], T,
+                                                 S[b, 25:28])[0])
+        for a, c in planner.pairs:
+            val = min(val, dk.capsule_capsule_np(E[a, 0], E[a, 1], planner.radius[a], E[c, 0],
+                                                 E[c, 1], planner.radius[c])[0])
+    return val
+
+
+@pytest.mark.parametrize("name", ["panda", "baxter"])
+def test_scores_equal_the_reference_and_a_brute_force(name, request):
+    robot = request.getfixturevalue(name)
+    cfg = EscapeConfig(enabled=True, horizon_s=0.6, step_s=0.1, candidates=6)
+    planner = EscapePlanner(robot, cfg, robot.q_min + 0.01, robot.q_max - 0.01)
+    planner._robot = robot
+    rng = np.random.default_rng(7)
+    c = planner.chain
+    for _ in range(4):
+        q, S = _scene(robot, rng)
+        V = np.ascontiguousarray(planner.V)
+        K = len(V)
+        ref, cmp = np.zeros(K), np.zeros(K)
+        for k in range(K):  # each motion alone: no pruning
+            ek_np.plan_clearance_np(q, V, k, k + 1, planner.lo, planner.hi, planner.taus, S,
+                                    planner.radius, planner.pairs, c.parent, c.M, c.kind,
+                                    c.axis, c.qidx, c.cap_joint, c.p0, c.p1, CAP_M, -np.inf,
+                                    ref)
+            cmp[k] = planner.score(q, V, S, k, k + 1)[0]
+        assert np.abs(ref - cmp).max() < 1e-12
+        for k in (0, 2, K - 1):
+            assert abs(_brute_force(planner, q, V[k], S) - cmp[k]) < 1e-9
+
+
+def test_pruned_scores_keep_the_best(panda):
+    """With pruning (each motion dropped once it falls to the best so far) the best motion
+    and its score are those of the unpruned scores."""
+    cfg = EscapeConfig(enabled=True, candidates=40)
+    planner = EscapePlanner(panda, cfg, panda.q_min + 0.01, panda.q_max - 0.01)
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        q, S = _scene(panda, rng, B=1)
+        K = len(planner.V)
+        full = np.array([planner.score(q, planner.V, S, k, k + 1)[0] for k in range(K)])
+        v, k = planner.score(q, planner.V, S, 0, K)
+        assert k == int(full.argmax()) and v == pytest.approx(full.max(), abs=1e-12)
+
+
+def _state(T, v, w=(0.0, 0.0, 0.0), kind="human"):
+    class _Field:  # the box's vertices (the source's field, as SourcePack reads it)
+        vertices = np.array([[x, y, z] for x in (-0.04, 0.04) for y in (-0.04, 0.04)
+                             for z in (-0.1, 0.1)])
+
+    return SourceState(name="box", kind=kind, field=_Field(), T_wl=T,
+                       v_o=np.asarray(v, dtype=float), omega=np.asarray(w, dtype=float),
+                       kinetic=False, valid=True)
+
+
+def test_planner_bookkeeping(panda):
+    cfg = EscapeConfig(enabled=True, candidates=40, candidates_per_tick=14, hold_ticks=5)
+    lo, hi = panda.q_min + 0.01, panda.q_max - 0.01
+    planner = EscapePlanner(panda, cfg, lo, hi)
+    q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    E = planner.chain.capsules(q)
+    lb, ub = -0.5 * panda.qdot_max, 0.5 * panda.qdot_max
+    T = np.eye(4)
+    T[:3, 3] = E[4].mean(axis=0) + np.array([0.45, 0.0, 0.0])
+    # a slow source: left to the rows
+    assert planner.command(q, np.zeros(7), [_state(T, [-0.05, 0, 0])], None, lb, ub) is None
+    # receding fast: the held command is never predicted to be hit
+    assert planner.command(q, np.zeros(7), [_state(T, [1.0, 0, 0])], None, lb, ub) is None
+    assert planner.plans == 0 and planner.escape_ticks == 0
+    # closing fast on the forearm: a plan over ceil(42 / 14) = 3 ticks, then a motion in
+    # the box, better than holding still by the margin, sent for hold_ticks ticks
+    src = [_state(T, [-1.5, 0, 0])]
+    sent = [planner.command(q, np.zeros(7), src, None, lb, ub) for _ in range(3)]
+    assert sent[0] is None and sent[1] is None and sent[2] is not None
+    assert planner.plans == 1
+    cmd = sent[2]
+    assert np.all(cmd >= lb - 1e-15) and np.all(cmd <= ub + 1e-15)
+    S = np.ascontiguousarray(planner.pack.pack(src))
+    own = planner.score(q, np.zeros((1, 7)), S, 0, 1)[0]
+    best = planner.score(q, planner._plan[None, :], S, 0, 1)[0]
+    assert own < cfg.trigger_m and best >= own + cfg.margin_m
+    assert planner.escape_ticks == 1
+    planner.reset()
+    assert planner.escape_ticks == 0 and planner.plans == 0
+
+
+@pytest.mark.parametrize("entry, message", [
+    ({"step_s": 2.0}, "escape.step_s: must be <= horizon_s (1), got 2"),
+    ({"candidates": 0}, "escape.candidates: must be an integer >= 1, got 0"),
+    ({"horizon_s": -1}, "escape.horizon_s: must be > 0"),
+    ({"speed": 1}, "escape.speed: unknown key; did you mean 'seed'?"),
+])
+def test_config_errors(entry, message):
+    with pytest.raises(ConfigError) as err:
+        HqpConfig.from_config({"escape": entry}, "controllers.hqp")
+    assert message in str(err.value)
+
+
+def test_hqp_with_the_planner_in_closed_loop():
+    """Scenario 0 of the shipped Panda approach sweep with the planner on: it sends its
+    motions on some ticks (counted, as the metric), and over the whole run every command
+    stays within the joint limits, finite, with no protective stop."""
+    from kssf_qp.scenario.build import build_simulation
+    from kssf_qp.sweep import worker
+    from kssf_qp.sweep.scenario import make_scenario, scenario_task
+    from kssf_qp.sweep.spec import load_sweep
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[2]
+    spec = load_sweep(root / "sweeps/panda_approach.yaml", n=1,
+                      sets=[("controllers.hqp.escape.enabled", True)])
+    sc = make_scenario(spec, 0, worker.frozen_for)
+    task = scenario_task(spec, sc)
+    robot = worker.robot_for(task)
+    sim = build_simulation(task, "hqp", robot=robot, ground_truth=False)
+    res = sim.run()
+    m, a = res.metrics, res.arrays
+    assert m["escape_ticks"] == int(a["escape"].sum()) > 0
+    assert m["joint_position_violations"] == 0 and m["joint_velocity_violations"] == 0
+    assert m["protective_stops"] == 0 and m["nonfinite_commands"] == 0
+    esc = a["escape"]
+    assert np.all(np.abs(a["qdot"][esc]) <= robot.qdot_max * (1 + 1e-12))
+    q_next = a["q"][esc] + a["qdot"][esc] * sim.period_s
+    assert np.all(q_next >= robot.q_min - 1e-12) and np.all(q_next <= robot.q_max + 1e-12)
+
+
+_LOAD_PROBE = r"""
+import gc, json, sys
+import numpy as np
+from numba.core.registry import CPUDispatcher
+from kssf_qp.controllers.base import ControlInput, EETarget
+from kssf_qp.scenario.build import build_simulation
+from kssf_qp.sweep import worker
+from kssf_qp.sweep.scenario import make_scenario, scenario_task
+from kssf_qp.sweep.spec import load_sweep
+
+def loaded():
+    return {d.py_func.__module__ + "." + d.py_func.__name__: len(d.overloads)
+            for d in gc.get_objects() if isinstance(d, CPUDispatcher)}
+
+spec = load_sweep(sys.argv[1], n=1, sets=[("controllers.hqp.escape.enabled", True)])
+task = scenario_task(spec, make_scenario(spec, 0, worker.frozen_for))
+sim = build_simulation(task, "hqp", robot=worker.robot_for(task), ground_truth=False)
+ctrl, robot, sources = sim.controller, sim.robot, sim.sources
+q = np.array(sim.q0, dtype=float)
+kin = robot.kinematics(q, np.zeros(robot.n))
+targets = {a.name: EETarget(np.array(kin.ee_pose(a.name))) for a in robot.arms}
+ctrl.reset(q.copy())
+qdot = np.zeros(robot.n)
+after_first, escapes = None, 0
+for k in range(int(sys.argv[2])):
+    t = k * 0.004
+    kin = robot.kinematics(q, qdot)
+    out = ctrl.step(ControlInput(t=t, kin=kin, targets=targets,
+                                 sources=[s.state(t) for s in sources], q=kin.q))
+    if k == 0:
+        after_first = loaded()
+    escapes += int(out.escape)
+    qdot = out.qdot
+    q = q + qdot * 0.004
+late = {k: v for k, v in loaded().items() if v != after_first.get(k, 0)}
+print(json.dumps({"late": late, "escapes": escapes}))
+"""
+
+
+def test_no_planner_kernel_is_first_loaded_inside_the_loop():
+    """hqp with the planner, in a loop of its own (no simulator warm-up), with the
+    kinematics' read-only q: every compiled kernel it uses is loaded by the end of its
+    first tick, although the first plan comes hundreds of ticks later (the planner loads
+    its kernel when it is built, and scores writable copies, one numba type)."""
+    import json
+    import pathlib
+    import subprocess
+    import sys
+
+    sweep = pathlib.Path(__file__).resolve().parents[2] / "sweeps/panda_approach.yaml"
+    out = subprocess.run([sys.executable, "-c", _LOAD_PROBE, str(sweep), "700"],
+                         capture_output=True, text=True, timeout=600, check=True)
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got["escapes"] > 0
+    assert got["late"] == {}
