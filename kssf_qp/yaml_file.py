@@ -15,8 +15,10 @@ import yaml
 from kssf_qp.errors import ConfigError
 
 
-def yaml_error(source: str, exc: yaml.YAMLError) -> ConfigError:
-    """The one-line ConfigError of a PyYAML error raised while parsing ``source``."""
+def yaml_error(source: str, exc: yaml.YAMLError, *, marks: bool = True) -> ConfigError:
+    """The one-line ConfigError of a PyYAML error raised while parsing ``source``;
+    ``marks`` False leaves out the line and column (a one-line text, e.g. a ``--set``
+    value)."""
     if isinstance(exc, yaml.MarkedYAMLError):
         mark = exc.problem_mark or exc.context_mark
         problem = " ".join(str(exc.problem or "syntax error").split())
@@ -24,10 +26,12 @@ def yaml_error(source: str, exc: yaml.YAMLError) -> ConfigError:
         if exc.context:
             context = " ".join(str(exc.context).split())
             cm = exc.context_mark
-            if cm is not None and cm is not mark:
+            if marks and cm is not None and cm is not mark:
                 context += f" at line {cm.line + 1}, column {cm.column + 1}"
             context = f" ({context})"
-        where = f"{source}:{mark.line + 1}:{mark.column + 1}" if mark is not None else source
+        where = source
+        if marks and mark is not None:
+            where = f"{source}:{mark.line + 1}:{mark.column + 1}"
         return ConfigError(where, f"not valid YAML: {problem}{context}")
     return ConfigError(source, f"not valid YAML: {' '.join(str(exc).split())}")
 

@@ -17,6 +17,7 @@ from typing import Any
 import yaml
 
 from kssf_qp.errors import ConfigError
+from kssf_qp.yaml_file import yaml_error
 
 _KEY = r"[^.\[\]\s=]+"
 _FULL = re.compile(rf"{_KEY}(?:\.{_KEY}|\[\d+\])*")
@@ -98,7 +99,8 @@ def parse_assignment(text: str, where: str = "--set") -> tuple[str, Any]:
     try:
         return key, yaml.safe_load(value) if value.strip() else ""
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{where} {key}", f"value is not valid YAML: {exc}") from None
+        err = yaml_error(f"{where} {key}", exc, marks=False)
+        raise ConfigError(err.path, f"value {value!r} is {err.message}") from None
 
 
 def apply_sets(raw: Mapping[str, Any], sets: list[tuple[str, Any]],

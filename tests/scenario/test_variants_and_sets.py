@@ -38,6 +38,14 @@ def test_key_paths_round_trip_and_reject_malformed():
         parse_assignment("a.b")
 
 
+def test_a_set_value_that_is_not_yaml_is_one_line_naming_the_item():
+    with pytest.raises(ConfigError) as info:
+        parse_assignment("controllers.hqp.evasion.k_v=[0.1")
+    assert str(info.value) == ("--set controllers.hqp.evasion.k_v: value '[0.1' is not valid "
+                               "YAML: expected ',' or ']', but got '<stream end>' (while "
+                               "parsing a flow sequence)")
+
+
 def test_set_is_validated_like_the_file():
     spec = load_task(PANDA, sets=[("sources[0].size", [0.3, 0.2, 0.2]),
                                   ("controllers.hqp.evasion.k_v", 0.1)])
