@@ -119,11 +119,15 @@ class TaskFile:
 
 def resolve_robot(value: str, path: str, base: Path) -> Path:
     """A shipped robot's file (``value`` a name), else the robot file at ``value``
-    relative to the task file's folder ``base``."""
+    relative to the task file's folder ``base``. A missing file is said as such when
+    ``value`` looks like a path (ends in .yaml/.yml or holds a slash), else the error
+    lists the shipped robots."""
     candidates = [shipped.ROBOTS_DIR / f"{value}.yaml", base / value]
     for c in candidates:
         if value and c.is_file():
             return c.resolve()
+    if value.endswith((".yaml", ".yml")) or "/" in value:
+        raise ConfigError(path, f"no such robot file {(base / value).resolve()}")
     raise ConfigError(path, f"unknown robot {value!r}; shipped robots: "
                             f"{', '.join(shipped.robot_names())} (or a robot file's path, "
                             f"relative to the task file)")

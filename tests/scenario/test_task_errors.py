@@ -116,3 +116,11 @@ def test_good_task_builds(tmp_path):
 
 def test_every_error_is_a_kssf_error():
     assert issubclass(ConfigError, KssfError)
+
+
+@pytest.mark.parametrize("value", ["my_robot.yaml", "my_robot.yml", "bots/arm"])
+def test_a_missing_robot_file_is_named_by_its_resolved_path(tmp_path, value):
+    path = _write(tmp_path, _with(robot=value))
+    with pytest.raises(ConfigError) as info:
+        load_task(path)
+    assert str(info.value) == f"{path}: robot: no such robot file {(tmp_path / value).resolve()}"
