@@ -77,7 +77,7 @@ def run_sweep(spec, out: Path, *, workers: int | None = None, scheduler: str | N
             from kssf_qp.sweep import worker
 
             startup = worker.warm_up(spec)
-            n_workers, t_start = 1, time.perf_counter()
+            n_workers, t_start = 0, time.perf_counter()  # 0: serial, in this process
             for k, i in enumerate(todo):
                 log.write(worker.run_scenario(spec, i))
                 if progress:

@@ -312,7 +312,7 @@ def markdown(summary: dict[str, Any]) -> str:
         lines += ["", "Rejected draws: " + ", ".join(f"{k} {v}" for k, v in rej.items())]
     t = summary.get("throughput")
     if t:
-        lines += ["", f"Ran {t['scenarios']} scenarios ({t['runs']} runs) on {t['workers']} "
-                      f"worker(s) in {t['wall_s']:.1f} s wall ({t['startup_s']:.1f} s "
-                      f"start-up)."]
+        how = (f"on {t['workers']} worker(s)" if t["workers"] else "serially in this process")
+        lines += ["", f"Ran {t['scenarios']} scenarios ({t['runs']} runs) {how} in "
+                      f"{t['wall_s']:.1f} s wall ({t['startup_s']:.1f} s start-up)."]
     return "\n".join(lines) + "\n"

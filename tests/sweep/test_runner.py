@@ -140,6 +140,10 @@ def test_resume_after_interruption(serial, tmp_path):
     out = tmp_path / "out"
     first = run_sweep(spec, out, workers=0, stop_after=1)     # interrupted after 1 scenario
     assert first["scenarios"] == 1
+    # serial: what ran is said as such, not as one worker
+    assert first["workers"] == 0 and first["scheduler"] == "serial"
+    assert "serially in this process" in (out / "summary.md").read_text()
+    assert json.loads((out / "summary.json").read_text())["throughput"]["workers"] == 0
     with (out / "rows.jsonl").open("a") as f:                  # a row torn by the interruption
         f.write('{"index": 2, "contr')
     second = run_sweep(spec, out, workers=0)
