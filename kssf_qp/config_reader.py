@@ -160,11 +160,15 @@ class Reader:
         return raw
 
     def check_keys(
-        self, cfg: Any, path: str, allowed: Iterable[str], required: Iterable[str] = ()
+        self, cfg: Any, path: str, allowed: Iterable[str], required: Iterable[str] = (),
+        unlisted: Iterable[str] = (),
     ) -> Mapping[str, Any]:
         """``cfg`` if it is a mapping with only ``allowed`` keys (the first other key in the
-        mapping's order is the error, which lists the allowed ones) and every ``required``."""
+        mapping's order is the error, which lists the allowed ones) and every ``required``.
+        ``unlisted`` keys are accepted too but neither listed nor suggested: keys a caller
+        fills in that a file may not write (a controller's ``period_s``, the task's)."""
         allowed = tuple(allowed)
+        accepted = (*allowed, *unlisted)
         listed = ", ".join(allowed)
         if not isinstance(cfg, Mapping):
             raise ConfigError(path or self.top, self.not_mapping.format(
@@ -172,7 +176,7 @@ class Reader:
         for key in cfg:
             if self.string_keys:
                 self._string_key(key, path)
-            if key not in allowed:
+            if key not in accepted:
                 raise ConfigError(join(path, str(key)), unknown_key(key, allowed))
         for key in required:
             if key not in cfg:

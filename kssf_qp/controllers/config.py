@@ -35,9 +35,15 @@ _R = cr.Reader(
 )
 
 
-def _mapping(d: Any, path: str, allowed: tuple[str, ...]) -> Mapping[str, Any]:
-    """``d`` (None: empty) as a mapping with only ``allowed`` keys."""
-    return _R.check_keys({} if d is None else d, path, allowed)
+def _mapping(d: Any, path: str, allowed: tuple[str, ...],
+             unlisted: tuple[str, ...] = ()) -> Mapping[str, Any]:
+    """``d`` (None: empty) as a mapping with only ``allowed`` (and ``unlisted``) keys."""
+    return _R.check_keys({} if d is None else d, path, allowed, unlisted=unlisted)
+
+
+#: a controller block's key that the task fills in from its period_s (a task file's block
+#: may not set it): accepted, but not listed among the allowed keys of an unknown key
+_PERIOD = ("period_s",)
 
 
 def _gain6(d: Mapping[str, Any], key: str, path: str,
@@ -116,7 +122,7 @@ class NoneConfig:
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "controller") -> NoneConfig:
-        d = _mapping(d, path, ("type", "period_s", "ee_gain", "damping", "failsafe"))
+        d = _mapping(d, path, ("type", "ee_gain", "damping", "failsafe"), _PERIOD)
         return cls(
             period_s=_R.get_float(d, "period_s", path, 0.004, gt=0.0),
             ee_gain=_gain6(d, "ee_gain", path, DEFAULT_EE_GAIN),
@@ -248,7 +254,7 @@ class PinvConfig:
 
     @classmethod
     def from_config(cls, d: dict | None, path: str = "controller") -> PinvConfig:
-        d = _mapping(d, path, ("type", "period_s", "ee_gain", "damping", *_NESTED))
+        d = _mapping(d, path, ("type", "ee_gain", "damping", *_NESTED), _PERIOD)
         return cls(
             period_s=_R.get_float(d, "period_s", path, 0.004, gt=0.0),
             ee_gain=_gain6(d, "ee_gain", path, DEFAULT_EE_GAIN),
@@ -561,10 +567,10 @@ class HqpConfig:
     @classmethod
     def from_config(cls, d: dict | None, path: str = "controller") -> HqpConfig:
 
-        d = _mapping(d, path, ("type", "period_s", "ee_gain", "levels", "backend",
+        d = _mapping(d, path, ("type", "ee_gain", "levels", "backend",
                                "position_margin", "position_gain", "velocity_scale",
                                "regularization", "eps_abs", "max_iter", "shortcut",
-                               "constraints", *_NESTED))
+                               "constraints", *_NESTED), _PERIOD)
         backend = _backend(d, "backend", path, "proxsuite")
         position_gain = _R.get_float(d, "position_gain", path, 1.0, gt=0.0, le=1.0)
         velocity_scale = _R.get_float(d, "velocity_scale", path, 1.0, gt=0.0, le=1.0)

@@ -36,6 +36,18 @@ def test_hqp_config_errors(params, path, needle):
     assert ei.value.path == path and needle in ei.value.message, str(ei.value)
 
 
+@pytest.mark.parametrize("cls", [HqpConfig, PinvConfig, NoneConfig])
+def test_unknown_key_does_not_offer_period_s(cls):
+    """A task's controller block may not set period_s (the task's period_s is used), so
+    the unknown-key message neither lists nor suggests it; the key itself is still taken
+    (the task's builder passes its period_s that way)."""
+    with pytest.raises(ConfigError) as ei:
+        cls.from_config({"period": 0.01}, "c")
+    assert ei.value.message.startswith("unknown key; allowed: type, ee_gain, ")
+    assert "period_s" not in ei.value.message
+    assert cls.from_config({"period_s": 0.01}, "c").period_s == 0.01
+
+
 def test_valid_configs_round_trip():
     c = HqpConfig.from_config({"ee_gain": [5, 2], "levels": [[{"type": "ee_pose"}],
                                                             ["repulsion_cartesian", "damping"]]})
