@@ -54,3 +54,34 @@ def test_shipped_robot_and_task_found_from_another_directory(tmp_path):
     robot_yaml, urdf = r.stdout.split()
     assert Path(robot_yaml) == data.ROBOTS_DIR / "panda.yaml"
     assert urdf.startswith("package://example-robot-data/robots/panda_description/")
+
+
+def _set_examples() -> list[tuple[str, str]]:
+    """(task, KEY=VALUE) of the README's ``--set`` example and of ``--set``'s help text."""
+    import argparse
+
+    from kssf_qp.cli.run_cmd import task_args
+
+    text = (REPO / "README.md").read_text()
+    out = re.findall(r"`kssf-qp validate (\w+) --set (\S+)`", text)
+    p = argparse.ArgumentParser()
+    task_args(p)
+    helps = " ".join(a.help for a in p._actions if "--set" in a.option_strings)
+    out += [(task, item) for item, task in re.findall(r"e\.g\. (\S+) \(on (\w+)\)", helps)]
+    return out
+
+
+def test_the_set_examples_name_a_key_their_task_has():
+    """The ``--set`` example of the README and of the help text: the key path exists in
+    the shipped task it names, and the task validates with it (as kssf-qp validate does)."""
+    from kssf_qp.scenario.build import build_simulation
+    from kssf_qp.scenario.keypath import get_path, parse_assignment
+    from kssf_qp.scenario.task import load_task
+
+    examples = _set_examples()
+    assert len(examples) == 2, examples
+    for task, item in examples:
+        key, value = parse_assignment(item)
+        assert get_path(load_task(task).raw, key) is not None, (task, key)
+        spec = load_task(task, sets=[(key, value)])
+        build_simulation(spec, duration_s=0.1, ground_truth=False)

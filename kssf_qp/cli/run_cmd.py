@@ -87,8 +87,8 @@ def task_args(p: argparse.ArgumentParser, *, seed: bool = True) -> None:
     """``--set KEY=VALUE`` (repeatable) and ``--seed N``."""
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="sets",
                    help="override a task-file value by key path, e.g. "
-                        "sources[0].motion.v_max=1.5 or controllers.hqp.evasion.k_v=0.1 "
-                        "(VALUE is YAML; repeatable)")
+                        "sources[0].motion.v_max=1.5 (on exp2_human_arm_speeds) or "
+                        "controllers.hqp.evasion.k_v=0.1 (VALUE is YAML; repeatable)")
     if seed:
         p.add_argument("--seed", type=int, default=None, metavar="N",
                        help="reseed the task's random parts (the humans' tracker noise)")
