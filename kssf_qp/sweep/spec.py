@@ -39,12 +39,15 @@ from kssf_qp import config_reader as cr
 from kssf_qp.errors import ConfigError
 from kssf_qp.scenario.keypath import parse_path
 from kssf_qp.scenario.task import SWEEP_MARKERS, parse_task, read_yaml, resolve_robot
+from kssf_qp.scenario.task import TOP_KEYS as TASK_KEYS
 from kssf_qp.sweep.draws import Distribution
 from kssf_qp.sweep.families import FAMILIES, family_from_config
 
 TOP_KEYS = ("name", "description", "seed", "n", "controllers", "task", "family", "robot",
             "duration_s", "params", "grid", "speed_bands")
 DEFAULT_SPEED_BANDS = (0.5, 1.0, 1.5)
+#: a sweep file's keys that a task file does not have (``--set`` cannot reach them)
+SWEEP_ONLY_KEYS = tuple(k for k in TOP_KEYS if k not in TASK_KEYS)
 
 
 @dataclass
@@ -101,6 +104,13 @@ def load_sweep(path: str | Path, *, n: int | None = None,
     where = str(path)
     if n is not None:
         cr.integer(n, "--n", ge=1)
+    for key, _ in sets or ():
+        head = parse_path(key, f"--set {key}")[0]
+        if head in SWEEP_ONLY_KEYS:
+            raise ConfigError(f"--set {key}", "--set on a sweep sets keys of its base task "
+                                              "(e.g. controllers.hqp.evasion.k_v=0.1); family, "
+                                              "grid and params keys (and seed, n, task, "
+                                              f"speed_bands) are edited in the sweep file {path}")
     raw, data = read_yaml(path, "sweep file")
     raw = cr.mapping(raw, where)
     if "targets" in raw and not SWEEP_MARKERS & set(raw):

@@ -105,3 +105,17 @@ def test_controllers_override_replaces_the_files_and_is_validated(tmp_path):
     assert str(info.value).startswith("--controllers: unknown controller 'nope'; known: ")
     assert str(path) not in str(info.value)
 
+
+
+@pytest.mark.parametrize("key", ["family.speed_mps", "grid.controllers.hqp.evasion.k_v",
+                                 "params.x", "seed", "n"])
+def test_set_on_a_sweep_reaches_the_base_task_only(tmp_path, key):
+    """--set on a sweep sets keys of its base task; the sweep's own keys are the file's."""
+    path = write_sweep(tmp_path)
+    with pytest.raises(ConfigError) as info:
+        load_sweep(path, sets=[(key, [0.5, 0.6])])
+    msg = str(info.value)
+    assert msg.startswith(f"--set {key}: --set on a sweep sets keys of its base task "), msg
+    assert "family, grid and params keys" in msg and f"edited in the sweep file {path}" in msg
+    assert "\n" not in msg
+    assert load_sweep(path, sets=[("tick_budget_s", 0.5)]).sets == (("tick_budget_s", 0.5),)
