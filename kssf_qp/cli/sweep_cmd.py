@@ -47,11 +47,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def cmd_sweep(args) -> int:
     from kssf_qp.scenario.keypath import parse_assignment
+    from kssf_qp.sweep import worker
+    from kssf_qp.sweep.scenario import check_values
     from kssf_qp.sweep.spec import load_sweep
 
     names = comma_names(args.controllers)
     spec = load_sweep(args.spec, n=args.n, sets=[parse_assignment(s) for s in args.sets],
                       controllers=names)
+    check_values(spec, worker.robot_for, worker.frozen_for)  # every grid cell, before any run
     if args.only is not None:
         check_out_file(args.record, "--record")
         check_out_file(args.task_out, "--task-out")

@@ -22,9 +22,10 @@ from kssf_qp.yaml_file import read_yaml
 
 
 def _prefixed(spec: TaskFile, exc: ConfigError) -> ConfigError:
-    """``exc`` naming the task file or the ``--set`` behind it
+    """``exc`` naming the task file, or the ``--set`` or sweep value behind it
     (:func:`~kssf_qp.scenario.task.in_task`), unless it already names a file."""
-    return in_task(exc, spec.path, spec.sets, also=(str(spec.robot_yaml),))
+    return in_task(exc, spec.path, spec.sets, also=(str(spec.robot_yaml),),
+                   origins=spec.origins)
 
 
 @contextmanager

@@ -77,7 +77,9 @@ class TaskFile:
     ``controllers`` maps every controller block's name to its parameters (without
     ``type``), ``controller_types`` the same names to their type (none | pinv | hqp);
     ``sets`` the ``(key path, value)`` overrides applied to the file, ``file_sha256``
-    the hash of the file's bytes (None for a task built in memory).
+    the hash of the file's bytes (None for a task built in memory); ``origins`` maps the
+    key paths of values written in from elsewhere (a sweep's grid and params) to where
+    they come from (``sweeps/x.yaml: grid.KEY[1]``), which errors about them name.
     """
 
     path: Path
@@ -101,6 +103,7 @@ class TaskFile:
     sets: tuple = ()
     file_sha256: str | None = None
     seed: int | None = None
+    origins: dict = field(repr=False, default_factory=dict)
 
     @property
     def controller_names(self) -> tuple[str, ...]:
@@ -177,8 +180,9 @@ def seed_sets(raw: Any, seed: int, where: str = "--seed") -> list[tuple[str, Any
 
 
 def parse_task(raw: Any, path: Path, *, sets: list[tuple[str, Any]] | None = None,
-               file_sha256: str | None = None) -> TaskFile:
-    """Validate a parsed task mapping read from (or standing for) ``path``."""
+               file_sha256: str | None = None, origins: dict | None = None) -> TaskFile:
+    """Validate a parsed task mapping read from (or standing for) ``path``; ``origins``:
+    see :class:`TaskFile`."""
     p = ""
     raw = cr.mapping(raw, str(path))
     if "targets" not in raw and SWEEP_MARKERS & set(raw):
@@ -244,16 +248,20 @@ def parse_task(raw: Any, path: Path, *, sets: list[tuple[str, Any]] | None = Non
             raw=dict(raw),
             sets=tuple((str(k), v) for k, v in (sets or ())),
             file_sha256=file_sha256,
+            origins=dict(origins or {}),
         )
     except ConfigError as exc:
-        raise in_task(exc, path, sets or ()) from None
+        raise in_task(exc, path, sets or (), origins=origins or {}) from None
 
 
-def in_task(exc: ConfigError, path: Path, sets, also: tuple[str, ...] = ()) -> ConfigError:
+def in_task(exc: ConfigError, path: Path, sets, also: tuple[str, ...] = (),
+            origins: dict | None = None) -> ConfigError:
     """``exc`` saying where it comes from: the ``--set`` that put the bad key or value
-    there (``--set KEY (on FILE): message``, the file by its name only), else the task file
-    ``path`` (``path: key.path: message``); unchanged when its path already starts with
-    the file or one of ``also`` (the robot file)."""
+    there (``--set KEY (on FILE): message``, the file by its name only), else the place in
+    ``origins`` (:class:`TaskFile`) that wrote it (``sweeps/x.yaml: grid.KEY[1]: message``,
+    a key path below it appended), else the task file ``path`` (``path: key.path:
+    message``); unchanged when its path already starts with the file or one of ``also``
+    (the robot file)."""
     if exc.path.startswith((str(path), *also)):
         return exc
     if exc.path.startswith("--set "):
@@ -261,6 +269,10 @@ def in_task(exc: ConfigError, path: Path, sets, also: tuple[str, ...] = ()) -> C
     key = _set_behind(exc.path, sets)
     if key is not None:
         return ConfigError(f"--set {key} (on {path.name})", exc.message)
+    key = _set_behind(exc.path, (origins or {}).items())
+    if key is not None:
+        below = exc.path[len(key):] if exc.path.startswith(key) else ""
+        return ConfigError(origins[key] + below, exc.message)
     return cr.in_file(exc, str(path))
 
 

@@ -51,6 +51,19 @@ class Distribution:
         raise ConfigError("params", f"normal({self.mean:g}, {self.std:g}) drew nothing in "
                                     f"[{self.low:g}, {self.high:g}] in 1000 tries")
 
+    def probes(self) -> tuple:
+        """The values that stand for every draw when a sweep is checked before it runs:
+        both ends of ``uniform`` and ``loguniform`` and of a bounded ``normal`` (an
+        unbounded end: the mean), every ``choice``. The schemas check a number against an
+        interval, so a value between two accepted ends is accepted too."""
+        if self.kind == "choice":
+            return self.choices
+        if self.kind == "normal":
+            lo = self.low if math.isfinite(self.low) else self.mean
+            hi = self.high if math.isfinite(self.high) else self.mean
+            return (lo,) if lo == hi else (lo, hi)
+        return (self.low, self.high)
+
     @classmethod
     def from_config(cls, raw: Any, path: str) -> Distribution:
         d = cr.mapping(raw, path)

@@ -79,6 +79,18 @@ class SweepSpec:
         return [dict(zip(keys, vals, strict=True))
                 for vals in itertools.product(*(self.grid[k] for k in keys))]
 
+    def origins(self, cell: int) -> dict[str, str]:
+        """Where grid cell ``cell``'s values and the params' values come from, by key path:
+        ``{"controllers.hqp.evasion.k_v": "sweeps/x.yaml: params.controllers.hqp...",
+        "<grid key>": "sweeps/x.yaml: grid.<grid key>[j]"}`` (``j`` the value's position on
+        its axis), the names errors about them give (:attr:`TaskFile.origins`)."""
+        out = {k: f"{self.path}: params.{k}" for k in self.params}
+        axes = itertools.product(*(range(len(v)) for v in self.grid.values()))
+        position = next(itertools.islice(axes, cell, None))
+        out.update({k: f"{self.path}: grid.{k}[{j}]"
+                    for k, j in zip(self.grid, position, strict=True)})
+        return out
+
     @property
     def total(self) -> int:
         """Number of scenarios: ``n`` per grid cell."""
@@ -179,10 +191,7 @@ def _parse(raw: dict, path: Path, n_override: int | None, sets: list) -> SweepSp
     if list(bands) != sorted(set(bands)):
         raise ConfigError("speed_bands", f"must increase, got {list(bands)}")
     # the base task must be a valid task (with placeholder sources when a family makes them)
-    probe, probe_sets = (dict(base) if isinstance(base, dict) else base), sets
-    if family is not None and isinstance(probe, dict):
-        probe["sources"] = []
-        probe_sets = [(k, v) for k, v in sets if not k.startswith("sources")]
+    probe, probe_sets = placeholder_sources(base, family, sets)
     try:
         task = parse_task(probe, base_path, sets=probe_sets)
     except ConfigError as exc:
@@ -196,6 +205,14 @@ def _parse(raw: dict, path: Path, n_override: int | None, sets: list) -> SweepSp
         duration_s=duration, params=params, grid=grid, speed_bands=bands,
         sets=tuple(sets), raw=dict(raw),
     )
+
+
+def placeholder_sources(raw: Any, family: Any, sets: list) -> tuple[Any, list]:
+    """A task mapping and ``--set`` values to validate before a family has drawn the
+    sources: with a family, no sources and no ``--set`` into them (they are the draw's)."""
+    if family is None or not isinstance(raw, dict):
+        return raw, list(sets)
+    return {**raw, "sources": []}, [(k, v) for k, v in sets if not k.startswith("sources")]
 
 
 def _default_task(raw: dict, path: Path) -> dict:

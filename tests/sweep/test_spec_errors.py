@@ -119,3 +119,71 @@ def test_set_on_a_sweep_reaches_the_base_task_only(tmp_path, key):
     assert "family, grid and params keys" in msg and f"edited in the sweep file {path}" in msg
     assert "\n" not in msg
     assert load_sweep(path, sets=[("tick_budget_s", 0.5)]).sets == (("tick_budget_s", 0.5),)
+
+
+# ------------------------------------------------ values checked before anything runs
+def _check(path):
+    from kssf_qp.sweep import worker
+    from kssf_qp.sweep.scenario import check_values
+
+    spec = load_sweep(path)           # the file itself is valid: the values are checked next
+    with pytest.raises(ConfigError) as info:
+        check_values(spec, worker.robot_for, worker.frozen_for)
+    return str(info.value)
+
+
+@pytest.mark.parametrize("changes,where,what", [
+    ({"grid": {"controllers.hqp.constraints.distance.xi": [0.5, -1.0]}},
+     "grid.controllers.hqp.constraints.distance.xi[1]", "must be > 0, got -1"),
+    ({"grid": {"controllers.hqp.evasion": [{"k_v": 0.1}, {"k_v": 0.1, "bogus": 1}]}},
+     "grid.controllers.hqp.evasion[1].bogus", "unknown key"),
+    ({"grid": {"initial_q.panda_joint4": [-1.0, 1.0]}},
+     "grid.initial_q.panda_joint4[1]", "within the joint limits"),
+    ({"params": {"controllers.hqp.evasion.k_v": {"uniform": [-0.1, 0.3]}}},
+     "params.controllers.hqp.evasion.k_v", "must be > 0, got -0.1"),
+    ({"params": {"controllers.hqp.evasion.k_v": {"uniform": [0.1, 0.3]},
+                 "controllers.hqp.relaxation.eps": {"choice": [0.5, 1.5]}}},
+     "params.controllers.hqp.relaxation.eps", "(0, 1)"),
+    ({"family": {"type": "approach", "links": ["panda_link2", "panda_link9"]}},
+     "family.links[1]", "unknown link 'panda_link9'; allowed (the robot's moving links): "
+                        "panda_link1, "),
+])
+def test_bad_values_name_the_sweep_file_and_key_before_anything_runs(tmp_path, changes,
+                                                                      where, what):
+    path = write_sweep(tmp_path, **changes)
+    msg = _check(path)
+    assert msg.startswith(f"{path}: {where}: "), msg
+    assert what in msg and "\n" not in msg, msg
+
+
+def test_a_bad_value_in_a_scenario_names_the_sweep_file_not_the_task(tmp_path):
+    """A scenario built without the check (the library's run_sweep): its row's error names
+    the sweep file and the grid key, not the base task's resolved path."""
+    from kssf_qp.sweep import worker
+
+    path = write_sweep(tmp_path, params=None, n=1, controllers=["hqp"],
+                       grid={"controllers.hqp.relaxation.delta": [6.0, -1.0]})
+    spec = load_sweep(path)
+    assert worker.run_scenario(spec, 1)[0]["error"] == (
+        f"scenario 1: {path}: grid.controllers.hqp.relaxation.delta[1]: must be > 0, "
+        "got -1.0")
+
+
+def test_good_values_pass_the_check(tmp_path):
+    from kssf_qp.sweep import worker
+    from kssf_qp.sweep.scenario import check_values
+
+    path = write_sweep(tmp_path, grid={"controllers.hqp.relaxation.delta": [6.0, 12.0]})
+    check_values(load_sweep(path), worker.robot_for, worker.frozen_for)
+
+
+def test_the_cli_refuses_a_bad_grid_value_with_exit_2_and_runs_nothing(tmp_path, capsys):
+    from kssf_qp.cli.main import main
+
+    path = write_sweep(tmp_path, grid={"controllers.hqp.constraints.distance.xi": [0.5, -1]})
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--workers", "0", "--out", str(out)]) == 2
+    assert capsys.readouterr().err == (
+        f"kssf-qp: error: {path}: grid.controllers.hqp.constraints.distance.xi[1]: "
+        "must be > 0, got -1\n")
+    assert not out.exists()

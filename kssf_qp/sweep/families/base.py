@@ -106,10 +106,11 @@ class Family:
         """The links this family aims at (checked against the robot)."""
         if self.common.links is None:
             return robot.links
-        for name in self.common.links:
+        for i, name in enumerate(self.common.links):
             if name not in robot.links:
-                raise KssfError(f"family.links: unknown link {name!r}; the robot's moving "
-                                f"links: {', '.join(robot.links)}")
+                raise ConfigError(f"family.links[{i}]", f"unknown link {name!r}; allowed "
+                                                        f"(the robot's moving links): "
+                                                        f"{', '.join(robot.links)}")
         return self.common.links
 
     def aim(self, rng: np.random.Generator, robot) -> tuple[str, np.ndarray]:
