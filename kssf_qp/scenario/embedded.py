@@ -14,9 +14,11 @@ the time spent before the controller counts in the fail-safe's tick budget
 (``failsafe.max_tick_s``, default the task's ``tick_budget_s``, itself the control period).
 A protective stop returns ``qdot = 0``, is counted (:attr:`TaskController.protective_stops`,
 per kind :attr:`TaskController.stop_reasons`) and logged as a warning on the logger
-``kssf_qp.failsafe`` -- never silent. On a loaded machine, or in a loop slower than the
-task's period, raise the budget (``from_task(..., tick_budget_s=0.02)``) rather than let
-overruns stop the robot.
+``kssf_qp.failsafe`` -- never silent. A non-finite ``q`` or measured ``qdot`` is such a stop
+(``NONFINITE_KINEMATICS``, through the controller's fail-safe), never an exception in the
+loop; wrong shapes and unknown names (a source, a target's arm) are a KssfError. On a
+loaded machine, or in a loop slower than the task's period, raise the budget
+(``from_task(..., tick_budget_s=0.02)``) rather than let overruns stop the robot.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from kssf_qp.controllers.base import ControlInput, ControlOutput, EETarget
+from kssf_qp.controllers.stops import Stop, StopReason
 from kssf_qp.errors import ConfigError, KssfError
 from kssf_qp.world.source import SourceState, state_factory
 
@@ -57,7 +60,8 @@ class TaskController:
         self.targets: dict[str, Any] = {}
         self.last: ControlOutput | None = None
         self._qdot = np.zeros(robot.n)
-        self._ready = False
+        self._ready = False    # the targets are built (at the first finite q)
+        self._started = False  # the controller and its counters are reset
         self._makers: dict[str, Any] = {}  # source name -> its state factory
 
     @classmethod
@@ -85,15 +89,24 @@ class TaskController:
         """Start over at ``q`` (n,) [rad] (default: the task's initial posture): the targets'
         start poses (``offset`` waypoints, ``hold``) are the end effectors' poses at ``q``,
         the controller forgets its state and the counters restart."""
-        from kssf_qp.scenario.task import build_trajectory
-
         q = self.q0 if q is None else self._q(q)
-        kin = self.robot.kinematics(q, np.zeros(self.robot.n))
-        self.targets = {arm: build_trajectory(tcfg, np.array(kin.ee_pose(arm)))
-                        for arm, tcfg in self.spec.targets.items()}
+        self._start(q)
+        self._aim(q)
+
+    def _start(self, q: np.ndarray) -> None:
+        """The controller forgets its state; the counters restart."""
         self.controller.reset(q.copy())
         self._qdot = np.zeros(self.robot.n)
         self.last = None
+        self._started = True
+
+    def _aim(self, q: np.ndarray) -> None:
+        """The targets' start poses: the end effectors' poses at ``q``."""
+        from kssf_qp.scenario.task import build_trajectory
+
+        kin = self.robot.kinematics(q, np.zeros(self.robot.n))
+        self.targets = {arm: build_trajectory(tcfg, np.array(kin.ee_pose(arm)))
+                        for arm, tcfg in self.spec.targets.items()}
         self._ready = True
 
     def target(self, arm: str, t: float) -> EETarget:
@@ -109,12 +122,34 @@ class TaskController:
         :class:`~kssf_qp.world.SourceState` (e.g. from a tracker) or of sources with
         ``state(t)``; ``qdot`` (n,): the measured joint velocities (default: the last
         command); ``targets``: arm -> (4,4) pose or :class:`EETarget` replacing the task's
-        (arms not named keep the task's)."""
+        (arms not named keep the task's; an arm the robot does not have is a KssfError).
+
+        A non-finite ``q`` or measured ``qdot`` is a protective stop (``qdot = 0``, counted
+        and logged as every stop is), not an error; a tick before the first finite ``q``
+        stops as well, and the targets start at the first finite ``q``."""
         t0 = time.perf_counter()
         q = self._q(q)
-        if not self._ready:
-            self.reset(q)
         v = self._qdot if qdot is None else self._q(qdot, "qdot")
+        arms = [a.name for a in self.robot.arms]
+        for arm in targets or {}:
+            if arm not in arms:
+                raise KssfError(f"step: targets: unknown arm {arm!r}; the robot's arms: "
+                                f"{', '.join(arms)}")
+        bad = "q" if not np.all(np.isfinite(q)) else (
+            "the measured qdot" if qdot is not None and not np.all(np.isfinite(v)) else None)
+        if bad is not None:
+            if not self._started:
+                self._start(self.q0)
+            out = self.controller.failsafe.stop(
+                float(t), Stop(StopReason.NONFINITE_KINEMATICS, f"in {bad}"), self.robot.n,
+                arms, t0)
+            self.last, self._qdot = out, np.zeros(self.robot.n)
+            return self._qdot.copy()
+        if not self._ready:
+            if self._started:   # ticks before this one stopped: keep their count
+                self._aim(q)
+            else:
+                self.reset(q)
         kin = self.robot.kinematics(q, v)
         if sources is None:
             states = [s.state(t) for s in self.sources]

@@ -66,15 +66,18 @@ def test_protective_stops_are_counted_and_logged_once_per_episode(ctrl, caplog):
             state = replace(state, valid=False)
         qdot = ctrl.step(q, t, sources=[state])
         assert (not np.any(qdot)) == (3 <= k < 8)
-    assert ctrl.protective_stops == 5 and ctrl.stop_reasons == {StopReason.INVALID_SOURCE: 5}
+    _assert_one_episode(ctrl, caplog, StopReason.INVALID_SOURCE, 5,
+                        "protective stop at t = 0.012 s: invalid source box (qdot = 0; 1 "
+                        "since reset)", "moving again at t = 0.032 s after 5 stopped ticks")
+
+
+def _assert_one_episode(ctrl, caplog, kind, ticks, warning, info):
+    """``ticks`` stops of ``kind`` in one run, logged as one warning and one info line."""
+    assert ctrl.protective_stops == ticks and ctrl.stop_reasons == {kind: ticks}
     assert ctrl.last.stopped is False
     records = [(r.levelname, r.getMessage()) for r in caplog.records
                if r.name == "kssf_qp.failsafe"]
-    assert records == [
-        ("WARNING", "protective stop at t = 0.012 s: invalid source box (qdot = 0; 1 since "
-                    "reset)"),
-        ("INFO", "moving again at t = 0.032 s after 5 stopped ticks"),
-    ]
+    assert records == [("WARNING", warning), ("INFO", info)]
 
 
 def test_a_tick_budget_too_small_for_the_machine_stops_and_says_why(caplog):
@@ -119,3 +122,45 @@ def test_tracked_states_from_pose_and_twist_give_the_tasks_commands(ctrl):
         ctrl.source_state("box", np.eye(4), v_o=(1.0, 2.0))
     with pytest.raises(KssfError, match=r"^sources\[0\]: must be a SourceState .* got dict"):
         ctrl.step(ctrl.q0, 0.0, sources=[{"T_wl": np.eye(4)}])
+
+
+def test_a_non_finite_q_or_qdot_is_a_protective_stop_not_an_error(ctrl, caplog):
+    """NaN in q or in the measured qdot: qdot = 0, counted and logged (the fail-safe's
+    stop), and the loop goes on; the next finite tick moves again."""
+    caplog.set_level(logging.INFO, logger="kssf_qp.failsafe")
+    ctrl.reset()
+    q, dt = ctrl.q0.copy(), ctrl.period_s
+    bad_q = q.copy()
+    bad_q[3] = np.nan
+    bad_v = np.zeros(7)
+    bad_v[0] = np.inf
+    ticks = [(q, None), (bad_q, None), (bad_q, None), (q, bad_v), (q, None)]
+    out = [ctrl.step(qk, k * dt, qdot=vk) for k, (qk, vk) in enumerate(ticks)]
+    assert [not np.any(x) for x in out[1:4]] == [True, True, True]
+    _assert_one_episode(ctrl, caplog, StopReason.NONFINITE_KINEMATICS, 3,
+                        "protective stop at t = 0.004 s: non-finite kinematics in q (qdot = 0; "
+                        "1 since reset)", "moving again at t = 0.016 s after 3 stopped ticks")
+    assert ctrl.controller.failsafe.log[-1] == (0.012, "non-finite kinematics in the "
+                                                       "measured qdot")
+
+
+def test_a_non_finite_first_tick_stops_and_the_targets_start_at_the_first_finite_q(caplog):
+    c = kssf_qp.TaskController.from_task(TASK, "none")
+    caplog.set_level(logging.WARNING, logger="kssf_qp.failsafe")
+    q = c.q0.copy()
+    q[0] += 0.1
+    assert not np.any(c.step(np.full(7, np.nan), 0.0))   # no reset yet: a stop, no error
+    c.step(q, c.period_s)
+    assert c.protective_stops == 1                         # kept by the first finite tick
+    T = np.asarray(c.robot.kinematics(q, np.zeros(7)).ee_pose("arm"))
+    np.testing.assert_allclose(c.target("arm", 1.0).pose, T)
+    assert any("non-finite kinematics in q" in r.getMessage() for r in caplog.records)
+
+
+def test_a_target_for_an_arm_the_robot_does_not_have_is_an_error(ctrl):
+    from kssf_qp.errors import KssfError
+
+    ctrl.reset()
+    with pytest.raises(KssfError, match=r"^step: targets: unknown arm 'left'; the robot's "
+                                        r"arms: arm$"):
+        ctrl.step(ctrl.q0, 0.0, targets={"left": np.eye(4)})
