@@ -26,6 +26,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="number of scenarios (per grid cell; default: the file's n)")
     p.add_argument("--controllers", default=None, metavar="A,B,...",
                    help="comma-separated controllers to run instead of the file's")
+    p.add_argument("--seed", type=int, default=None, metavar="S",
+                   help="the draws' seed instead of the file's (other scenarios of the same "
+                        "family)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=None, metavar="N",
                        help="local worker processes (default: one per core; 0: run serially "
@@ -53,7 +56,7 @@ def cmd_sweep(args) -> int:
 
     names = comma_names(args.controllers)
     spec = load_sweep(args.spec, n=args.n, sets=[parse_assignment(s) for s in args.sets],
-                      controllers=names)
+                      controllers=names, seed=args.seed)
     check_values(spec, worker.robot_for, worker.frozen_for)  # every grid cell, before any run
     if args.only is not None:
         check_out_file(args.record, "--record")

@@ -131,7 +131,10 @@ class HqpController:
         self.last_cascade: CascadeResult | None = None
         self.degraded_levels = 0  # lower-level solves that fell back to z = 0 since reset
         #: the escape planner (``safety/escape.py``), None unless ``escape.enabled``
-        self.escape = (EscapePlanner(robot, cfg.escape, self.pos_limit.lo, self.pos_limit.hi)
+        dc = cfg.constraints.distance
+        react = (dc.d_i - dc.d_s) / dc.xi if dc.enabled else None  # the rows' horizon
+        self.escape = (EscapePlanner(robot, cfg.escape, self.pos_limit.lo, self.pos_limit.hi,
+                                     react)
                        if cfg.escape.enabled else None)
 
     def _build_tasks(self, spec: TaskSpec, i: int, j: int) -> list[Task]:
@@ -200,7 +203,8 @@ class HqpController:
                     else np.minimum(np.maximum(res.qdot, lb), ub))
         escaped = False
         if self.escape is not None:  # a planned motion instead, where the command is hit
-            e = self.escape.command(q, qdot, f.sources, f.stacked, lb, ub)
+            e = self.escape.command(q, qdot, f.sources, f.stacked, lb, ub,
+                                    self.cascade.last_slack > 0.0 or fallback)
             if e is not None:
                 qdot, escaped = e, True
         out = self.failsafe.finish(inp.t, qdot, inp.tick_elapsed_s, t0, self.arms, m=m,

@@ -108,10 +108,11 @@ class SweepSpec:
 
 def load_sweep(path: str | Path, *, n: int | None = None,
                sets: list[tuple[str, Any]] | None = None,
-               controllers: list[str] | None = None) -> SweepSpec:
+               controllers: list[str] | None = None, seed: int | None = None) -> SweepSpec:
     """Read and validate a sweep file; ``n`` overrides its ``n``, ``controllers`` its
-    ``controllers`` (``--controllers``), ``sets`` (``--set``) are applied to every
-    scenario's task. Errors name the file and the key path."""
+    ``controllers`` (``--controllers``), ``seed`` its ``seed`` (``--seed``: other draws of
+    the same family), ``sets`` (``--set``) are applied to every scenario's task. Errors
+    name the file and the key path."""
     path = Path(path)
     where = str(path)
     if n is not None:
@@ -131,6 +132,8 @@ def load_sweep(path: str | Path, *, n: int | None = None,
                                  "kssf-qp run or compare takes a task file")
     if controllers is not None:
         raw = {**raw, "controllers": list(controllers)}
+    if seed is not None:
+        raw = {**raw, "seed": cr.integer(seed, "--seed", ge=0)}
     try:
         spec = _parse(raw, path, n, list(sets or []))
     except ConfigError as exc:

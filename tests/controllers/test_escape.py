@@ -165,7 +165,7 @@ def test_config_errors(entry, message):
 
 
 def test_hqp_with_the_planner_in_closed_loop():
-    """Scenario 0 of the shipped Panda approach sweep with the planner on: it sends its
+    """Scenario 1 of the shipped Panda approach sweep (its planner on): it sends its
     motions on some ticks (counted, as the metric), and over the whole run every command
     stays within the joint limits, finite, with no protective stop."""
     from kssf_qp.scenario.build import build_simulation
@@ -174,9 +174,9 @@ def test_hqp_with_the_planner_in_closed_loop():
     from kssf_qp.sweep.spec import load_sweep
 
     root = __import__("pathlib").Path(__file__).resolve().parents[2]
-    spec = load_sweep(root / "sweeps/panda_approach.yaml", n=1,
+    spec = load_sweep(root / "sweeps/panda_approach.yaml", n=2,
                       sets=[("controllers.hqp.escape.enabled", True)])
-    sc = make_scenario(spec, 0, worker.frozen_for)
+    sc = make_scenario(spec, 1, worker.frozen_for)
     task = scenario_task(spec, sc)
     robot = worker.robot_for(task)
     sim = build_simulation(task, "hqp", robot=robot, ground_truth=False)
@@ -205,8 +205,8 @@ def loaded():
     return {d.py_func.__module__ + "." + d.py_func.__name__: len(d.overloads)
             for d in gc.get_objects() if isinstance(d, CPUDispatcher)}
 
-spec = load_sweep(sys.argv[1], n=1, sets=[("controllers.hqp.escape.enabled", True)])
-task = scenario_task(spec, make_scenario(spec, 0, worker.frozen_for))
+spec = load_sweep(sys.argv[1], n=2, sets=[("controllers.hqp.escape.enabled", True)])
+task = scenario_task(spec, make_scenario(spec, 1, worker.frozen_for))
 sim = build_simulation(task, "hqp", robot=worker.robot_for(task), ground_truth=False)
 ctrl, robot, sources = sim.controller, sim.robot, sim.sources
 q = np.array(sim.q0, dtype=float)
@@ -246,3 +246,21 @@ def test_no_planner_kernel_is_first_loaded_inside_the_loop():
     got = json.loads(out.stdout.strip().splitlines()[-1])
     assert got["escapes"] > 0
     assert got["late"] == {}
+
+
+def test_a_plan_starts_only_where_the_rows_cannot_cope(panda):
+    """With the rows' horizon short (0.05 s), a box predicted to hit the held command
+    only later starts no plan while the rows hold, and starts one when they need slack."""
+    cfg = EscapeConfig(enabled=True, candidates=20, candidates_per_tick=22)
+    planner = EscapePlanner(panda, cfg, panda.q_min + 0.01, panda.q_max - 0.01, react_s=0.05)
+    q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    E = planner.chain.capsules(q)
+    T = np.eye(4)
+    T[:3, 3] = E[4].mean(axis=0) + np.array([0.45, 0.0, 0.0])
+    src = [_state(T, [-1.5, 0, 0])]
+    lb, ub = -panda.qdot_max, panda.qdot_max
+    for _ in range(3):
+        assert planner.command(q, np.zeros(7), src, None, lb, ub, rows_soft=False) is None
+    assert planner.plans == 0
+    assert planner.command(q, np.zeros(7), src, None, lb, ub, rows_soft=True) is not None
+    assert planner.plans == 1

@@ -187,3 +187,19 @@ def test_the_cli_refuses_a_bad_grid_value_with_exit_2_and_runs_nothing(tmp_path,
         f"kssf-qp: error: {path}: grid.controllers.hqp.constraints.distance.xi[1]: "
         "must be > 0, got -1\n")
     assert not out.exists()
+
+
+def test_seed_option_replaces_the_files_seed():
+    """``--seed`` (``load_sweep(seed=)``) draws other scenarios of the same family; a
+    negative seed is refused in one line."""
+    from kssf_qp.sweep import worker
+    from kssf_qp.sweep.scenario import make_scenario
+
+    path = ROOT / "sweeps/panda_approach.yaml"
+    a, b = load_sweep(path, n=2), load_sweep(path, n=2, seed=11)
+    assert (a.seed, b.seed) == (1, 11) and a.identity != b.identity
+    pa = make_scenario(a, 0, worker.frozen_for).params
+    pb = make_scenario(b, 0, worker.frozen_for).params
+    assert pa["family.speed_mps"] != pb["family.speed_mps"]
+    with pytest.raises(ConfigError, match=r"--seed: must be .*>= 0, got -1"):
+        load_sweep(path, seed=-1)

@@ -108,7 +108,7 @@ class EscapePlanner:
     """See the module docstring. ``cfg``: an :class:`~kssf_qp.controllers.config.
     EscapeConfig`; ``lo``/``hi`` (n,) the position band the motions stop at [rad]."""
 
-    def __init__(self, robot, cfg, lo, hi):
+    def __init__(self, robot, cfg, lo, hi, react_s: float | None = None):
         self.cfg = cfg
         self.chain = ChainTable(robot)
         self.n = n = int(robot.n)
@@ -119,6 +119,8 @@ class EscapePlanner:
         self.pairs = np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2)
         k = int(np.floor(cfg.horizon_s / cfg.step_s + 1e-9))
         self.taus = np.arange(1, k + 1) * cfg.step_s
+        r = len(self.taus) if react_s is None else int(np.ceil(react_s / cfg.step_s - 1e-9))
+        self.taus_react = np.ascontiguousarray(self.taus[:max(1, min(r, len(self.taus)))])
         rng = np.random.default_rng(cfg.seed)
         U = rng.uniform(-1.0, 1.0, (cfg.candidates, n))
         U[::2] = np.sign(U[::2])
@@ -150,25 +152,28 @@ class EscapePlanner:
         self.score(q, self.V[:2], S, 0, 2)
 
     def score(self, q, V, S, k0: int, k1: int, best: float = -np.inf,
-              out: np.ndarray | None = None) -> tuple[float, int]:
+              out: np.ndarray | None = None, taus: np.ndarray | None = None
+              ) -> tuple[float, int]:
         """Scores of the motions ``V[k0:k1]`` from ``q`` against the packed sources ``S``
         into ``out[k0:k1]`` (default ``self._out``; a motion is dropped once it falls to
         ``best``); returns the best (score, index) among them."""
         c = self.chain
         # (fresh writable copies: a read-only array is another numba type, compiled anew)
         args = (np.array(q, dtype=float), np.array(V, dtype=float), k0, k1, self.lo, self.hi,
-                self.taus, S, self.radius, self.pairs, c.parent, c.M, c.kind, c.axis,
-                c.qidx, c.cap_joint, c.p0, c.p1, CAP_M, best,
+                self.taus if taus is None else taus, S, self.radius, self.pairs, c.parent,
+                c.M, c.kind, c.axis, c.qidx, c.cap_joint, c.p0, c.p1, CAP_M, best,
                 self._out if out is None else out)
         if _ek is None:
             return ek_np.plan_clearance_np(*args)
         v, k = _ek.plan_clearance(*args)
         return float(v), int(k)
 
-    def command(self, q, qdot, sources, stacked, lb, ub) -> np.ndarray | None:
+    def command(self, q, qdot, sources, stacked, lb, ub, rows_soft: bool = False
+                ) -> np.ndarray | None:
         """The motion to send instead of ``qdot`` this tick (clipped into ``[lb, ub]``), or
         None to keep ``qdot``. ``sources``/``stacked``: the tick's source states and their
-        stacked poses and twists, as the distance rows take them."""
+        stacked poses and twists, as the distance rows take them; ``rows_soft``: the
+        controller's safety rows needed slack this tick."""
         S = self.pack.pack(sources, stacked)
         cfg = self.cfg
         if len(S) == 0 or not np.any(np.einsum("bi,bi->b", S[:, 16:19], S[:, 16:19])
@@ -178,10 +183,15 @@ class EscapePlanner:
         S = np.ascontiguousarray(S)
         own = None
         if self._cursor == 0:
-            own = self.score(q, qdot[None, :], S, 0, 1, out=self._own)[0]
+            # a plan starts where the rows cannot cope: they need slack now, or the command
+            # is predicted to be hit sooner than the rows' own horizon
+            own = self.score(q, qdot[None, :], S, 0, 1, out=self._own,
+                             taus=None if rows_soft else self.taus_react)[0]
             if own >= cfg.trigger_m and self._hold == 0:
                 self._plan = None
                 return None
+            if not rows_soft:
+                own = self.score(q, qdot[None, :], S, 0, 1, out=self._own)[0]
             self.V[0] = self._plan if self._plan is not None else 0.0
             self._best, self._kbest = -np.inf, 0
         K = len(self.V)
