@@ -1,6 +1,7 @@
 """The row's ``closest_link`` is the link hit: the same as the every-tick measure's link at
 its minimum, also in a run whose sweep series holds its minimum at a second tick as a
-lower bound (Panda approach 863 with hqp: the box hits link 3, link 2 is near)."""
+lower bound (Panda approach 863 with hqp's rows alone, the escape planner off: the box
+hits link 3, link 2 is near)."""
 
 import numpy as np
 
@@ -14,7 +15,8 @@ from .helpers import ROOT
 
 def test_closest_link_equals_the_every_tick_measure():
     spec = load_sweep(ROOT / "sweeps" / "panda_approach.yaml", controllers=["hqp"],
-                      sets=[("tick_budget_s", 100.0)])
+                      sets=[("tick_budget_s", 100.0),
+                            ("controllers.hqp.escape.enabled", False)])
     row = run_scenario(spec, 863)[0]
     assert row["error"] is None
     task = scenario_task(spec, make_scenario(spec, 863, frozen_for))
