@@ -386,12 +386,13 @@ class FieldBarrierConfig:
 
 @dataclass(frozen=True)
 class EscapeConfig:
-    """The escape planner (``safety/escape.py``): when a source moving faster than
-    ``min_speed_mps`` is predicted (its twist held constant for ``horizon_s``, every
-    ``step_s``) to reach the capsule cover of the robot under its own command, whole
-    constant-velocity motions are scored against that prediction and the one keeping the
-    most clearance is sent, for ``hold_ticks`` ticks, when it beats the command by
-    ``margin_m``. ``candidates`` motions (fixed, from ``seed``) are scored
+    """The escape planner (``safety/escape.py``): while a source moves faster than
+    ``min_speed_mps`` and the distance rows cannot cope (they need slack, or the command,
+    held, is predicted to touch the capsule cover sooner than the rows' horizon ``(d_i -
+    d_s)/xi``), whole constant-velocity motions are scored against the sources predicted
+    with their twists held constant for ``horizon_s`` (every ``step_s``), and the one
+    keeping the most clearance is sent, for ``hold_ticks`` ticks, when it beats the
+    command by ``margin_m``. ``candidates`` motions (fixed, from ``seed``) are scored
     ``candidates_per_tick`` per tick, so a tick's cost is bounded."""
 
     enabled: bool = key(False, "true: the planner may replace the command while a moving "
@@ -405,7 +406,8 @@ class EscapeConfig:
     hold_ticks: int = key(10, "ticks a chosen motion is sent before the next plan", ge=1,
                           le=10_000)
     trigger_m: float = key(0.0, "plan only when the command's predicted clearance to the "
-                           "capsule cover is below this", unit="m")
+                           "capsule cover (over the rows' horizon, or any while the rows "
+                           "need slack) is below this", unit="m")
     margin_m: float = key(0.01, "send a motion only if its predicted clearance beats the "
                           "command's by this much", unit="m", ge=0)
     min_speed_mps: float = key(0.1, "sources slower than this are left to the rows",

@@ -264,3 +264,46 @@ def test_a_plan_starts_only_where_the_rows_cannot_cope(panda):
     assert planner.plans == 0
     assert planner.command(q, np.zeros(7), src, None, lb, ub, rows_soft=True) is not None
     assert planner.plans == 1
+
+
+def test_the_gate_also_decides_every_renewal(panda):
+    """One tick on which the rows need slack starts a takeover; on later ticks that the
+    gate refuses (rows holding, contact not sooner than the rows' horizon), the next plan's
+    decision ends it and none is renewed (it once renewed itself for 200 ticks)."""
+    cfg = EscapeConfig(enabled=True, candidates=20, candidates_per_tick=22, hold_ticks=5)
+    planner = EscapePlanner(panda, cfg, panda.q_min + 0.01, panda.q_max - 0.01, react_s=0.05)
+    q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    E = planner.chain.capsules(q)
+    T = np.eye(4)
+    T[:3, 3] = E[4].mean(axis=0) + np.array([0.45, 0.0, 0.0])
+    src = [_state(T, [-1.5, 0, 0])]
+    lb, ub = -panda.qdot_max, panda.qdot_max
+    sent = [planner.command(q, np.zeros(7), src, None, lb, ub, rows_soft=True) is not None]
+    sent += [planner.command(q, np.zeros(7), src, None, lb, ub, rows_soft=False) is not None
+             for _ in range(40)]
+    assert sent[0] and not any(sent[cfg.hold_ticks:])
+
+
+def test_chain_takes_an_unaligned_axis_as_pinocchio_does():
+    """Joints about and along non-unit axes (pinocchio keeps them as given): the compiled
+    and the numpy forward kinematics both equal pinocchio's (the numpy reference once
+    used a formula that holds for unit axes only)."""
+    from types import SimpleNamespace
+
+    model = pin.Model()
+    axis = np.array([0.0, 1.0, 1.0])
+    j1 = model.addJoint(0, pin.JointModelRevoluteUnaligned(axis), pin.SE3.Identity(), "j1")
+    j2 = model.addJoint(j1, pin.JointModelPrismaticUnaligned(np.array([2.0, 0.0, 0.0])),
+                        pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.3])), "j2")
+    caps = SimpleNamespace(joint_id=np.array([j1, j2]), p0_l=np.zeros((2, 3)),
+                           p1_l=np.array([[0.1, 0.2, 0.0], [0.0, 0.1, 0.2]]))
+    chain = ChainTable(SimpleNamespace(pin_model=model, capsules=caps))
+    data = model.createData()
+    q = np.array([0.7, 0.25])
+    pin.forwardKinematics(model, data, q)
+    want = np.array([[data.oMi[int(j)].act(p) for p in (caps.p0_l[c], caps.p1_l[c])]
+                     for c, j in enumerate(caps.joint_id)])
+    args = (chain.parent, chain.M, chain.kind, chain.axis, chain.qidx, chain.cap_joint,
+            chain.p0, chain.p1)
+    assert np.abs(chain.capsules(q) - want).max() < 1e-12
+    assert np.abs(ek_np.chain_capsules_np(q, *args) - want).max() < 1e-12

@@ -22,11 +22,11 @@ from kssf_qp.robot import _distance_kernels as dk
 
 def _axis_transform_np(kind: int, axis: np.ndarray, x: float) -> np.ndarray:
     T = np.eye(4)
-    if kind == 1:
-        a = axis
+    if kind == 1:  # c I + s [a]x + (1 - c) a a^T, as pinocchio (a as given)
+        a = np.asarray(axis, dtype=float)
         c, s = math.cos(x), math.sin(x)
         K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-        T[:3, :3] = np.eye(3) + s * K + (1.0 - c) * (K @ K)
+        T[:3, :3] = c * np.eye(3) + s * K + (1.0 - c) * np.outer(a, a)
     elif kind == 2:
         T[:3, 3] = axis * x
     return T

@@ -17,13 +17,18 @@ than ``min_speed_mps``:
    ``cap_m``, between the robot's capsule cover (forward kinematics in the same compiled
    call, :func:`_escape_kernels.plan_clearance`) and the predicted boxes, and between
    the arm-arm capsule pairs, over those instants;
-3. every tick the command of the controller is scored; while it stays at or above
-   ``trigger_m`` (and no escape is under way) nothing else happens. Otherwise a plan
-   runs over the next ticks, ``candidates_per_tick`` motions a tick: the motion sent
-   last (or ``qdot = 0``), ``qdot = 0`` and ``candidates`` fixed motions (drawn once from
-   ``seed``: half of them vertices of the joint speed box, half inside it). When all are
-   scored, the best one is sent for ``hold_ticks`` ticks if it beats the command's score
-   by ``margin_m``; the next plan runs meanwhile.
+3. the gate: a plan runs only where the rows cannot cope -- the controller's safety
+   rows needed slack this tick (``rows_soft``), or its command, held, scores below
+   ``trigger_m`` over the rows' own horizon (``react_s``, hqp: ``(d_i - d_s)/xi``;
+   ``taus_react``). Then the plan runs over the next ticks, ``candidates_per_tick``
+   motions a tick: the motion sent last (or ``qdot = 0``), ``qdot = 0`` and
+   ``candidates`` fixed motions (drawn once from ``seed``: half of them vertices of the
+   joint speed box, half inside it). When all are scored, the gate is asked again on
+   that tick, the best motion (and the one under way) is scored again against that
+   tick's sources, and a motion is sent for ``hold_ticks`` ticks if it beats the
+   command's score over the whole horizon by ``margin_m`` (the one under way is kept if
+   it is within the margin of the best); the next plan runs meanwhile, and its decision
+   ends the motion early where the gate no longer holds.
 
 What it guarantees: nothing beyond the joint box -- every command sent is clipped into
 the tick's box (speed and position limits), and the fail-safe checks it as any command.
@@ -31,13 +36,13 @@ The prediction is the tracked twist held constant; the geometry is the capsule c
 lower bound of the collision model's distance). The candidates of one plan are scored
 from the postures of the ticks they are scored on (a plan spans ``ceil((candidates + 2)
 / candidates_per_tick)`` ticks). While it sends a motion, the distance rows and the task
-levels are bypassed: it steps in only where the command itself is predicted to be hit.
+levels are bypassed. A source with a non-finite state is left to the fail-safe (no plan).
 Counted per tick (:attr:`EscapePlanner.escape_ticks`, the run metric ``escape_ticks``).
 
-Cost: at most ``(candidates_per_tick + 1) horizon_s / step_s`` postures a tick (a
-candidate is dropped once its score falls to the best so far), none while no source
-moves faster than ``min_speed_mps``. The kernel is compiled and loaded when the planner
-is built.
+Cost: at most ``(candidates_per_tick + 4) horizon_s / step_s`` postures a tick (the
+slice, the gate's and the decision's scores; a candidate is dropped once its score falls
+to the best so far), none while no source moves faster than ``min_speed_mps``. The
+kernel is compiled and loaded when the planner is built.
 """
 
 from __future__ import annotations
@@ -59,7 +64,8 @@ CAP_M = 0.2
 class ChainTable:
     """The robot's joint chain as tables the planner's forward kinematics reads: per
     joint j (universe first) ``parent[j]``, placement ``M[j]`` (4,4) in the parent's
-    frame, ``kind[j]`` (0 universe, 1 revolute, 2 prismatic), unit ``axis[j]`` (3,),
+    frame, ``kind[j]`` (0 universe, 1 revolute, 2 prismatic), ``axis[j]`` (3,) as pinocchio
+    has it (unit for X/Y/Z joints and for URDF axes, which the parser normalises),
     ``qidx[j]``; per capsule its joint and segment ends in the joint frame."""
 
     def __init__(self, robot):
@@ -76,10 +82,11 @@ class ChainTable:
             if jm.nq != 1:
                 raise RobotDataError(f"the escape planner supports 1-dof joints only; joint "
                                      f"{m.names[j]!r} is {name}")
-            if name.startswith("JointModelRevoluteUnaligned"):
-                self.kind[j], self.axis[j] = 1, np.asarray(jm.extract().axis, dtype=float)
-            elif name.startswith("JointModelPrismaticUnaligned"):
-                self.kind[j], self.axis[j] = 2, np.asarray(jm.extract().axis, dtype=float)
+            if name.startswith(("JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned")):
+                # the axis as pinocchio keeps it (its formulas, like the kernels', take it
+                # as given: a non-unit axis is used as such, not normalised)
+                self.kind[j] = 1 if "Revolute" in name else 2
+                self.axis[j] = np.asarray(jm.extract().axis, dtype=float)
             elif name[:-1] in ("JointModelR", "JointModelP") and name[-1] in "XYZ":
                 self.kind[j] = 1 if name[-2] == "R" else 2
                 self.axis[j, "XYZ".index(name[-1])] = 1.0
@@ -176,22 +183,17 @@ class EscapePlanner:
         controller's safety rows needed slack this tick."""
         S = self.pack.pack(sources, stacked)
         cfg = self.cfg
-        if len(S) == 0 or not np.any(np.einsum("bi,bi->b", S[:, 16:19], S[:, 16:19])
-                                     > cfg.min_speed_mps ** 2):
+        if (len(S) == 0 or not np.isfinite(S).all()  # (the fail-safe judges such sources)
+                or not np.any(np.einsum("bi,bi->b", S[:, 16:19], S[:, 16:19])
+                              > cfg.min_speed_mps ** 2)):
             self.reset_plan()
             return None
         S = np.ascontiguousarray(S)
-        own = None
+        qd = qdot[None, :]
         if self._cursor == 0:
-            # a plan starts where the rows cannot cope: they need slack now, or the command
-            # is predicted to be hit sooner than the rows' own horizon
-            own = self.score(q, qdot[None, :], S, 0, 1, out=self._own,
-                             taus=None if rows_soft else self.taus_react)[0]
-            if own >= cfg.trigger_m and self._hold == 0:
+            if self._hold == 0 and not self._rows_cannot_cope(q, qd, S, rows_soft):
                 self._plan = None
                 return None
-            if not rows_soft:
-                own = self.score(q, qdot[None, :], S, 0, 1, out=self._own)[0]
             self.V[0] = self._plan if self._plan is not None else 0.0
             self._best, self._kbest = -np.inf, 0
         K = len(self.V)
@@ -200,22 +202,46 @@ class EscapePlanner:
         if v > self._best:
             self._best, self._kbest = v, k
         self._cursor = k1
-        if self._cursor >= K:  # the plan is complete: compare with the command now
+        if self._cursor >= K:  # the plan is complete: decide on this tick's sources
             self._cursor = 0
             self.plans += 1
-            if own is None:
-                own = self.score(q, qdot[None, :], S, 0, 1, out=self._own)[0]
-            k = self._kbest
-            if self._plan is not None and self._out[0] >= self._best - cfg.margin_m:
-                k = 0  # the motion under way stays unless another beats it by the margin
-            if own < cfg.trigger_m and self._out[k] >= own + cfg.margin_m:
-                self._plan = self.V[k].copy()
+            self._plan, self._hold = self._decide(q, qd, S, rows_soft), 0
+            if self._plan is not None:
                 self._hold = cfg.hold_ticks
         if self._hold > 0 and self._plan is not None:
             self._hold -= 1
             self.escape_ticks += 1
             return np.minimum(np.maximum(self._plan, lb), ub)
         self._plan = None
+        return None
+
+    def _rows_cannot_cope(self, q, qd, S, rows_soft: bool) -> bool:
+        """The gate: the rows need slack now, or the command, held, is predicted to touch
+        the capsules (``trigger_m``) sooner than the rows' own horizon."""
+        if rows_soft:
+            return True
+        own = self.score(q, qd, S, 0, 1, out=self._own, taus=self.taus_react)[0]
+        return own < self.cfg.trigger_m
+
+    def _decide(self, q, qd, S, rows_soft: bool) -> np.ndarray | None:
+        """The motion to send after a plan, or None: only where the gate holds on this
+        tick, and only a motion that, scored again against this tick's sources, beats the
+        command's score over the whole horizon by ``margin_m``. The motion under way
+        (``V[0]``) stays if it is within the margin of the plan's best and passes."""
+        cfg = self.cfg
+        if not self._rows_cannot_cope(q, qd, S, rows_soft):
+            return None
+        own = self.score(q, qd, S, 0, 1, out=self._own)[0]
+        if own >= cfg.trigger_m:
+            return None
+        picks = [self._kbest]
+        if self._plan is not None and self._kbest != 0:
+            picks.insert(0, 0)
+        vals = {k: self.score(q, self.V[k:k + 1], S, 0, 1, out=self._own)[0] for k in picks}
+        best = max(vals.values())
+        for k in picks:  # the motion under way first, if it is within the margin
+            if vals[k] >= own + cfg.margin_m and vals[k] >= best - cfg.margin_m:
+                return self.V[k].copy()
         return None
 
     def reset_plan(self) -> None:
