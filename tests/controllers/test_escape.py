@@ -248,17 +248,21 @@ def test_no_planner_kernel_is_first_loaded_inside_the_loop():
     assert got["late"] == {}
 
 
+def _box_at_the_forearm(panda, cfg):
+    """A planner whose rows' horizon is 0.05 s, and a box 0.45 m from the forearm closing
+    at 1.5 m/s: (planner, q, sources, lb, ub)."""
+    planner = EscapePlanner(panda, cfg, panda.q_min + 0.01, panda.q_max - 0.01, react_s=0.05)
+    q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    T = np.eye(4)
+    T[:3, 3] = planner.chain.capsules(q)[4].mean(axis=0) + np.array([0.45, 0.0, 0.0])
+    return planner, q, [_state(T, [-1.5, 0, 0])], -panda.qdot_max, panda.qdot_max
+
+
 def test_a_plan_starts_only_where_the_rows_cannot_cope(panda):
     """With the rows' horizon short (0.05 s), a box predicted to hit the held command
     only later starts no plan while the rows hold, and starts one when they need slack."""
     cfg = EscapeConfig(enabled=True, candidates=20, candidates_per_tick=22)
-    planner = EscapePlanner(panda, cfg, panda.q_min + 0.01, panda.q_max - 0.01, react_s=0.05)
-    q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
-    E = planner.chain.capsules(q)
-    T = np.eye(4)
-    T[:3, 3] = E[4].mean(axis=0) + np.array([0.45, 0.0, 0.0])
-    src = [_state(T, [-1.5, 0, 0])]
-    lb, ub = -panda.qdot_max, panda.qdot_max
+    planner, q, src, lb, ub = _box_at_the_forearm(panda, cfg)
     for _ in range(3):
         assert planner.command(q, np.zeros(7), src, None, lb, ub, rows_soft=False) is None
     assert planner.plans == 0
@@ -271,13 +275,7 @@ def test_the_gate_also_decides_every_renewal(panda):
     gate refuses (rows holding, contact not sooner than the rows' horizon), the next plan's
     decision ends it and none is renewed (it once renewed itself for 200 ticks)."""
     cfg = EscapeConfig(enabled=True, candidates=20, candidates_per_tick=22, hold_ticks=5)
-    planner = EscapePlanner(panda, cfg, panda.q_min + 0.01, panda.q_max - 0.01, react_s=0.05)
-    q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
-    E = planner.chain.capsules(q)
-    T = np.eye(4)
-    T[:3, 3] = E[4].mean(axis=0) + np.array([0.45, 0.0, 0.0])
-    src = [_state(T, [-1.5, 0, 0])]
-    lb, ub = -panda.qdot_max, panda.qdot_max
+    planner, q, src, lb, ub = _box_at_the_forearm(panda, cfg)
     sent = [planner.command(q, np.zeros(7), src, None, lb, ub, rows_soft=True) is not None]
     sent += [planner.command(q, np.zeros(7), src, None, lb, ub, rows_soft=False) is not None
              for _ in range(40)]
