@@ -275,3 +275,38 @@ def rows_task(A: np.ndarray, b: np.ndarray, weight: float = 1.0):
             return TaskRows(self.A, self.b, self.w)
 
     return _FixedRows()
+
+
+#: the head of a probe run in a fresh process (``python -c``): ``run_loop(ctrl, robot,
+#: sources, q, ticks, pass_q)`` runs a controller in a loop of its own (no simulator
+#: warm-up, ``q += qdot dt``) and returns ``(late, first, outs)``: the numba kernels whose
+#: compiled specialisations grew after the first tick, those loaded by the end of it, and
+#: every tick's output (``pass_q``: hand the kinematics' read-only q in the input)
+LOAD_PROBE_HEAD = r"""
+import gc, json, sys
+import numpy as np
+from numba.core.registry import CPUDispatcher
+from kssf_qp.controllers.base import ControlInput, EETarget
+
+def loaded():
+    return {d.py_func.__module__ + "." + d.py_func.__name__: len(d.overloads)
+            for d in gc.get_objects() if isinstance(d, CPUDispatcher)}
+
+def run_loop(ctrl, robot, sources, q, ticks, pass_q=False):
+    kin = robot.kinematics(q, np.zeros(robot.n))
+    targets = {a.name: EETarget(np.array(kin.ee_pose(a.name))) for a in robot.arms}
+    ctrl.reset(q.copy())
+    qdot, first, outs = np.zeros(robot.n), None, []
+    for k in range(ticks):
+        t = k * 0.004
+        kin = robot.kinematics(q, qdot)
+        out = ctrl.step(ControlInput(t=t, kin=kin, targets=targets,
+                                     sources=[s.state(t) for s in sources],
+                                     q=kin.q if pass_q else None))
+        if k == 0:
+            first = loaded()
+        outs.append(out)
+        qdot = out.qdot
+        q = q + qdot * 0.004
+    return {k: v for k, v in loaded().items() if v != first.get(k, 0)}, first, outs
+"""

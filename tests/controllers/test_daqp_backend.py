@@ -9,6 +9,8 @@ from kssf_qp.controllers.backends import SolverSettings, _daqp_c
 from kssf_qp.controllers.backends._daqp_kernels import INF, _pack_bounds, pack_bounds
 from kssf_qp.controllers.backends.daqp_backend import DaqpLevelSolver
 
+from .fakes import LOAD_PROBE_HEAD
+
 
 def _problem(rng, n=7, m=6):
     A = rng.normal(size=(n + 2, n))
@@ -196,39 +198,17 @@ def test_direct_and_cython_paths_give_the_same_bits():
     assert (True, True, True) in outcomes and (True, False, False) in outcomes
 
 
-_LOAD_PROBE = r"""
-import gc, json, sys
-import numpy as np
-from numba.core.registry import CPUDispatcher
+_LOAD_PROBE = LOAD_PROBE_HEAD + r"""
 from kssf_qp.bench import tick as bt
-from kssf_qp.controllers.base import ControlInput, EETarget
 from kssf_qp.robot import RobotModel
 
-def loaded():
-    return {d.py_func.__module__ + "." + d.py_func.__name__: len(d.overloads)
-            for d in gc.get_objects() if isinstance(d, CPUDispatcher)}
-
 robot = RobotModel.from_name("baxter")
-sources = bt._box_sources("baxter_full")
-q = np.array(robot.q_neutral, dtype=float)  # writable, as every later q
 ctrl = bt._controller("hqp", "baxter_full", robot, "proxsuite", True, True, "daqp")
-kin = robot.kinematics(q, np.zeros(robot.n))
-targets = {a.name: EETarget(np.array(kin.ee_pose(a.name))) for a in robot.arms}
-ctrl.reset(q.copy())
-qdot = np.zeros(robot.n)
-after_first, solves = None, 0
-for k in range(int(sys.argv[1])):
-    t = k * 0.004
-    out = ctrl.step(ControlInput(t=t, kin=robot.kinematics(q, qdot), targets=targets,
-                                 sources=[s.state(t) for s in sources]))
-    if k == 0:
-        after_first = loaded()
-    solves += int(out.constraint_rows > 0)
-    qdot = out.qdot
-    q = q + qdot * 0.004
-late = {k: v for k, v in loaded().items() if v != after_first.get(k, 0)}
-print(json.dumps({"late": late, "rows_ticks": solves,
-                  "direct_loaded": after_first.get(
+q = np.array(robot.q_neutral, dtype=float)  # writable, as every later q
+late, first, outs = run_loop(ctrl, robot, bt._box_sources("baxter_full"), q,
+                             int(sys.argv[1]))
+print(json.dumps({"late": late, "rows_ticks": sum(int(o.constraint_rows > 0) for o in outs),
+                  "direct_loaded": first.get(
                       "kssf_qp.controllers.backends._daqp_c.solve_packed", 0)}))
 """
 

@@ -18,6 +18,8 @@ from kssf_qp.errors import ConfigError
 from kssf_qp.robot import _distance_kernels as dk
 from kssf_qp.world.source import SourceState
 
+from .fakes import LOAD_PROBE_HEAD
+
 
 @pytest.mark.parametrize("name", ["panda", "baxter"])
 def test_chain_capsules_equal_the_kinematics(name, request):
@@ -191,42 +193,18 @@ def test_hqp_with_the_planner_in_closed_loop():
     assert np.all(q_next >= robot.q_min - 1e-12) and np.all(q_next <= robot.q_max + 1e-12)
 
 
-_LOAD_PROBE = r"""
-import gc, json, sys
-import numpy as np
-from numba.core.registry import CPUDispatcher
-from kssf_qp.controllers.base import ControlInput, EETarget
+_LOAD_PROBE = LOAD_PROBE_HEAD + r"""
 from kssf_qp.scenario.build import build_simulation
 from kssf_qp.sweep import worker
 from kssf_qp.sweep.scenario import make_scenario, scenario_task
 from kssf_qp.sweep.spec import load_sweep
 
-def loaded():
-    return {d.py_func.__module__ + "." + d.py_func.__name__: len(d.overloads)
-            for d in gc.get_objects() if isinstance(d, CPUDispatcher)}
-
 spec = load_sweep(sys.argv[1], n=2, sets=[("controllers.hqp.escape.enabled", True)])
 task = scenario_task(spec, make_scenario(spec, 1, worker.frozen_for))
 sim = build_simulation(task, "hqp", robot=worker.robot_for(task), ground_truth=False)
-ctrl, robot, sources = sim.controller, sim.robot, sim.sources
-q = np.array(sim.q0, dtype=float)
-kin = robot.kinematics(q, np.zeros(robot.n))
-targets = {a.name: EETarget(np.array(kin.ee_pose(a.name))) for a in robot.arms}
-ctrl.reset(q.copy())
-qdot = np.zeros(robot.n)
-after_first, escapes = None, 0
-for k in range(int(sys.argv[2])):
-    t = k * 0.004
-    kin = robot.kinematics(q, qdot)
-    out = ctrl.step(ControlInput(t=t, kin=kin, targets=targets,
-                                 sources=[s.state(t) for s in sources], q=kin.q))
-    if k == 0:
-        after_first = loaded()
-    escapes += int(out.escape)
-    qdot = out.qdot
-    q = q + qdot * 0.004
-late = {k: v for k, v in loaded().items() if v != after_first.get(k, 0)}
-print(json.dumps({"late": late, "escapes": escapes}))
+late, _, outs = run_loop(sim.controller, sim.robot, sim.sources,
+                         np.array(sim.q0, dtype=float), int(sys.argv[2]), pass_q=True)
+print(json.dumps({"late": late, "escapes": sum(int(o.escape) for o in outs)}))
 """
 
 

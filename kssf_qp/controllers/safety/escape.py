@@ -107,7 +107,7 @@ class ChainTable:
             return ek_np.chain_capsules_np(q, *args)
         T = np.empty((len(self.parent), 4, 4))
         E = np.empty((len(self.cap_joint), 2, 3))
-        _ek.chain_capsules(np.asarray(q, dtype=float), *args, T, E)
+        _ek.chain_capsules(np.require(q, float, ("C", "W")), *args, T, E)
         return E
 
 
@@ -141,10 +141,8 @@ class EscapePlanner:
         self._warm_up()
 
     def reset(self) -> None:
-        self._plan: np.ndarray | None = None  # the motion being sent
-        self._hold = 0                        # ticks it is still sent
-        self._cursor = 0                      # next candidate of the running plan
-        self._best, self._kbest = -np.inf, 0
+        self.reset_plan()
+        self._best, self._kbest = -np.inf, 0  # the running plan's best so far
         self.escape_ticks = 0                 # ticks that sent a planned motion
         self.plans = 0                        # plans completed
 
@@ -165,8 +163,10 @@ class EscapePlanner:
         into ``out[k0:k1]`` (default ``self._out``; a motion is dropped once it falls to
         ``best``); returns the best (score, index) among them."""
         c = self.chain
-        # (fresh writable copies: a read-only array is another numba type, compiled anew)
-        args = (np.array(q, dtype=float), np.array(V, dtype=float), k0, k1, self.lo, self.hi,
+        # writable and contiguous (a read-only array is another numba type, compiled anew);
+        # copied only if not (command passes its own copies)
+        req = ("C", "W")
+        args = (np.require(q, float, req), np.require(V, float, req), k0, k1, self.lo, self.hi,
                 self.taus if taus is None else taus, S, self.radius, self.pairs, c.parent,
                 c.M, c.kind, c.axis, c.qidx, c.cap_joint, c.p0, c.p1, CAP_M, best,
                 self._out if out is None else out)
@@ -189,7 +189,7 @@ class EscapePlanner:
             self.reset_plan()
             return None
         S = np.ascontiguousarray(S)
-        qd = qdot[None, :]
+        q, qd = np.array(q, dtype=float), np.array(qdot, dtype=float)[None, :]  # once a tick
         if self._cursor == 0:
             if self._hold == 0 and not self._rows_cannot_cope(q, qd, S, rows_soft):
                 self._plan = None
@@ -246,4 +246,6 @@ class EscapePlanner:
 
     def reset_plan(self) -> None:
         """No source to escape from: drop the plan under way and the motion sent."""
-        self._plan, self._hold, self._cursor = None, 0, 0
+        self._plan: np.ndarray | None = None  # the motion being sent
+        self._hold = 0                        # ticks it is still sent
+        self._cursor = 0                      # next candidate of the running plan
