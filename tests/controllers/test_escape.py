@@ -13,6 +13,7 @@ import pytest
 from kssf_qp.controllers.config import EscapeConfig, HqpConfig
 from kssf_qp.controllers.limits._distance_rows import SRC_COLS
 from kssf_qp.controllers.safety import _escape_kernels as ek_np
+from kssf_qp.controllers.safety._escape_kernels import DEPTH_M
 from kssf_qp.controllers.safety.escape import CAP_M, ChainTable, EscapePlanner
 from kssf_qp.errors import ConfigError
 from kssf_qp.robot import _distance_kernels as dk
@@ -52,12 +53,13 @@ def _scene(robot, rng, B=2, speed=1.0):
     return q, S
 
 
-def _brute_force(planner, q, v, S):
-    """min over instants, boxes and capsules (and arm-arm pairs) of the capsule distances,
-    capped: boxes moved with pin.exp3, the robot placed by the kinematics."""
+def _per_instant(planner, q, v, S):
+    """(NS,) per instant the min over boxes and capsules (and arm-arm pairs) of the capsule
+    distances, capped: boxes moved with pin.exp3, the robot placed by the kinematics."""
     robot_kin, taus = planner._robot.kinematics, planner.taus
-    val = CAP_M
+    per_instant = []
     for tau in taus:
+        val = CAP_M
         qt = np.clip(q + v * tau, planner.lo, planner.hi)
         E = robot_kin(qt, np.zeros(len(q))).capsule_endpoints
         for b in range(len(S)):
@@ -72,7 +74,19 @@ def _brute_force(planner, q, v, S):
         for a, c in planner.pairs:
             val = min(val, dk.capsule_capsule_np(E[a, 0], E[a, 1], planner.radius[a], E[c, 0],
                                                  E[c, 1], planner.radius[c])[0])
-    return val
+        per_instant.append(val)
+    return np.array(per_instant)
+
+
+def _brute_force(planner, q, v, S):
+    """The score from the per-instant distances: their min, or for a touch (first at
+    instant s of NS) ``max(d_s, -DEPTH_M) - (NS - s)``."""
+    d, taus = _per_instant(planner, q, v, S), planner.taus
+    touch = np.flatnonzero(d < 0.0)
+    if len(touch) == 0:
+        return float(d.min())
+    s = int(touch[0])
+    return max(float(d[s]), -DEPTH_M) - (len(taus) - s)
 
 
 @pytest.mark.parametrize("name", ["panda", "baxter"])
@@ -97,6 +111,31 @@ def test_scores_equal_the_reference_and_a_brute_force(name, request):
         assert np.abs(ref - cmp).max() < 1e-12
         for k in (0, 2, K - 1):
             assert abs(_brute_force(planner, q, V[k], S) - cmp[k]) < 1e-9
+
+
+def test_a_later_first_touch_ranks_higher_than_a_shallower_sooner_one(panda):
+    """Motions predicted to touch rank by the time of their first touch: over random fast
+    scenes, every motion that touches sooner scores below every one that touches later or
+    not at all, including pairs where the sooner one's deepest distance is the shallower
+    (which the smallest distance alone would rank the other way: a motion that is hit at
+    once was preferred to one that keeps clear for most of the horizon)."""
+    cfg = EscapeConfig(enabled=True, horizon_s=0.6, step_s=0.1, candidates=16)
+    planner = EscapePlanner(panda, cfg, panda.q_min + 0.01, panda.q_max - 0.01)
+    planner._robot = panda
+    rng = np.random.default_rng(3)
+    reversed_by_depth = 0
+    for _ in range(6):
+        q, S = _scene(panda, rng, B=2, speed=1.5)
+        V = np.ascontiguousarray(planner.V)
+        d = [_per_instant(planner, q, v, S) for v in V]
+        first = [int(np.flatnonzero(x < 0)[0]) if np.any(x < 0) else len(x) for x in d]
+        got = [planner.score(q, V, S, k, k + 1)[0] for k in range(len(V))]
+        for a in range(len(V)):
+            for b in range(len(V)):
+                if first[a] < first[b]:
+                    assert got[a] < got[b]
+                    reversed_by_depth += bool(d[a].min() > d[b].min())
+    assert reversed_by_depth > 0
 
 
 def test_pruned_scores_keep_the_best(panda):

@@ -7,7 +7,8 @@ placement in the parent (4,4), kind 1 revolute / 2 prismatic, unit axis, q index
 :func:`predict_boxes` moves the packed sources' boxes along their twists;
 :func:`plan_clearance` scores candidate joint velocities by the smallest capsule
 distance to the predicted boxes (and between the arm-arm capsule pairs) over the
-instants. The numpy references (``*_np``) are the same formulas, tested equal.
+instants, and a motion predicted to touch by the time of its first touch. The numpy
+references (``*_np``) are the same formulas, tested equal.
 """
 
 from __future__ import annotations
@@ -18,6 +19,10 @@ import numpy as np
 
 from kssf_qp._jit import njit
 from kssf_qp.robot import _distance_kernels as dk
+
+#: the depth a touch is ranked by is clipped here [m] (so that one instant earlier always
+#: ranks lower: the score of a touch at instant s of S is in [-(S - s) - DEPTH_M, -(S - s)))
+DEPTH_M = 0.5
 
 
 def _axis_transform_np(kind: int, axis: np.ndarray, x: float) -> np.ndarray:
@@ -143,6 +148,9 @@ def plan_clearance_np(q, V, k0, k1, lo, hi, taus, S, radius, pairs, parent, M, k
             for a, c in pairs:
                 val = min(val, dk.capsule_capsule_np(E[a, 0], E[a, 1], radius[a], E[c, 0],
                                                      E[c, 1], radius[c])[0])
+            if val < 0.0:  # the first touch: its time ranks the motion (see plan_clearance)
+                val = max(val, -DEPTH_M) - (len(taus) - s)
+                break
             if val <= best:
                 break
         out[k] = val
@@ -190,7 +198,11 @@ def plan_clearance(q, V, k0, k1, lo, hi, taus, S, radius, pairs, parent, M, kind
     """``out[k]`` for ``k0 <= k < k1``: the smallest distance [m], capped at ``cap``,
     between the capsules and the sources' boxes (and the capsule pairs ``pairs`` (K,2))
     over the instants ``taus`` (S,) [s], with the robot at ``clip(q + V[k] tau, lo, hi)``
-    and the boxes of the packed sources ``S`` predicted by :func:`predict_boxes`. A
+    and the boxes of the packed sources ``S`` predicted by :func:`predict_boxes`; if the
+    motion is predicted to touch (a distance below 0), first at instant ``s`` (0-based),
+    its score is ``max(d_s, -DEPTH_M) - (S - s)``: a later first touch ranks higher, then a
+    shallower one (the prediction is least sure far ahead, and the plan is renewed before
+    then). A
     motion is dropped once its value falls to ``best`` (the best so far, raised as motions
     are scored; its ``out`` is then an upper bound at or below that best). Bounding spheres
     skip the pairs that cannot lower a motion's value. Returns (best value, its index)."""
@@ -240,6 +252,9 @@ def plan_clearance(q, V, k0, k1, lo, hi, taus, S, radius, pairs, parent, M, kind
                 d = dk.capsule_capsule(E, a, b2, radius[a], radius[b2], o, 0)
                 if d < val:
                     val = d
+            if val < 0.0:  # the first touch (later instants cannot rank it lower)
+                val = max(val, -DEPTH_M) - (NS - s)
+                break
             if val <= best:
                 break
         out[k] = val

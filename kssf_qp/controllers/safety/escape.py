@@ -16,7 +16,12 @@ than ``min_speed_mps``:
    position band, ``clip(q + v tau, lo, hi)``) scores the smallest distance, capped at
    ``cap_m``, between the robot's capsule cover (forward kinematics in the same compiled
    call, :func:`_escape_kernels.plan_clearance`) and the predicted boxes, and between
-   the arm-arm capsule pairs, over those instants;
+   the arm-arm capsule pairs, over those instants; a motion predicted to touch scores
+   below every one that does not, by the time of its first touch (a later one ranks
+   higher), then its depth there. A box held at its speed crosses the whole arm within
+   the horizon, so that often every motion touches; the deepest distance alone then
+   sent the least deep one, even one hit at the next instant, where a later touch leaves
+   time for the box to stop and for the next plan;
 3. the gate: a plan runs only where the rows cannot cope -- the controller's safety
    rows needed slack this tick (``rows_soft``), or its command, held, scores below
    ``trigger_m`` over the rows' own horizon (``react_s``, hqp: ``(d_i - d_s)/xi``;
