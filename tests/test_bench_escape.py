@@ -39,15 +39,29 @@ def test_the_timed_run_is_the_run_and_the_figures_are_consistent(tmp_path):
     res = build_simulation(task, "hqp", robot=worker.robot_for(task), ground_truth=False).run()
     assert res.metrics["escape_ticks"] == row["escape_ticks"]
     assert len(res.arrays["tick_us"]) == row["ticks"]
-    timed = be._run(build_simulation(task, "hqp", robot=worker.robot_for(task),
-                                     ground_truth=False), "wall", True)
+    sim = build_simulation(task, "hqp", robot=worker.robot_for(task), ground_truth=False)
+    timed = be._run(sim, "wall", True)
+    assert np.array_equal(timed["result"].arrays["q"], res.arrays["q"])  # the same motion
+    assert np.array_equal(timed["result"].arrays["qdot"], res.arrays["qdot"])
     assert int(timed["fast"].sum()) == row["moving_ticks"]
     assert np.isfinite(timed["planner_us"]).sum() == row["ticks"]  # called every tick
+    # the ticks counted as "a source moves fast" are the run's own, tick by tick (not
+    # shifted by the warm-up's steps): from the sources' states at the run's times
+    ms2 = sim.controller.cfg.escape.min_speed_mps ** 2
+    want = np.array([any(st.kind in ("obstacle", "human") and st.valid
+                         and float(st.v_o @ st.v_o) > ms2
+                         for st in (src.state(float(t)) for src in sim.sources))
+                     for t in res.arrays["t"]])
+    assert np.array_equal(timed["fast"], want) and 0 < want.sum() < len(want)
+    assert np.all(timed["fast"][res.arrays["escape"]])  # the planner acts only on those
+    assert "step" not in vars(sim.controller) and "command" not in vars(sim.controller.escape)
 
 
 def test_a_sweep_without_the_planner_and_bad_indices_are_refused():
     with pytest.raises(KssfError, match="escape planner off"):
         be.bench_scenarios(SWEEPS_DIR / "baxter_approach.yaml", [0])
+    with pytest.raises(KssfError, match=r"scenario 5000 is not in .* indices 0-999"):
+        be.bench_scenarios(SWEEPS_DIR / "panda_approach.yaml", [1, 5000])
     for bad in ("x", "-1", "3-a", ""):
         with pytest.raises(KssfError, match="--scenarios must be"):
             be.scenario_indices(bad)

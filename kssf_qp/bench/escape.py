@@ -43,9 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--spec", type=Path, default=SWEEPS_DIR / "panda_approach.yaml",
                         help="sweep file whose hqp block has the planner on (default: the "
                              "shipped sweeps/panda_approach.yaml)")
-    parser.add_argument("--scenarios", default="0-7", metavar="A-B|I,J,...",
+    parser.add_argument("--scenarios", default=None, metavar="A-B|I,J,...",
                         help="scenario indices: a range A-B or a comma-separated list "
-                             "(default 0-7; --quick: 0-1)")
+                             "(default 0-7; with --quick 0-1)")
     add_clock_arguments(parser)
 
 
@@ -99,7 +99,8 @@ def _run(sim, clock: str, time_planner: bool) -> dict:
     def timed_step(inp):
         planner_us[0] = np.nan
         out = step(inp)
-        fast = any(s.kind in _KINDS and float(np.dot(s.v_o, s.v_o)) > ms2 for s in inp.sources)
+        fast = any(s.kind in _KINDS and s.valid and float(np.dot(s.v_o, s.v_o)) > ms2
+                   for s in inp.sources)
         calls.append((fast, planner_us[0]))
         return out
 
@@ -118,7 +119,7 @@ def _run(sim, clock: str, time_planner: bool) -> dict:
     fast = np.array([f for f, _ in run], dtype=bool)
     return {"fast": fast, "planner_us": np.array([p for _, p in run]), "tick_us": tick_us,
             "escape_ticks": int(res.metrics.get("escape_ticks", 0) or 0),
-            "plans": int(c.escape.plans) if time_planner else 0}
+            "plans": int(c.escape.plans) if time_planner else 0, "result": res}
 
 
 def bench_scenarios(spec_path: Path, indices: list[int], clock: str = "wall") -> dict:
@@ -132,7 +133,11 @@ def bench_scenarios(spec_path: Path, indices: list[int], clock: str = "wall") ->
              False: load_sweep(spec_path, sets=[("controllers.hqp.escape.enabled", False)])}
     if "hqp" not in specs[True].controllers:
         raise KssfError(f"bench escape: {spec_path} has no hqp controller")
-    rows, pooled = [], {"planner": [], "tick": [], "tick_rows_alone": []}
+    bad = [i for i in indices if i >= specs[True].total]
+    if bad:
+        raise KssfError(f"bench escape: scenario {bad[0]} is not in {spec_path} (it has "
+                        f"{specs[True].total}: indices 0-{specs[True].total - 1})")
+    rows, pooled = [], {"planner": [], "tick": [], "tick_rows_alone": [], "moving": 0}
     for k, index in enumerate(indices):
         got = {}
         for on in ((True, False) if k % 2 == 0 else (False, True)):
@@ -151,6 +156,7 @@ def bench_scenarios(spec_path: Path, indices: list[int], clock: str = "wall") ->
         pooled["planner"] += p.tolist()
         pooled["tick"] += t.tolist()
         pooled["tick_rows_alone"] += t0.tolist()
+        pooled["moving"] += int(a["fast"].sum())
         rows.append({"index": index, "ticks": len(a["tick_us"]),
                      "moving_ticks": int(a["fast"].sum()), "escape_ticks": a["escape_ticks"],
                      "plans": a["plans"], "planner_us": _stats(p),
@@ -160,7 +166,7 @@ def bench_scenarios(spec_path: Path, indices: list[int], clock: str = "wall") ->
     tk = _stats(pooled["tick"], ("median", "p99"))
     share = (pl["median"] / tk["median"]) if pl["median"] is not None and tk["median"] else None
     return {"sweep": specs[True].name, "scenarios": rows,
-            "pooled": {"moving_ticks": len(pooled["planner"]), "planner_us": pl, "tick_us": tk,
+            "pooled": {"moving_ticks": pooled["moving"], "planner_us": pl, "tick_us": tk,
                        "tick_us_rows_alone": _stats(pooled["tick_rows_alone"],
                                                     ("median", "p99")),
                        "planner_share": share}}
@@ -168,7 +174,7 @@ def bench_scenarios(spec_path: Path, indices: list[int], clock: str = "wall") ->
 
 def run(args: argparse.Namespace) -> dict:
     clock = getattr(args, "clock", "wall")
-    text = "0-1" if getattr(args, "quick", False) and args.scenarios == "0-7" else args.scenarios
+    text = args.scenarios or ("0-1" if getattr(args, "quick", False) else "0-7")
     t0 = time.perf_counter()
     out = bench_scenarios(args.spec, scenario_indices(text), clock)
     for r in out["scenarios"]:

@@ -391,9 +391,14 @@ class EscapeConfig:
     held, is predicted to touch the capsule cover sooner than the rows' horizon ``(d_i -
     d_s)/xi``), whole constant-velocity motions are scored against the sources predicted
     with their twists held constant for ``horizon_s`` (every ``step_s``), and the one
-    keeping the most clearance is sent, for ``hold_ticks`` ticks, when it beats the
-    command by ``margin_m``. ``candidates`` motions (fixed, from ``seed``) are scored
-    ``candidates_per_tick`` per tick, so a tick's cost is bounded."""
+    keeping the most clearance (if every one is predicted to touch: the one touched last,
+    then the shallowest) is sent, for ``hold_ticks`` ticks, when its score beats the
+    command's by ``margin_m``. The score is the predicted clearance [m] of a motion that
+    does not touch, and ``max(d, -0.5) - (S - s)`` of one that first touches at the s-th of
+    the S instants (0-based), below every clearance: a motion touched later beats one
+    touched sooner by more than any margin, one clear beats one that touches.
+    ``candidates`` motions (fixed, from ``seed``) are scored ``candidates_per_tick`` per
+    tick, so a tick's cost is bounded."""
 
     enabled: bool = key(False, "true: the planner may replace the command while a moving "
                         "source is predicted to reach the robot")
@@ -407,9 +412,12 @@ class EscapeConfig:
                           le=10_000)
     trigger_m: float = key(0.0, "plan only when the command's predicted clearance to the "
                            "capsule cover (over the rows' horizon, or any while the rows "
-                           "need slack) is below this", unit="m")
-    margin_m: float = key(0.01, "send a motion only if its predicted clearance beats the "
-                          "command's by this much", unit="m", ge=0)
+                           "need slack) is below this (0: when it is predicted to touch)",
+                           unit="m", ge=0)
+    margin_m: float = key(0.01, "send a motion only if its score beats the command's by "
+                          "this much: the predicted clearance while both keep clear (one "
+                          "clear always beats one that touches, and one touched later one "
+                          "touched sooner)", unit="m", ge=0)
     min_speed_mps: float = key(0.1, "sources slower than this are left to the rows",
                                unit="m/s", ge=0)
     seed: int = key(0, "seed of the fixed candidate motions", ge=0, le=2**32 - 1)
@@ -431,7 +439,7 @@ class EscapeConfig:
             candidates_per_tick=_R.get_int(d, "candidates_per_tick", path,
                                            cls.candidates_per_tick, ge=1, le=4096),
             hold_ticks=_R.get_int(d, "hold_ticks", path, cls.hold_ticks, ge=1, le=10_000),
-            trigger_m=_R.get_float(d, "trigger_m", path, cls.trigger_m),
+            trigger_m=_R.get_float(d, "trigger_m", path, cls.trigger_m, ge=0.0),
             margin_m=_R.get_float(d, "margin_m", path, cls.margin_m, ge=0.0),
             min_speed_mps=_R.get_float(d, "min_speed_mps", path, cls.min_speed_mps, ge=0.0),
             seed=_R.get_int(d, "seed", path, cls.seed, ge=0, le=2**32 - 1),

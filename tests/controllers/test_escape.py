@@ -197,6 +197,8 @@ def test_planner_bookkeeping(panda):
     ({"step_s": 2.0}, "escape.step_s: must be <= horizon_s (1), got 2"),
     ({"candidates": 0}, "escape.candidates: must be an integer >= 1, got 0"),
     ({"horizon_s": -1}, "escape.horizon_s: must be > 0"),
+    # a negative trigger would compare a depth with scores that rank touches by time
+    ({"trigger_m": -0.02}, "escape.trigger_m: must be >= 0"),
     ({"speed": 1}, "escape.speed: unknown key; did you mean 'seed'?"),
 ])
 def test_config_errors(entry, message):

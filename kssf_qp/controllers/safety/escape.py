@@ -1,6 +1,6 @@
 """Escape planner: when a moving source is predicted to reach the robot, whole
 constant-velocity motions are tried against its predicted path and the one that keeps
-the most clearance is sent.
+the most clearance (if every one is predicted to touch: the one touched last) is sent.
 
 The distance rows (``limits/distance.py``) act on the present distance and its rate.
 When a source is faster than the arm can retreat along the contact normal, their
