@@ -6,7 +6,10 @@ It runs after meshcat's viewer (``MeshCat.Viewer``) is created and expects two g
   replayed through ``viewer.handle_command_bytearray`` -- exactly what a live view gets.
 * ``KSSF_DATA``: ``{fps, times (F,), paths (N,), arms (A,), tints (C,) node paths,
   mats: base64 float32 (F,N,16) column-major world matrices, rgb: base64 float32
-  (F,C,3) colour of each tinted node per frame, m: base64 float32 (F,A)}``.
+  (F,C,3) colour of each tinted node per frame, m: base64 float32 (F,A), safety: base64
+  float32 (F,3) per frame stopped (0/1), escape (0/1), the rows' largest slack [m/s]}``.
+  The status line shows t, each arm's m, and "protective stop", "escape motion" or "rows
+  softened by X m/s" on the frames where that happened.
 
 It exposes ``window.kssfPlayer``: ``ready``, ``nFrames``, ``duration``, ``seek(t)`` (shows
 the frame whose time is nearest to t [s] and returns that frame's time), ``frame(k)``,
@@ -36,6 +39,7 @@ PLAYER_JS = r"""
     const D = KSSF_DATA;
     const F = D.times.length, N = D.paths.length, A = D.arms.length;
     const mats = f32(D.mats), rgb = f32(D.rgb), mval = f32(D.m);
+    const sval = D.safety ? f32(D.safety) : null;
     const split = p => p.split("/").filter(x => x.length);
     const nodes = D.paths.map(p => viewer.scene_tree.find(split(p)));
     const tints = D.tints.map(p => viewer.scene_tree.find(split(p).concat(["<object>"])));
@@ -65,7 +69,13 @@ PLAYER_JS = r"""
       label.textContent = "t = " + D.times[k].toFixed(3) + " s";
       const parts = [];
       for (let a = 0; a < A; a++) parts.push(D.arms[a] + ": m = " + mval[k * A + a].toFixed(2));
-      mlabel.textContent = parts.join("   ");
+      if (sval) {
+        const s = 3 * k;
+        if (sval[s] > 0) parts.push("protective stop");
+        else if (sval[s + 1] > 0) parts.push("escape motion");
+        if (sval[s + 2] > 0) parts.push("rows softened by " + sval[s + 2].toFixed(3) + " m/s");
+      }
+      mlabel.textContent = parts.join("  |  ");
       viewer.set_dirty();
       return D.times[k];
     };

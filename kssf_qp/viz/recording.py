@@ -5,7 +5,9 @@ as float32/uint32 buffers (base64 msgpack meshcat commands) and the per-frame wo
 matrices of every node, so it plays from ``file://`` offline with no network request.
 Frames are run samples taken every ``1/fps`` s (the sample nearest to ``t0 + k/fps``);
 the player shows them without interpolation. Content is that of
-:mod:`kssf_qp.viz.scene`; the robot links of each arm are also tinted by its m.
+:mod:`kssf_qp.viz.scene`; the robot links of each arm are also tinted by its m, and the
+status line names what the safety layer did on the frame's tick (a protective stop, the
+escape planner's motion, the hard rows softened by their largest slack).
 
 Size: about 12 bytes per mesh vertex + 12 per triangle (x 4/3 for base64) plus
 ``64 * N`` bytes per frame for N nodes; a 10 s Baxter run at 25 fps is about 12 MB.
@@ -126,6 +128,9 @@ def write_recording(
         "mats": _b64(mats),
         "rgb": _b64(tint_rgb),
         "m": _b64(np.nan_to_num(m, nan=-1.0)),
+        # per frame what the safety layer did: protective stop, escape motion, rows' slack
+        "safety": _b64(np.stack([run.stopped[idx], run.escape[idx],
+                                 np.nan_to_num(run.slack[idx], nan=0.0)], axis=1)),
     }
     name = title or f"kssf-qp: {run.meta.get('task', '')} / {run.meta.get('controller', '')}"
     legend = "".join(

@@ -157,3 +157,39 @@ def test_bad_inputs_are_rejected(tmp_path, baxter_urdf, panda_urdf, baxter_run):
                         fps=0)
     with pytest.raises(ConfigError, match="nq"):
         write_recording(tmp_path / "x.html", panda_urdf.model, panda_urdf.visual, baxter_run)
+
+
+def test_the_status_line_names_what_the_safety_layer_did(tmp_path, baxter_urdf, baxter_run,
+                                                         page_on_recording):
+    """On the frames of a protective stop, an escape motion or softened rows the status line
+    says so (and on the others it shows t and m only)."""
+    from kssf_qp.sim.run_file import RunData
+
+    arrays = {k: np.array(v) for k, v in baxter_run.arrays.items()}
+    t = arrays["t"]
+    arrays["escape"] = (t >= 1.0) & (t < 1.4)
+    arrays["slack"] = np.where((t >= 1.2) & (t < 1.6), 0.25, 0.0)
+    arrays["stopped"] = (t >= 2.5) & (t < 2.7)
+    run = RunData.from_arrays(arrays, dict(baxter_run.meta))
+    info = write_recording(tmp_path / "flags.html", baxter_urdf.model, baxter_urdf.visual, run,
+                           fps=FPS)
+    # a second page in the module's browser (one Playwright session per process)
+    page = page_on_recording[0].context.browser.new_page(viewport={"width": 800, "height": 600})
+    try:
+        page.goto(info.path.resolve().as_uri())
+        page.wait_for_function(
+            "() => window.kssfPlayer && (kssfPlayer.ready || kssfPlayer.error)", timeout=120_000
+        )
+        assert page.evaluate("() => kssfPlayer.error") is None
+
+        def status(ts: float) -> str:
+            page.evaluate("t => kssfPlayer.seek(t)", ts)
+            return page.inner_text("#kssf-m")
+
+        quiet, esc, both, stop = status(0.5), status(1.1), status(1.3), status(2.6)
+    finally:
+        page.close()
+    assert "m = " in quiet and not any(w in quiet for w in ("stop", "escape", "softened"))
+    assert "escape motion" in esc and "softened" not in esc
+    assert "escape motion" in both and "rows softened by 0.250 m/s" in both
+    assert "protective stop" in stop and "escape" not in stop
