@@ -1,6 +1,8 @@
 """``kssf-qp bench sweep``: sweep throughput on 1 and 2 local workers (JSON).
 
-Runs the same sweep (default ``sweeps/panda_approach.yaml``, ``--n`` scenarios) into fresh
+The sweep file's values are checked first, as ``kssf-qp sweep`` checks them (a bad grid
+or params value is a one-line error naming the file and key). Runs the same sweep
+(default ``sweeps/panda_approach.yaml``, ``--n`` scenarios) into fresh
 temporary directories once per worker count, each on its own ``LocalCluster``, and that
 ``--repeat`` times, the worker counts alternating within each round (1, 2, 1, 2, ...) so
 that a slow minute of a shared machine falls on both. Per run: the wall time, the
@@ -79,13 +81,18 @@ def summarize(rounds: list[dict[str, dict]], counts: list[int]) -> dict[str, dic
 
 
 def run(args: argparse.Namespace) -> dict:
+    from kssf_qp.sweep import worker
     from kssf_qp.sweep.runner import run_sweep
+    from kssf_qp.sweep.scenario import check_values
     from kssf_qp.sweep.spec import load_sweep
 
     spec = load_sweep(args.spec, n=args.n, controllers=comma_names(args.controllers))
     counts = worker_counts(args.workers)
     if args.repeat < 1:
         raise KssfError(f"--repeat must be >= 1, got {args.repeat}")
+    # a bad grid or params value is one line naming the sweep file and key, before any
+    # cluster starts (as `kssf-qp sweep` does), not an error row in every measurement
+    check_values(spec, worker.robot_for, worker.frozen_for)
     rounds = []
     for _ in range(args.repeat):
         one = {}

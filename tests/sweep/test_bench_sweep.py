@@ -66,3 +66,14 @@ def test_bench_sweep_command_runs_rounds(tmp_path):
     assert bad.returncode != 0
     assert "--repeat must be >= 1, got 0" in bad.stderr
     assert "Traceback" not in bad.stderr
+    # a bad params value: one line naming the sweep file and key, before any cluster
+    (tmp_path / "bad").mkdir()
+    worse = write_sweep(tmp_path / "bad", n=1, controllers=["hqp"],
+                        params={"controllers.hqp.evasion.k_v": {"uniform": [-0.1, 0.3]}})
+    bad = subprocess.run(
+        [sys.executable, "-m", "kssf_qp.cli.main", "bench", "sweep", "--spec", str(worse),
+         "--n", "1", "--workers", "1", "--repeat", "1"], capture_output=True, text=True,
+        timeout=300)
+    assert bad.returncode != 0 and "Traceback" not in bad.stderr
+    assert f"{worse}: params.controllers.hqp.evasion.k_v: must be > 0, got -0.1" in bad.stderr
+    assert "LocalCluster" not in bad.stderr and "distributed" not in bad.stderr
