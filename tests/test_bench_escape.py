@@ -62,7 +62,7 @@ def test_a_sweep_without_the_planner_and_bad_indices_are_refused():
         be.bench_scenarios(SWEEPS_DIR / "baxter_approach.yaml", [0])
     with pytest.raises(KssfError, match=r"scenario 5000 is not in .* indices 0-999"):
         be.bench_scenarios(SWEEPS_DIR / "panda_approach.yaml", [1, 5000])
-    for bad in ("x", "-1", "3-a", ""):
+    for bad in ("x", "-1", "3-a", "", "5-2", "1,,2", "3,3"):
         with pytest.raises(KssfError, match="--scenarios must be"):
             be.scenario_indices(bad)
     assert be.scenario_indices("2-4") == [2, 3, 4] and be.scenario_indices("5,1") == [5, 1]

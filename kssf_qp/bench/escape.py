@@ -50,18 +50,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def scenario_indices(text: str) -> list[int]:
-    """``--scenarios``: ``A-B`` (inclusive) or ``I,J,...``, indices >= 0."""
+    """``--scenarios``: ``A-B`` (inclusive, A <= B) or distinct ``I,J,...``, indices >= 0."""
     text = str(text).strip()
     try:
         if "-" in text:
             a, b = (int(x) for x in text.split("-", 1))
             out = list(range(a, b + 1))
         else:
-            out = [int(x) for x in text.split(",") if x.strip()]
+            out = [int(x) for x in text.split(",")]
     except ValueError:
         out = []
-    if not out or min(out) < 0:
-        raise KssfError(f"--scenarios must be a range A-B or indices I,J,... >= 0, got {text!r}")
+    if not out or min(out) < 0 or len(set(out)) != len(out):
+        raise KssfError(f"--scenarios must be a range A-B with 0 <= A <= B or distinct indices "
+                        f"I,J,... >= 0, got {text!r}")
     return out
 
 
@@ -165,7 +166,7 @@ def bench_scenarios(spec_path: Path, indices: list[int], clock: str = "wall") ->
     pl = _stats(pooled["planner"])
     tk = _stats(pooled["tick"], ("median", "p99"))
     share = (pl["median"] / tk["median"]) if pl["median"] is not None and tk["median"] else None
-    return {"sweep": specs[True].name, "scenarios": rows,
+    return {"sweep": specs[True].name, "spec": str(spec_path), "scenarios": rows,
             "pooled": {"moving_ticks": pooled["moving"], "planner_us": pl, "tick_us": tk,
                        "tick_us_rows_alone": _stats(pooled["tick_rows_alone"],
                                                     ("median", "p99")),

@@ -80,6 +80,15 @@ def summarize(rounds: list[dict[str, dict]], counts: list[int]) -> dict[str, dic
     return out
 
 
+def _refuse_errors(out: Path, spec) -> None:
+    """A measurement in which scenarios failed is no throughput: raise with the first error
+    (a value the up-front check cannot see, e.g. one inside a family's sources)."""
+    err = json.loads((out / "summary.json").read_text()).get("errors") or {}
+    if err.get("count"):
+        raise KssfError(f"bench sweep: {err['count']} run(s) of {spec.name} failed, so there "
+                        f"is no throughput to report; the first: {err.get('first')}")
+
+
 def run(args: argparse.Namespace) -> dict:
     from kssf_qp.sweep import worker
     from kssf_qp.sweep.runner import run_sweep
@@ -99,6 +108,7 @@ def run(args: argparse.Namespace) -> dict:
         for w in counts:
             with tempfile.TemporaryDirectory() as tmp:
                 one[str(w)] = run_sweep(spec, Path(tmp), workers=w)
+                _refuse_errors(Path(tmp), spec)
         rounds.append(one)
     result = {"sweep": spec.name, "scenarios": spec.total,
               "controllers": list(spec.controllers), "repeat": args.repeat,

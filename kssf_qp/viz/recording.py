@@ -135,7 +135,7 @@ def write_recording(
     name = title or f"kssf-qp: {run.meta.get('task', '')} / {run.meta.get('controller', '')}"
     legend = "".join(
         f'<div><span class="kssf-key" style="background: {c}"></span>{_html_escape(t)}</div>'
-        for c, t in layout.legend())
+        for c, t in layout.legend()) + f"<div>{_html_escape(STATUS_LEGEND)}</div>"
     html = _HTML.format(
         title=_html_escape(name),
         legend=legend,
@@ -167,6 +167,12 @@ def _html_escape(s: str) -> str:
     return s.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
 
 
+#: the legend's line on the status line (``player_js``)
+STATUS_LEGEND = ("bottom line: t, each arm's m, and what the safety layer did on that tick: "
+                 "protective stop; escape motion (the planner's motion sent instead of the "
+                 "command); rows softened by X m/s (the hard rows' largest slack: the source "
+                 "is faster than the arm can escape, which is when the planner may act)")
+
 _HTML = """<!DOCTYPE html>
 <html>
 <head><meta charset="utf-8"><title>{title}</title>
@@ -177,6 +183,8 @@ _HTML = """<!DOCTYPE html>
     align-items: center; padding: 6px 12px; background: rgba(0,0,0,0.55); color: #fff;
     font-size: 14px; }}
   #kssf-slider {{ flex: 1; }}
+  #kssf-time {{ flex: 0 0 7em; white-space: nowrap; }}
+  #kssf-m {{ flex: 0 0 38em; white-space: nowrap; overflow: hidden; text-overflow: ellipsis; }}
   #kssf-title {{ position: absolute; left: 12px; top: 8px; color: #fff;
     text-shadow: 0 0 3px #000; font-size: 15px; }}
   #kssf-legend {{ position: absolute; left: 12px; bottom: 44px; max-width: 380px; color: #fff;

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import re
 import statistics
 import subprocess
 import sys
@@ -77,3 +78,16 @@ def test_bench_sweep_command_runs_rounds(tmp_path):
     assert bad.returncode != 0 and "Traceback" not in bad.stderr
     assert f"{worse}: params.controllers.hqp.evasion.k_v: must be > 0, got -0.1" in bad.stderr
     assert "LocalCluster" not in bad.stderr and "distributed" not in bad.stderr
+    # a value the up-front check cannot see (inside the family's sources): the failed runs
+    # make the measurement an error, not a throughput with the failures in it
+    (tmp_path / "src").mkdir()
+    inside = write_sweep(tmp_path / "src", n=2, seed=1, controllers=["none"], duration_s=0.1,
+                         params={"sources[0].size": {"choice": [[0.1, 0.1], [0.1, 0.1, 0.1]]}})
+    bad = subprocess.run(
+        [sys.executable, "-m", "kssf_qp.cli.main", "bench", "sweep", "--spec", str(inside),
+         "--n", "2", "--workers", "1", "--repeat", "1"], capture_output=True, text=True,
+        timeout=300)
+    assert bad.returncode != 0 and "Traceback" not in bad.stderr, bad.stderr[-2000:]
+    assert re.search(r"bench sweep: [1-4] run\(s\) of tiny failed, so there is no throughput",
+                     bad.stderr), bad.stderr[-2000:]
+    assert "params.sources[0].size" in bad.stderr

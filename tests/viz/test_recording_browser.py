@@ -182,13 +182,20 @@ def test_the_status_line_names_what_the_safety_layer_did(tmp_path, baxter_urdf, 
         )
         assert page.evaluate("() => kssfPlayer.error") is None
 
+        widths = []
+
         def status(ts: float) -> str:
             page.evaluate("t => kssfPlayer.seek(t)", ts)
+            widths.append(page.evaluate(
+                "() => document.getElementById('kssf-slider').getBoundingClientRect().width"))
             return page.inner_text("#kssf-m")
 
         quiet, esc, both, stop = status(0.5), status(1.1), status(1.3), status(2.6)
+        legend = page.inner_text("#kssf-legend")
     finally:
         page.close()
+    assert max(widths) - min(widths) < 0.5 and min(widths) > 100  # the slider does not jump
+    assert "bottom line" in legend and "escape motion" in legend
     assert "m = " in quiet and not any(w in quiet for w in ("stop", "escape", "softened"))
     assert "escape motion" in esc and "softened" not in esc
     assert "escape motion" in both and "rows softened by 0.250 m/s" in both
