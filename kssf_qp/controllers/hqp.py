@@ -64,6 +64,7 @@ from kssf_qp.controllers.limits import (
     intersect,
     stack,
 )
+from kssf_qp.controllers.limits.distance import DistanceLimit
 from kssf_qp.controllers.limits.registry import build_constraints
 from kssf_qp.controllers.safety.escape import EscapePlanner
 from kssf_qp.controllers.safety.evasion import Evasion
@@ -136,6 +137,11 @@ class HqpController:
         self.escape = (EscapePlanner(robot, cfg.escape, self.pos_limit.lo, self.pos_limit.hi,
                                      react)
                        if cfg.escape.enabled else None)
+        # the distance rows pack the tick's box sources before the planner runs: it reads
+        # their pack where they hold every kind it predicts, instead of packing them again
+        self._packed_by = next((c for c in self.constraints if isinstance(c, DistanceLimit)
+                                and self.escape is not None
+                                and c.box_kinds >= self.escape.pack.kinds), None)
 
     def _build_tasks(self, spec: TaskSpec, i: int, j: int) -> list[Task]:
         """The tasks of level entry ``levels[i][j]`` (its type's class in ``TASK_TYPES``)."""
@@ -203,8 +209,10 @@ class HqpController:
                     else np.minimum(np.maximum(res.qdot, lb), ub))
         escaped = False
         if self.escape is not None:  # a planned motion instead, where the command is hit
+            by = self._packed_by
             e = self.escape.command(q, qdot, f.sources, f.stacked, lb, ub,
-                                    self.cascade.last_slack > 0.0 or fallback)
+                                    self.cascade.last_slack > 0.0 or fallback,
+                                    None if by is None else by.last_packed)
             if e is not None:
                 qdot, escaped = e, True
         out = self.failsafe.finish(inp.t, qdot, inp.tick_elapsed_s, t0, self.arms, m=m,

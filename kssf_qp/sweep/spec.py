@@ -120,10 +120,11 @@ def load_sweep(path: str | Path, *, n: int | None = None,
     for key, _ in sets or ():
         head = parse_path(key, f"--set {key}")[0]
         if head in SWEEP_ONLY_KEYS:
+            rest = ", ".join(k for k in SWEEP_ONLY_KEYS if k not in ("family", "grid", "params"))
             raise ConfigError(f"--set {key}", "--set on a sweep sets keys of its base task "
                                               "(e.g. controllers.hqp.evasion.k_v=0.1); family, "
-                                              "grid and params keys (and seed, n, task, "
-                                              f"speed_bands) are edited in the sweep file {path}")
+                                              f"grid and params keys (and {rest}) are edited "
+                                              f"in the sweep file {path}")
     raw, data = read_yaml(path, "sweep file")
     raw = cr.mapping(raw, where)
     if "targets" in raw and not SWEEP_MARKERS & set(raw):

@@ -234,6 +234,40 @@ def test_hqp_with_the_planner_in_closed_loop():
     assert np.all(q_next >= robot.q_min - 1e-12) and np.all(q_next <= robot.q_max + 1e-12)
 
 
+def test_the_planner_reads_the_distance_rows_pack_and_plans_the_same():
+    """Where the distance rows pack every kind the planner predicts, the planner reads
+    their pack of the tick instead of packing the sources again; the run is the same to
+    the last bit as with its own pack. Where the rows take fewer kinds, it packs its own."""
+    from kssf_qp.scenario.build import build_simulation
+    from kssf_qp.sweep import worker
+    from kssf_qp.sweep.scenario import make_scenario, scenario_task
+    from kssf_qp.sweep.spec import load_sweep
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[2]
+    spec = load_sweep(root / "sweeps/panda_approach.yaml", n=2)
+    task = scenario_task(spec, make_scenario(spec, 1, worker.frozen_for))
+    runs = {}
+    for shared in (True, False):
+        sim = build_simulation(task, "hqp", robot=worker.robot_for(task), ground_truth=False)
+        c = sim.controller
+        assert c._packed_by is not None and c._packed_by.box_kinds == c.escape.pack.kinds
+        if not shared:
+            c._packed_by = None
+        own = c.escape.pack.pack
+        calls = []
+        c.escape.pack.pack = lambda *a, _own=own, _calls=calls: _calls.append(1) or _own(*a)
+        runs[shared] = sim.run().arrays, len(calls)
+    (a, n_shared), (b, n_own) = runs[True], runs[False]
+    assert n_shared == 0 and n_own >= len(b["t"]) and a["escape"].sum() > 0  # (+ warm-up)
+    for k in ("q", "qdot", "escape", "slack"):
+        assert np.array_equal(a[k], b[k]), k
+    humans_only = load_sweep(root / "sweeps/panda_approach.yaml", n=2, sets=[
+        ("controllers.hqp.constraints.distance.sources", ["human"])])
+    task = scenario_task(humans_only, make_scenario(humans_only, 1, worker.frozen_for))
+    sim = build_simulation(task, "hqp", robot=worker.robot_for(task), ground_truth=False)
+    assert sim.controller._packed_by is None  # the obstacle is the planner's too
+
+
 _LOAD_PROBE = LOAD_PROBE_HEAD + r"""
 from kssf_qp.scenario.build import build_simulation
 from kssf_qp.sweep import worker

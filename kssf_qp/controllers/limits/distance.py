@@ -112,14 +112,17 @@ class DistanceLimit:
                 raise ConfigError(f"{key('sources')}[{i}]",
                                   f"unknown kind {k!r}; allowed: {', '.join(KINDS)}")  # fmt: skip
         self.sources = kinds
-        self._box_kinds = frozenset(k for k in kinds if k != "self")
+        self.box_kinds = frozenset(k for k in kinds if k != "self")
         self.robot = robot
         caps = robot.capsules
         self.capsules = caps
         self._radius = np.ascontiguousarray(caps.radius, dtype=float)
         pairs = caps.pairs if "self" in kinds else np.zeros((0, 2), dtype=np.int64)
         self._pairs = np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2)
-        self._pack = SourcePack(self._box_kinds, self.lookahead_s)
+        self._pack = SourcePack(self.box_kinds, self.lookahead_s)
+        #: the box sources packed by the last :meth:`compute_qp_inequalities` (a view that
+        #: the next call overwrites; ``box_kinds`` says which kinds it holds)
+        self.last_packed = self._pack.pack([])
         self._oi = np.empty((0, 3), dtype=np.int64)  # pair records (scratch, grown as needed)
         self._of = np.empty((0, 10))
         self.n_pairs = 0
@@ -135,7 +138,7 @@ class DistanceLimit:
     def compute_qp_inequalities(self, tick: ConstraintTick) -> Constraint:
         """One row per pair within ``d_i`` at the tick's state (module docstring)."""
         kin = tick.kin
-        S = self.pack_sources(tick.sources, tick.stacked)
+        S = self.last_packed = self.pack_sources(tick.sources, tick.stacked)
         size = len(self._radius) * len(S) + len(self._pairs)
         if size == 0:
             self.n_pairs, self.min_distance, self._m = 0, math.inf, 0

@@ -17,12 +17,21 @@ import math
 
 import numpy as np
 
-from kssf_qp._jit import njit
+from kssf_qp._jit import jitable, njit
 from kssf_qp.robot import _distance_kernels as dk
 
 #: the depth a touch is ranked by is clipped here [m] (so that one instant earlier always
 #: ranks lower: the score of a touch at instant s of S is in [-(S - s) - DEPTH_M, -(S - s)))
 DEPTH_M = 0.5
+
+
+@jitable
+def first_touch_score(d, n_instants, s):
+    """The score of a motion whose distance ``d`` < 0 [m] at instant ``s`` (0-based, of
+    ``n_instants``) is its first touch: ``max(d, -DEPTH_M) - (n_instants - s)``, below every
+    clearance, and a later first touch above a sooner one (one formula for the compiled
+    kernel, which compiles it in, and its numpy reference, which calls it)."""
+    return max(d, -DEPTH_M) - (n_instants - s)
 
 
 def _axis_transform_np(kind: int, axis: np.ndarray, x: float) -> np.ndarray:
@@ -149,7 +158,7 @@ def plan_clearance_np(q, V, k0, k1, lo, hi, taus, S, radius, pairs, parent, M, k
                 val = min(val, dk.capsule_capsule_np(E[a, 0], E[a, 1], radius[a], E[c, 0],
                                                      E[c, 1], radius[c])[0])
             if val < 0.0:  # the first touch: its time ranks the motion (see plan_clearance)
-                val = max(val, -DEPTH_M) - (len(taus) - s)
+                val = first_touch_score(val, len(taus), s)
                 break
             if val <= best:
                 break
@@ -253,7 +262,7 @@ def plan_clearance(q, V, k0, k1, lo, hi, taus, S, radius, pairs, parent, M, kind
                 if d < val:
                     val = d
             if val < 0.0:  # the first touch (later instants cannot rank it lower)
-                val = max(val, -DEPTH_M) - (NS - s)
+                val = first_touch_score(val, NS, s)
                 break
             if val <= best:
                 break

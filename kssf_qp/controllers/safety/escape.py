@@ -180,13 +180,15 @@ class EscapePlanner:
         v, k = _ek.plan_clearance(*args)
         return float(v), int(k)
 
-    def command(self, q, qdot, sources, stacked, lb, ub, rows_soft: bool = False
-                ) -> np.ndarray | None:
+    def command(self, q, qdot, sources, stacked, lb, ub, rows_soft: bool = False,
+                packed: np.ndarray | None = None) -> np.ndarray | None:
         """The motion to send instead of ``qdot`` this tick (clipped into ``[lb, ub]``), or
         None to keep ``qdot``. ``sources``/``stacked``: the tick's source states and their
         stacked poses and twists, as the distance rows take them; ``rows_soft``: the
-        controller's safety rows needed slack this tick."""
-        S = self.pack.pack(sources, stacked)
+        controller's safety rows needed slack this tick; ``packed``: those sources already
+        packed this tick by a :class:`SourcePack` of the same kinds (the distance rows';
+        the lookahead column is not read), so that they are not packed twice."""
+        S = self.pack.pack(sources, stacked) if packed is None else packed
         cfg = self.cfg
         if (len(S) == 0 or not np.isfinite(S).all()  # (the fail-safe judges such sources)
                 or not np.any(np.einsum("bi,bi->b", S[:, 16:19], S[:, 16:19])
